@@ -1,0 +1,151 @@
+// Joint-space dynamics of the chaser (MODEL.md Section 3) and the generalised
+// Jacobian of its two tips (Section 5.4), for any scalar type.
+//
+//   H(q) qdd + c(q, qd) = Q,   H = sum_b m_b Jv_b^T Jv_b + I_b Jw_b^T Jw_b,
+//                              c = sum_b m_b Jv_b^T (Jv_b_dot qd)
+//
+// Call ForwardKinematics first; ComputeMassMatrix fills data.mass_matrix and data.bias.
+// Each link's Jacobian has non-zero columns only for x0, y0, theta0 and the joints up to
+// its own, so H is accumulated over those columns alone (no 2 x Dof products of zeros).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <Eigen/Core>
+
+#include "recap/dynamics/kinematics.h"
+
+namespace recap::dynamics {
+
+template <typename S>
+void ComputeMassMatrix(const Robot& robot, RobotData<S>& d) {
+  auto& H = d.mass_matrix;
+  auto& c = d.bias;
+  H.setZero();
+  c.setZero();
+  const S m0(robot.base.mass);
+  H(0, 0) = m0;
+  H(1, 1) = m0;
+  H(2, 2) = S(robot.base.inertia);
+  // Columns of a link's Jacobians: 0, 1, 2, then offset..offset+j.
+  std::array<int, kBaseDof + kMaxLinksPerArm> cols;
+  std::array<Vec2<S>, kBaseDof + kMaxLinksPerArm> jv;
+  for (int k = 0; k < kNumArms; ++k) {
+    const int offset = robot.JointOffset(k);
+    for (int j = 0; j < robot.NumLinks(k); ++j) {
+      const Link& link = robot.arms[k].links[j];
+      const S m(link.mass), inertia(link.inertia);
+      const Vec2<S>& r = d.com_position[k][j];
+      const int n = kBaseDof + j + 1;
+      cols[0] = 0;
+      cols[1] = 1;
+      cols[2] = 2;
+      jv[0] = Vec2<S>(S(1), S(0));
+      jv[1] = Vec2<S>(S(0), S(1));
+      jv[2] = Perp(Vec2<S>(r - d.base_position));
+      for (int i = 0; i <= j; ++i) {
+        cols[kBaseDof + i] = offset + i;
+        jv[kBaseDof + i] = Perp(Vec2<S>(r - d.joint_position[k][i]));
+      }
+      const Vec2<S> a_bias = PointBiasAcceleration(d, BodyId{k, j}, r);
+      for (int a = 0; a < n; ++a) {
+        const bool rot_a = a >= 2;  // the angular Jacobian is 1 on theta0 and the joints
+        for (int b = a; b < n; ++b) {
+          S h = m * jv[a].dot(jv[b]);
+          if (rot_a) h += inertia;
+          H(cols[a], cols[b]) += h;
+          if (a != b) H(cols[b], cols[a]) += h;
+        }
+        c(cols[a]) += m * jv[a].dot(a_bias);
+      }
+    }
+  }
+}
+
+// Kinetic energy from the body velocities (independent of H: the tests compare the two).
+template <typename S>
+S KineticEnergy(const Robot& robot, const RobotData<S>& d) {
+  S t = S(0.5 * robot.base.mass) * d.base_velocity.squaredNorm() +
+        S(0.5 * robot.base.inertia) * d.base_rate * d.base_rate;
+  for (int k = 0; k < kNumArms; ++k) {
+    for (int j = 0; j < robot.NumLinks(k); ++j) {
+      const Link& link = robot.arms[k].links[j];
+      t += S(0.5 * link.mass) * d.com_velocity[k][j].squaredNorm() +
+           S(0.5 * link.inertia) * d.link_rate[k][j] * d.link_rate[k][j];
+    }
+  }
+  return t;
+}
+
+template <typename S>
+Vec2<S> LinearMomentum(const Robot& robot, const RobotData<S>& d) {
+  Vec2<S> p = S(robot.base.mass) * d.base_velocity;
+  for (int k = 0; k < kNumArms; ++k) {
+    for (int j = 0; j < robot.NumLinks(k); ++j) {
+      p += S(robot.arms[k].links[j].mass) * d.com_velocity[k][j];
+    }
+  }
+  return p;
+}
+
+// Angular momentum about the inertial origin.
+template <typename S>
+S AngularMomentum(const Robot& robot, const RobotData<S>& d) {
+  S l = S(robot.base.mass) * Cross(d.base_position, d.base_velocity) +
+        S(robot.base.inertia) * d.base_rate;
+  for (int k = 0; k < kNumArms; ++k) {
+    for (int j = 0; j < robot.NumLinks(k); ++j) {
+      const Link& link = robot.arms[k].links[j];
+      l += S(link.mass) * Cross(d.com_position[k][j], d.com_velocity[k][j]) +
+           S(link.inertia) * d.link_rate[k][j];
+    }
+  }
+  return l;
+}
+
+template <typename S>
+Vec2<S> CenterOfMass(const Robot& robot, const RobotData<S>& d) {
+  Vec2<S> s = S(robot.base.mass) * d.base_position;
+  for (int k = 0; k < kNumArms; ++k) {
+    for (int j = 0; j < robot.NumLinks(k); ++j) {
+      s += S(robot.arms[k].links[j].mass) * d.com_position[k][j];
+    }
+  }
+  return s / S(robot.TotalMass());
+}
+
+// The tips' task Jacobian split into base and joint parts: the 6 task rates are
+// [v_tip_0; omega_last_0; v_tip_1; omega_last_1] = Jb [v0; theta0_dot] + Jm phi_dot.
+template <typename S>
+struct TipJacobians {
+  Eigen::Matrix<S, 6, 3> base;                                           // J_b
+  Eigen::Matrix<S, 6, Eigen::Dynamic, 0, 6, 2 * kMaxLinksPerArm> joints;  // J_m
+  // Generalised Jacobian under zero chaser momentum, J_g = J_m - J_b H_b^-1 H_bm.
+  Eigen::Matrix<S, 6, Eigen::Dynamic, 0, 6, 2 * kMaxLinksPerArm> generalized;
+  // H_b^-1 (3x3), kept for momentum compensation: base rates = H_b^-1 (l_b - H_bm phi_dot).
+  Eigen::Matrix<S, 3, 3> base_inertia_inverse;
+};
+
+// Needs ForwardKinematics and ComputeMassMatrix.
+template <typename S>
+void ComputeTipJacobians(const Robot& robot, const RobotData<S>& d, TipJacobians<S>& out) {
+  const int n = robot.NumJoints();
+  Mat2N<S> Jp(2, robot.Dof());
+  out.joints.resize(6, n);
+  for (int k = 0; k < kNumArms; ++k) {
+    const BodyId last = LastLink(robot, k);
+    PointJacobian(robot, d, last, d.tip_position[k], Jp);
+    out.base.template block<2, 3>(3 * k, 0) = Jp.template leftCols<3>();
+    out.joints.template middleRows<2>(3 * k) = Jp.rightCols(n);
+    out.base.row(3 * k + 2) << S(0), S(0), S(1);
+    out.joints.row(3 * k + 2).setZero();
+    const int offset = robot.JointOffset(k) - kBaseDof;
+    for (int i = 0; i < robot.NumLinks(k); ++i) out.joints(3 * k + 2, offset + i) = S(1);
+  }
+  const Eigen::Matrix<S, 3, 3> Hb = d.mass_matrix.template topLeftCorner<3, 3>();
+  out.base_inertia_inverse = Hb.inverse();
+  out.generalized = out.joints - out.base * (out.base_inertia_inverse *
+                                             d.mass_matrix.topRightCorner(3, n));
+}
+
+}  // namespace recap::dynamics

@@ -1,0 +1,172 @@
+// The whole system: chaser, target and the joint-servo reference angles, and its
+// state derivative (MODEL.md Sections 3-5.5).
+//
+// State layout (StateSize(robot) entries, see StateLayout):
+//   [ q (Dof) | qd (Dof) | p_t (2) | theta_t | v_t (2) | omega_t | phi_ref (NumJoints) ]
+//
+// Equations:
+//   H(q) qdd + c(q, qd) = [0, 0, 0, tau] - sum_k J_P,k^T F_P,k
+//   m_t v_t_dot = sum_k F_P,k,   I_t omega_t_dot = sum_k (P_k - p_t) x F_P,k
+//   phi_ref_dot = phi_ref_rate (the controller's commanded joint rates)
+//
+// The caller (planner/) supplies the joint torques and reference rates; this layer knows
+// nothing of the controller. EvaluateSystem and ComputeStateDerivative allocate nothing.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <array>
+
+#include "recap/dynamics/contact.h"
+#include "recap/dynamics/dynamics.h"
+
+namespace recap::dynamics {
+
+struct StateLayout {
+  explicit StateLayout(const Robot& robot)
+      : dof(robot.Dof()),
+        joints(robot.NumJoints()),
+        q(0),
+        qd(dof),
+        target_position(2 * dof),
+        target_angle(2 * dof + 2),
+        target_velocity(2 * dof + 3),
+        target_rate(2 * dof + 5),
+        phi_ref(2 * dof + 6),
+        size(2 * dof + 6 + joints) {}
+  int dof, joints;
+  int q, qd, target_position, target_angle, target_velocity, target_rate, phi_ref, size;
+};
+
+// Everything a state derivative computes, kept for the caller (controller, metrics, output).
+template <typename S>
+struct SystemData {
+  explicit SystemData(const Robot& robot) : robot(robot), layout(robot) {
+    qdd.setZero(robot.Dof());
+    generalized_force.setZero(robot.Dof());
+  }
+  RobotData<S> robot;
+  StateLayout layout;
+  Vec2<S> target_position, target_velocity;
+  S target_angle, target_rate;
+  std::array<ContactForce<S>, kNumArms> contact;
+  VecN<S> generalized_force;  // [0, 0, 0, tau] - sum_k J_P,k^T F_P,k
+  VecN<S> qdd;
+  Vec2<S> target_acceleration;
+  S target_angular_acceleration;
+  Eigen::LLT<MatN<S>> llt;
+};
+
+// Step 1: kinematics of the chaser, unpacking of the target, contact forces and H, c.
+// After this, the controller can read data (tips, Jacobians, H) to compute tau.
+template <typename S, typename DerivedX>
+void EvaluateSystem(const Model& model, const std::array<bool, kNumArms>& contact_active,
+                    const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data) {
+  const Robot& robot = model.robot;
+  const StateLayout& L = data.layout;
+  ForwardKinematics(robot, x.segment(L.q, L.dof), x.segment(L.qd, L.dof), data.robot);
+  ComputeMassMatrix(robot, data.robot);
+  data.target_position = x.template segment<2>(L.target_position);
+  data.target_angle = x(L.target_angle);
+  data.target_velocity = x.template segment<2>(L.target_velocity);
+  data.target_rate = x(L.target_rate);
+  const ContactParams<S> params = CastContactParams<S>(model.contact);
+  for (int k = 0; k < kNumArms; ++k) {
+    const int last = robot.NumLinks(k) - 1;
+    data.contact[k] = ComputeContactForce(
+        params, S(model.target.radius), S(robot.arms[k].tip_radius), data.target_position,
+        data.target_velocity, data.target_rate, data.robot.tip_position[k],
+        data.robot.tip_velocity[k], data.robot.link_rate[k][last], contact_active[k]);
+  }
+}
+
+// Step 2: accelerations for the given joint torques (NumJoints) and reference rates, and
+// the state derivative. Needs EvaluateSystem first.
+template <typename S, typename DerivedTau, typename DerivedRate, typename DerivedXdot>
+void ComputeStateDerivative(const Model& model, const Eigen::MatrixBase<DerivedTau>& tau,
+                            const Eigen::MatrixBase<DerivedRate>& phi_ref_rate,
+                            SystemData<S>& data,
+                            Eigen::MatrixBase<DerivedXdot> const& xdot_out) {
+  auto& xdot = const_cast<Eigen::MatrixBase<DerivedXdot>&>(xdot_out);
+  const Robot& robot = model.robot;
+  const StateLayout& L = data.layout;
+  const RobotData<S>& rd = data.robot;
+  auto& Q = data.generalized_force;
+  Q.template head<3>().setZero();
+  Q.tail(L.joints) = tau;
+  Vec2<S> force_sum = Vec2<S>::Zero();
+  S torque_sum = S(0);
+  for (int k = 0; k < kNumArms; ++k) {
+    const ContactForce<S>& c = data.contact[k];
+    if (!c.active) continue;
+    // -J_P^T F_P for the point P of the last link: each column of J_P is z x (P - pivot),
+    // and (z x r) . F = r x F.
+    const Vec2<S>& F = c.force;
+    const Vec2<S>& P = c.kin.point;
+    Q(0) -= F.x();
+    Q(1) -= F.y();
+    Q(2) -= Cross(Vec2<S>(P - rd.base_position), F);
+    const int offset = robot.JointOffset(k);
+    for (int i = 0; i < robot.NumLinks(k); ++i) {
+      Q(offset + i) -= Cross(Vec2<S>(P - rd.joint_position[k][i]), F);
+    }
+    force_sum += F;
+    torque_sum += c.target_torque;
+  }
+  data.llt.compute(rd.mass_matrix);
+  data.qdd = data.llt.solve(Q - rd.bias);
+  data.target_acceleration = force_sum / S(model.target.mass);
+  data.target_angular_acceleration = torque_sum / S(model.target.inertia);
+
+  xdot.segment(L.q, L.dof) = rd.qd;
+  xdot.segment(L.qd, L.dof) = data.qdd;
+  xdot.template segment<2>(L.target_position) = data.target_velocity;
+  xdot(L.target_angle) = data.target_rate;
+  xdot.template segment<2>(L.target_velocity) = data.target_acceleration;
+  xdot(L.target_rate) = data.target_angular_acceleration;
+  xdot.segment(L.phi_ref, L.joints) = phi_ref_rate;
+}
+
+// Conserved and balance quantities of the whole system (needs EvaluateSystem).
+template <typename S>
+struct SystemBalance {
+  Vec2<S> linear_momentum;  // chaser + target
+  S angular_momentum;       // about the inertial origin
+  Vec2<S> chaser_linear_momentum, target_linear_momentum;
+  S chaser_angular_momentum, target_angular_momentum;
+  S kinetic_energy;         // chaser + target
+  S contact_potential;      // elastic energy in active contacts
+  S contact_dissipation;    // power dissipated by the contacts (>= 0)
+};
+
+template <typename S>
+SystemBalance<S> ComputeBalance(const Model& model, const SystemData<S>& data) {
+  SystemBalance<S> b;
+  const Robot& robot = model.robot;
+  b.chaser_linear_momentum = LinearMomentum(robot, data.robot);
+  b.chaser_angular_momentum = AngularMomentum(robot, data.robot);
+  const S mt(model.target.mass), it(model.target.inertia);
+  b.target_linear_momentum = mt * data.target_velocity;
+  b.target_angular_momentum =
+      mt * Cross(data.target_position, data.target_velocity) + it * data.target_rate;
+  b.linear_momentum = b.chaser_linear_momentum + b.target_linear_momentum;
+  b.angular_momentum = b.chaser_angular_momentum + b.target_angular_momentum;
+  b.kinetic_energy = KineticEnergy(robot, data.robot) +
+                     S(0.5) * mt * data.target_velocity.squaredNorm() +
+                     S(0.5) * it * data.target_rate * data.target_rate;
+  const ContactParams<S> params = CastContactParams<S>(model.contact);
+  b.contact_potential = S(0);
+  b.contact_dissipation = S(0);
+  for (int k = 0; k < kNumArms; ++k) {
+    b.contact_potential += ContactPotential(params, data.contact[k]);
+    b.contact_dissipation += ContactDissipation(data.contact[k]);
+  }
+  return b;
+}
+
+// Power of the joint actuators, tau . phi_dot.
+template <typename S, typename DerivedTau>
+S ActuatorPower(const Robot& robot, const RobotData<S>& d, const Eigen::MatrixBase<DerivedTau>& tau) {
+  return tau.dot(d.qd.tail(robot.NumJoints()));
+}
+
+}  // namespace recap::dynamics

@@ -1,0 +1,57 @@
+// An ordinary differential equation with events: the only thing recap's integrators know.
+//
+//   x' = f(t, x),   events g_i(t, x) = 0 located in the direction d_i.
+//
+// The simulator (planner/) implements OdeSystem for the chaser, the target and the
+// controller; the integrators know nothing of contact or phases. Typical use:
+//
+//   MySystem sys;                                  // implements OdeSystem
+//   auto integrator = MakeIntegrator(options);     // CVODE BDF, ARKODE ERK or RK4
+//   integrator->Initialize(sys, t0, x0);
+//   for (;;) {
+//     AdvanceResult r = integrator->Advance(t_next_output, t_hard_stop);
+//     if (r.status != AdvanceStatus::kOk && r.status != AdvanceStatus::kEvent) break;
+//     ... read integrator->time(), integrator->state() ...
+//     if (r.status == AdvanceStatus::kEvent) {
+//       ... change discrete state of sys (which may change f, g and directions) ...
+//       integrator->Restart(integrator->time(), modified_state);
+//     }
+//   }
+//
+// Pitfalls:
+// - Rhs may be called at trial states the solution never visits. Return a positive
+//   value to reject such a state (the step is retried smaller), a negative one to stop.
+// - Never throw from Rhs or Events: they are called from C code.
+// - After an event that changes the discrete state, call Restart so that the
+//   integrator forgets history built on the old right-hand side.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <span>
+
+namespace recap::integrators {
+
+// Which crossings of g_i through zero count: upward (-to+), downward (+to-) or both.
+enum class EventDirection : int { kFalling = -1, kBoth = 0, kRising = 1 };
+
+class OdeSystem {
+ public:
+  virtual ~OdeSystem() = default;
+  virtual int Size() const = 0;
+  // x' = f(t, x). Returns 0 on success, > 0 for a recoverable failure (retry with a
+  // smaller step), < 0 for an unrecoverable one. Must not throw.
+  virtual int Rhs(double t, std::span<const double> x, std::span<double> xdot) = 0;
+  // Number of event functions; may change only between Initialize/Restart calls.
+  virtual int NumEvents() const { return 0; }
+  virtual void Events(double /*t*/, std::span<const double> /*x*/, std::span<double> /*g*/) {}
+  virtual EventDirection Direction(int /*i*/) const { return EventDirection::kBoth; }
+  // Optional analytic Jacobian df/dx, column-major Size() x Size(). Return false when
+  // not provided (implicit integrators then use difference quotients).
+  virtual bool HasJacobian() const { return false; }
+  virtual int Jacobian(double /*t*/, std::span<const double> /*x*/, Eigen::Ref<Eigen::MatrixXd> /*J*/) {
+    return -1;
+  }
+};
+
+}  // namespace recap::integrators

@@ -1,0 +1,112 @@
+// H(q) and c(q, qd) against the kinetic energy computed from body velocities:
+// H is the Hessian of T in qd, and c = d/dt(dT/dqd) - dT/dq with qdd = 0.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <random>
+
+#include "recap/dynamics/dynamics.h"
+#include "test_models.h"
+
+namespace recap::dynamics {
+namespace {
+
+using testing::RandomRobot;
+using testing::RandomVector;
+
+double Energy(const Robot& r, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+  RobotData<double> d(r);
+  ForwardKinematics(r, q, qd, d);
+  return KineticEnergy(r, d);
+}
+
+// dT/dqd by central differences.
+Eigen::VectorXd MomentumFd(const Robot& r, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                           double h) {
+  Eigen::VectorXd p(qd.size());
+  for (int i = 0; i < qd.size(); ++i) {
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(qd.size());
+    e(i) = h;
+    p(i) = (Energy(r, q, qd + e) - Energy(r, q, qd - e)) / (2 * h);
+  }
+  return p;
+}
+
+class InertiaTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(InertiaTest, MassMatrixIsSymmetricPositiveDefinite) {
+  std::mt19937_64 rng(100 + GetParam());
+  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+  for (int trial = 0; trial < 10; ++trial) {
+    RobotData<double> d(r);
+    ForwardKinematics(r, RandomVector(r.Dof(), 3.0, rng), RandomVector(r.Dof(), 1.0, rng), d);
+    ComputeMassMatrix(r, d);
+    const Eigen::MatrixXd H = d.mass_matrix;
+    EXPECT_LT((H - H.transpose()).norm(), 1e-12 * H.norm());
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
+    EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+    // The linear-momentum block is the total mass.
+    EXPECT_NEAR(H(0, 0), r.TotalMass(), 1e-9);
+    EXPECT_NEAR(H(1, 1), r.TotalMass(), 1e-9);
+    EXPECT_NEAR(H(0, 1), 0.0, 1e-9);
+  }
+}
+
+TEST_P(InertiaTest, MassMatrixIsTheHessianOfKineticEnergy) {
+  std::mt19937_64 rng(200 + GetParam());
+  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+  const int n = r.Dof();
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd q = RandomVector(n, 3.0, rng);
+    const Eigen::VectorXd qd = RandomVector(n, 1.0, rng);
+    RobotData<double> d(r);
+    ForwardKinematics(r, q, qd, d);
+    ComputeMassMatrix(r, d);
+    // T is quadratic in qd: central second differences are exact up to round-off.
+    const double h = 1e-3;
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        Eigen::VectorXd ei = Eigen::VectorXd::Zero(n), ej = Eigen::VectorXd::Zero(n);
+        ei(i) = h;
+        ej(j) = h;
+        const double fd = (Energy(r, q, qd + ei + ej) - Energy(r, q, qd + ei - ej) -
+                           Energy(r, q, qd - ei + ej) + Energy(r, q, qd - ei - ej)) /
+                          (4 * h * h);
+        EXPECT_NEAR(d.mass_matrix(i, j), fd, 1e-6 * (1 + std::abs(fd))) << i << "," << j;
+      }
+    }
+    EXPECT_NEAR(0.5 * qd.dot(d.mass_matrix * qd), KineticEnergy(r, d), 1e-10);
+  }
+}
+
+TEST_P(InertiaTest, VelocityTermMatchesLagrangianByFiniteDifferences) {
+  std::mt19937_64 rng(300 + GetParam());
+  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+  const int n = r.Dof();
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd q = RandomVector(n, 3.0, rng);
+    const Eigen::VectorXd qd = RandomVector(n, 1.0, rng);
+    RobotData<double> d(r);
+    ForwardKinematics(r, q, qd, d);
+    ComputeMassMatrix(r, d);
+    // With qdd = 0: d/dt (dT/dqd) = (dT/dqd at q + h qd) - (at q - h qd), over 2h.
+    const double h = 1e-5;
+    const Eigen::VectorXd ddt = (MomentumFd(r, q + h * qd, qd, 1e-3) -
+                                 MomentumFd(r, q - h * qd, qd, 1e-3)) / (2 * h);
+    Eigen::VectorXd dTdq(n);
+    for (int i = 0; i < n; ++i) {
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+      e(i) = h;
+      dTdq(i) = (Energy(r, q + e, qd) - Energy(r, q - e, qd)) / (2 * h);
+    }
+    const Eigen::VectorXd expected = ddt - dTdq;
+    const Eigen::VectorXd c = d.bias;
+    EXPECT_LT((c - expected).norm(), 1e-5 * (1 + expected.norm())) << "c = " << c.transpose()
+                                                                   << "\nfd = " << expected.transpose();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(ThreeAndFiveLinkArms, InertiaTest, ::testing::Values(3, 5));
+
+}  // namespace
+}  // namespace recap::dynamics
