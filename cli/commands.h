@@ -1,0 +1,57 @@
+// The subcommands of the `recap` executable, and how they report failure.
+//
+// Adding a subcommand `xxx`:
+//   1. Write cli/xxx_command.cc (cli/CMakeLists.txt picks up every cli/*_command.cc) with
+//
+//        void RegisterXxx(CLI::App& app) {
+//          CLI::App* cmd = app.add_subcommand("xxx", "One line that `recap --help` shows");
+//          auto opts = std::make_shared<XxxOptions>();   // outlives this function
+//          cmd->add_option("SCENARIO", opts->scenario, "...")->required();
+//          cmd->callback([opts] { RunXxx(*opts); });
+//        }
+//
+//   2. Declare RegisterXxx below and call it in the list in cli/main.cc.
+//
+// The callback runs inside CLI::App::parse(); main() turns what it throws into an exit status:
+//
+//   status  meaning                         raised by
+//   0       success (also --help, --version)
+//   1       internal error                  any other exception (a bug, an I/O failure, ...)
+//   2       usage or input error            CLI11 parse errors (unknown option or command,
+//                                           missing or malformed argument), UsageError,
+//                                           std::invalid_argument (libraries signal bad user
+//                                           input with it or a type derived from it)
+//
+// An error prints "recap: error: <message>" on stderr. A command that needs another status
+// without a message (e.g. "the benchmark missed its target") throws CLI::RuntimeError(status).
+// A simulation that does not capture the target is a result, not an error: it exits 0.
+//
+// Flags and global state live here in cli/ only; libraries take option structs.
+#ifndef RECAP_CLI_COMMANDS_H_
+#define RECAP_CLI_COMMANDS_H_
+
+#include <stdexcept>
+
+namespace CLI {
+class App;
+}  // namespace CLI
+
+namespace recap::cli {
+
+inline constexpr int kExitSuccess = 0;
+inline constexpr int kExitInternalError = 1;
+inline constexpr int kExitUsageError = 2;
+
+// A usage or input error found by a command (exit status 2). The message should name the
+// argument, file, key or value at fault and what is allowed.
+class UsageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// `recap version`: the version and how this binary was built.
+void RegisterVersion(CLI::App& app);
+
+}  // namespace recap::cli
+
+#endif  // RECAP_CLI_COMMANDS_H_

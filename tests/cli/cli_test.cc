@@ -1,0 +1,180 @@
+// The `recap` executable as a user meets it: help, version, and usage errors with exit status 2
+// (cli/commands.h). Each test runs the real binary and captures its stdout and stderr.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+extern char** environ;
+
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::IsEmpty;
+using ::testing::StartsWith;
+
+struct Outcome {
+  int status = -1;  // exit status, or 128 + signal number
+  std::string out;
+  std::string err;
+};
+
+// An unlinked temporary file that collects one stream of the child.
+class CaptureFile {
+ public:
+  CaptureFile() {
+    std::string path = ::testing::TempDir() + "recap_cli_test_XXXXXX";
+    fd_ = mkstemp(path.data());
+    if (fd_ < 0) throw std::runtime_error("mkstemp: " + std::string(std::strerror(errno)));
+    unlink(path.c_str());
+  }
+  CaptureFile(const CaptureFile&) = delete;
+  CaptureFile& operator=(const CaptureFile&) = delete;
+  ~CaptureFile() { close(fd_); }
+
+  int fd() const { return fd_; }
+  std::string Contents() const {
+    std::string text;
+    char buffer[4096];
+    lseek(fd_, 0, SEEK_SET);
+    for (ssize_t n; (n = read(fd_, buffer, sizeof buffer)) > 0;) text.append(buffer, n);
+    return text;
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+Outcome RunRecap(const std::vector<std::string>& args) {
+  CaptureFile out, err;
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&actions, out.fd(), STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, err.fd(), STDERR_FILENO);
+
+  std::vector<std::string> argv_storage = {RECAP_EXECUTABLE};
+  argv_storage.insert(argv_storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& arg : argv_storage) argv.push_back(arg.data());
+  argv.push_back(nullptr);
+
+  pid_t pid = 0;
+  const int spawn_error = posix_spawn(&pid, RECAP_EXECUTABLE, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawn_error != 0) {
+    throw std::runtime_error("posix_spawn " RECAP_EXECUTABLE ": " +
+                             std::string(std::strerror(spawn_error)));
+  }
+  int wait_status = 0;
+  while (waitpid(pid, &wait_status, 0) < 0 && errno == EINTR) {
+  }
+  Outcome run;
+  run.status = WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : 128 + WTERMSIG(wait_status);
+  run.out = out.Contents();
+  run.err = err.Contents();
+  return run;
+}
+
+// The subcommand names listed under "Subcommands:" in `recap --help`.
+std::vector<std::string> CommandsListedInHelp(const std::string& help) {
+  std::vector<std::string> names;
+  std::istringstream lines(help);
+  bool in_list = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("Subcommands:", 0) == 0) {
+      in_list = true;
+    } else if (in_list && line.rfind("  ", 0) == 0) {
+      std::istringstream words(line);
+      std::string name;
+      words >> name;
+      names.push_back(name);
+    } else if (in_list) {
+      break;
+    }
+  }
+  return names;
+}
+
+TEST(Cli, HelpExitsZeroAndShowsUsage) {
+  const Outcome run = RunRecap({"--help"});
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("Usage: "));
+  EXPECT_THAT(run.out, HasSubstr("--version"));
+  EXPECT_THAT(run.out, HasSubstr("Exit status:"));
+  EXPECT_THAT(run.err, IsEmpty());
+}
+
+TEST(Cli, VersionFlagPrintsTheCMakeProjectVersion) {
+  const Outcome run = RunRecap({"--version"});
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_EQ(run.out, "recap " RECAP_EXPECTED_VERSION "\n");
+  EXPECT_THAT(run.err, IsEmpty());
+}
+
+TEST(Cli, VersionCommandAgreesWithVersionFlag) {
+  const Outcome plain = RunRecap({"version"});
+  EXPECT_EQ(plain.status, 0) << plain.err;
+  EXPECT_EQ(plain.out, "recap " RECAP_EXPECTED_VERSION "\n");
+
+  const Outcome build = RunRecap({"version", "--build"});
+  EXPECT_EQ(build.status, 0) << build.err;
+  EXPECT_THAT(build.out, StartsWith("recap " RECAP_EXPECTED_VERSION "\n"));
+  EXPECT_THAT(build.out, HasSubstr("build type: "));
+  EXPECT_THAT(build.out, HasSubstr("compiler: "));
+}
+
+TEST(Cli, EveryListedCommandHasHelp) {
+  const std::vector<std::string> commands = CommandsListedInHelp(RunRecap({"--help"}).out);
+  ASSERT_THAT(commands, ::testing::Contains("version"));
+  for (const std::string& command : commands) {
+    const Outcome run = RunRecap({command, "--help"});
+    EXPECT_EQ(run.status, 0) << command << ": " << run.err;
+    EXPECT_THAT(run.out, HasSubstr("Usage: ")) << command;
+    EXPECT_THAT(run.out, HasSubstr(command)) << command;
+  }
+}
+
+TEST(Cli, UnknownCommandIsAUsageError) {
+  const Outcome run = RunRecap({"frobnicate"});
+  EXPECT_EQ(run.status, 2);
+  EXPECT_THAT(run.err, StartsWith("recap: error: unknown command 'frobnicate'"));
+  EXPECT_THAT(run.err, HasSubstr("version"));  // names the commands that exist
+  EXPECT_THAT(run.err, HasSubstr("--help"));
+  EXPECT_THAT(run.out, IsEmpty());
+}
+
+TEST(Cli, UnknownOptionIsAUsageError) {
+  const Outcome run = RunRecap({"--frobnicate"});
+  EXPECT_EQ(run.status, 2);
+  EXPECT_THAT(run.err, StartsWith("recap: error: unknown option '--frobnicate'"));
+  EXPECT_THAT(run.out, IsEmpty());
+}
+
+TEST(Cli, UnknownOptionOfACommandIsAUsageError) {
+  const Outcome run = RunRecap({"version", "--frobnicate"});
+  EXPECT_EQ(run.status, 2);
+  EXPECT_THAT(run.err, StartsWith("recap: error: unknown option '--frobnicate'"));
+  EXPECT_THAT(run.err, HasSubstr("recap version --help"));
+  EXPECT_THAT(run.out, IsEmpty());
+}
+
+TEST(Cli, MissingCommandIsAUsageError) {
+  const Outcome run = RunRecap({});
+  EXPECT_EQ(run.status, 2);
+  EXPECT_THAT(run.err, StartsWith("recap: error: a command is required"));
+  EXPECT_THAT(run.out, IsEmpty());
+}
+
+}  // namespace
