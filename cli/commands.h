@@ -51,6 +51,8 @@ class UsageError : public std::invalid_argument {
 
 // `recap version`: the version and how this binary was built.
 void RegisterVersion(CLI::App& app);
+// `recap simulate`: one capture run of a scenario file.
+void RegisterSimulate(CLI::App& app);
 
 }  // namespace recap::cli
 

@@ -15,6 +15,7 @@ namespace {
 
 // The one list of subcommands, in the order `recap --help` shows them.
 void RegisterCommands(CLI::App& app) {
+  RegisterSimulate(app);
   RegisterVersion(app);
 }
 

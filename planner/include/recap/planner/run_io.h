@@ -1,0 +1,26 @@
+// The files of `recap simulate`: timeseries.csv, events.csv and summary.json.
+// Column names carry their units (docs/outputs.md); every file loads straight into
+// pandas (read_csv), MATLAB (readtable) or a spreadsheet.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "recap/planner/simulator.h"
+
+namespace recap::planner {
+
+std::string TimeseriesCsv(const RunResult& result, const Scenario& scenario);
+std::string EventsCsv(const RunResult& result);
+// Outcome and metrics; `scenario_json` is the resolved scenario (ScenarioDocument::ToJson).
+nlohmann::json SummaryJson(const RunResult& result, const nlohmann::json& scenario_json);
+// The metrics alone (no scenario, no wall time): what studies and tests compare.
+nlohmann::json MetricsJson(const RunResult& result);
+// A few human lines: outcome, t_c, impacts, drift, wall time.
+std::string HumanSummary(const RunResult& result);
+// "2,1,2,1,..." arms (1-based) of the controller's contact onsets, in order.
+std::string ImpactSequence(const RunResult& result);
+
+const char* RecapVersion();
+
+}  // namespace recap::planner

@@ -1,0 +1,191 @@
+#include "recap/planner/run_io.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "recap/planner/output.h"
+
+namespace recap::planner {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+// A JSON number, or null for NaN/inf (JSON has no NaN).
+nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+void Append(std::string& row, double v) {
+  if (!row.empty()) row += ',';
+  row += std::isfinite(v) ? FormatNumber(v) : std::string("nan");
+}
+void Append(std::string& row, const std::string& v) {
+  if (!row.empty()) row += ',';
+  row += v;
+}
+
+}  // namespace
+
+const char* RecapVersion() { return RECAP_VERSION; }
+
+std::string TimeseriesCsv(const RunResult& r, const Scenario& s) {
+  std::string out =
+      "t_s,phase,tracking_arm,at_event,"
+      "base_x_m,base_y_m,base_attitude_deg,base_vx_m_s,base_vy_m_s,base_rate_deg_s,"
+      "target_x_m,target_y_m,target_attitude_deg,target_vx_m_s,target_vy_m_s,target_spin_deg_s,"
+      "force_x_N,force_y_N,torque_Nm,"
+      "penetration_1_m,penetration_2_m,normal_force_1_N,normal_force_2_N,"
+      "friction_force_1_N,friction_force_2_N,contact_1,contact_2,"
+      "tip_1_x_m,tip_1_y_m,tip_2_x_m,tip_2_y_m,"
+      "chaser_px_Ns,chaser_py_Ns,target_px_Ns,target_py_Ns,total_px_Ns,total_py_Ns,"
+      "chaser_L_Nms,target_L_Nms,total_L_Nms,"
+      "kinetic_energy_J,contact_potential_J,energy_dissipated_J,min_singular_value";
+  const dynamics::Robot& robot = s.model.robot;
+  for (int k = 0; k < dynamics::kNumArms; ++k)
+    for (int j = 0; j < robot.NumLinks(k); ++j) out += fmt::format(",joint_{}_{}_deg", k + 1, j + 1);
+  for (int k = 0; k < dynamics::kNumArms; ++k)
+    for (int j = 0; j < robot.NumLinks(k); ++j) out += fmt::format(",torque_{}_{}_Nm", k + 1, j + 1);
+  out += '\n';
+  std::string row;
+  for (const Sample& p : r.samples) {
+    row.clear();
+    Append(row, p.t);
+    Append(row, ToString(p.phase));
+    Append(row, std::to_string(p.tracking_arm < 0 ? 0 : p.tracking_arm + 1));
+    Append(row, std::string(p.at_event ? "1" : "0"));
+    Append(row, p.base.x());
+    Append(row, p.base.y());
+    Append(row, p.base.z() * kRadToDeg);
+    Append(row, p.base_velocity.x());
+    Append(row, p.base_velocity.y());
+    Append(row, p.base_velocity.z() * kRadToDeg);
+    Append(row, p.target.x());
+    Append(row, p.target.y());
+    Append(row, p.target.z() * kRadToDeg);
+    Append(row, p.target_velocity.x());
+    Append(row, p.target_velocity.y());
+    Append(row, p.target_rate * kRadToDeg);
+    Append(row, p.force_on_target.x());
+    Append(row, p.force_on_target.y());
+    Append(row, p.torque_on_target);
+    for (int k = 0; k < 2; ++k) Append(row, p.penetration[k]);
+    for (int k = 0; k < 2; ++k) Append(row, p.normal_force[k]);
+    for (int k = 0; k < 2; ++k) Append(row, p.friction_force[k]);
+    for (int k = 0; k < 2; ++k) Append(row, std::string(p.force_contact[k] ? "1" : "0"));
+    for (int k = 0; k < 2; ++k) {
+      Append(row, p.tip[k].x());
+      Append(row, p.tip[k].y());
+    }
+    Append(row, p.chaser_momentum.x());
+    Append(row, p.chaser_momentum.y());
+    Append(row, p.target_momentum.x());
+    Append(row, p.target_momentum.y());
+    Append(row, p.total_momentum.x());
+    Append(row, p.total_momentum.y());
+    Append(row, p.chaser_angular_momentum);
+    Append(row, p.target_angular_momentum);
+    Append(row, p.total_angular_momentum);
+    Append(row, p.kinetic_energy);
+    Append(row, p.contact_potential);
+    Append(row, p.energy_dissipated);
+    Append(row, p.min_singular_value);
+    for (Eigen::Index i = 0; i < p.joints.size(); ++i) Append(row, p.joints(i) * kRadToDeg);
+    for (Eigen::Index i = 0; i < p.torques.size(); ++i) Append(row, p.torques(i));
+    out += row;
+    out += '\n';
+  }
+  return out;
+}
+
+std::string EventsCsv(const RunResult& r) {
+  std::string out =
+      "impact,arm,onset_s,release_s,duration_s,peak_force_N,normal_impulse_Ns,"
+      "friction_impulse_Ns,spin_before_deg_s,spin_after_deg_s,spin_change_deg_s,"
+      "vx_before_m_s,vy_before_m_s,vx_after_m_s,vy_after_m_s,speed_change_m_s\n";
+  std::string row;
+  int index = 0;
+  for (const ImpactRecord& e : r.impact_log) {
+    row.clear();
+    Append(row, std::to_string(++index));
+    Append(row, std::to_string(e.arm + 1));
+    Append(row, e.onset);
+    Append(row, e.release);
+    Append(row, e.release - e.onset);
+    Append(row, e.peak_force);
+    Append(row, e.normal_impulse);
+    Append(row, e.friction_impulse);
+    Append(row, e.spin_before * kRadToDeg);
+    Append(row, e.spin_after * kRadToDeg);
+    Append(row, (e.spin_after - e.spin_before) * kRadToDeg);
+    Append(row, e.velocity_before.x());
+    Append(row, e.velocity_before.y());
+    Append(row, e.velocity_after.x());
+    Append(row, e.velocity_after.y());
+    Append(row, e.velocity_after.norm() - e.velocity_before.norm());
+    out += row;
+    out += '\n';
+  }
+  return out;
+}
+
+std::string ImpactSequence(const RunResult& r) {
+  std::string seq;
+  for (const ImpactRecord& e : r.impact_log) {
+    if (!seq.empty()) seq += ',';
+    seq += std::to_string(e.arm + 1);
+  }
+  return seq;
+}
+
+nlohmann::json MetricsJson(const RunResult& r) {
+  nlohmann::json j;
+  j["outcome"] = ToString(r.outcome);
+  j["message"] = r.message;
+  j["capture_time_s"] = Number(r.capture_time);
+  j["end_time_s"] = r.end_time;
+  j["impacts"] = {{"arm_1", r.impacts[0]}, {"arm_2", r.impacts[1]}};
+  j["impact_sequence"] = ImpactSequence(r);
+  j["physical_impacts"] = r.impact_log.size();
+  j["peak_contact_force_N"] = r.peak_contact_force;
+  j["peak_joint_torque_Nm"] = r.peak_joint_torque;
+  j["peak_base_attitude_deg"] = r.peak_base_attitude * kRadToDeg;
+  j["final_target_spin_deg_s"] = r.final_target_spin * kRadToDeg;
+  j["final_relative_speed_m_s"] = r.final_relative_speed;
+  j["momentum_drift"] = {{"linear", r.momentum_drift_linear}, {"angular", r.momentum_drift_angular}};
+  j["energy_dissipated_J"] = r.energy_dissipated;
+  j["min_singular_value"] = Number(r.min_singular_value);
+  const auto& s = r.stats;
+  j["integrator"] = {{"steps", s.steps},
+                     {"rhs_evaluations", s.rhs_evaluations},
+                     {"jacobian_evaluations", s.jacobian_evaluations},
+                     {"error_test_failures", s.error_test_failures},
+                     {"newton_failures", s.newton_failures},
+                     {"event_evaluations", s.event_evaluations},
+                     {"restarts", s.restarts}};
+  return j;
+}
+
+nlohmann::json SummaryJson(const RunResult& r, const nlohmann::json& scenario_json) {
+  nlohmann::json j = MetricsJson(r);
+  j["wall_time_s"] = r.wall_time;
+  j["recap_version"] = RecapVersion();
+  j["scenario"] = scenario_json;
+  return j;
+}
+
+std::string HumanSummary(const RunResult& r) {
+  std::string s = fmt::format("outcome: {}", ToString(r.outcome));
+  if (r.outcome == Outcome::kCaptured) s += fmt::format(" at t_c = {:.3f} s", r.capture_time);
+  if (r.outcome == Outcome::kFault || r.outcome == Outcome::kEscaped) s += " (" + r.message + ")";
+  s += fmt::format("\nend time: {:.3f} s\n", r.end_time);
+  s += fmt::format("impacts: arm 1 {}, arm 2 {}; sequence {}\n", r.impacts[0], r.impacts[1],
+                   ImpactSequence(r));
+  s += fmt::format("peak contact force {:.3g} N, peak joint torque {:.3g} N m, final spin {:.3g} deg/s\n",
+                   r.peak_contact_force, r.peak_joint_torque, r.final_target_spin * kRadToDeg);
+  s += fmt::format("momentum drift: linear {:.2e}, angular {:.2e}; energy dissipated {:.4g} J\n",
+                   r.momentum_drift_linear, r.momentum_drift_angular, r.energy_dissipated);
+  s += fmt::format("integrator: {} steps, {} rhs evaluations; wall time {:.1f} ms\n", r.stats.steps,
+                   r.stats.rhs_evaluations, r.wall_time * 1e3);
+  return s;
+}
+
+}  // namespace recap::planner

@@ -1,0 +1,622 @@
+#include "recap/planner/simulator.h"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <chrono>
+#include <deque>
+#include <limits>
+#include <random>
+#include <stdexcept>
+
+#include "recap/dynamics/system.h"
+
+namespace recap::planner {
+
+using dynamics::kNumArms;
+using Vec = Eigen::VectorXd;
+using ArmFlags = std::array<bool, kNumArms>;
+
+const char* ToString(Outcome outcome) {
+  switch (outcome) {
+    case Outcome::kCaptured:
+      return "CAPTURED";
+    case Outcome::kEscaped:
+      return "ESCAPED";
+    case Outcome::kTimeout:
+      return "TIMEOUT";
+    case Outcome::kFault:
+      return "FAULT";
+  }
+  return "?";
+}
+
+namespace {
+
+Vec InitialChaserCoordinates(const Scenario& s) {
+  const dynamics::Robot& robot = s.model.robot;
+  Vec q = Vec::Zero(robot.Dof());
+  q(0) = s.initial.base_position.x();
+  q(1) = s.initial.base_position.y();
+  q(2) = s.initial.base_angle;
+  for (int k = 0; k < kNumArms; ++k) {
+    const int offset = robot.JointOffset(k);
+    for (int j = 0; j < robot.NumLinks(k); ++j) q(offset + j) = s.initial.joint_angles[k][j];
+  }
+  return q;
+}
+
+std::array<Eigen::Vector2d, kNumArms> InitialTips(const Scenario& s) {
+  const dynamics::Robot& robot = s.model.robot;
+  dynamics::RobotData<double> d(robot);
+  dynamics::ForwardKinematics(robot, InitialChaserCoordinates(s), Vec::Zero(robot.Dof()), d);
+  return d.tip_position;
+}
+
+// Event functions of the capture ODE, in this order.
+enum EventIndex : int {
+  kForceContact0 = 0,  // delta_k = 0: force law on (rising) / off (falling)
+  kControllerContact0 = 2,  // delta_k = delta_on rising (off) / delta_k = 0 falling (on)
+  kApproachSpeed0 = 4,      // capture thresholds: v_tol^2 - delta_dot_k^2 (both touching)
+  kSlipSpeed0 = 6,          // v_tol^2 - v_s,k^2 (both touching)
+  kEscape = 8,              // R^2 - |p_t - r0|^2
+  kTargetSpeed = 9,         // |v_t|^2 - v_min^2 (continuous control, TRACK)
+  kNumEvents = 10,
+};
+
+// The ODE of one run: dynamics state, then the dissipated energy and each arm's normal and
+// friction impulse as quadratures. Discrete state (contact flags, phase, held command) is
+// changed only by the simulator between integrator restarts.
+class CaptureOde final : public integrators::OdeSystem {
+ public:
+  static constexpr int kNumQuadratures = 1 + 2 * kNumArms;
+
+  CaptureOde(const Scenario& s, const CaptureController& controller)
+      : scenario_(s),
+        model_(s.model),
+        layout_(s.model.robot),
+        controller_(controller),
+        data_(s.model.robot),
+        rates_(Vec::Zero(s.model.robot.NumJoints())),
+        held_rates_(Vec::Zero(s.model.robot.NumJoints())),
+        tau_(Vec::Zero(s.model.robot.NumJoints())) {}
+
+  int Size() const override { return layout_.size + kNumQuadratures; }
+  int NumEvents() const override { return kNumEvents; }
+  const dynamics::StateLayout& layout() const { return layout_; }
+  int QuadratureIndex() const { return layout_.size; }
+
+  // Full evaluation at (t, x): kinematics, contact, command, torques, accelerations.
+  // Leaves everything in data_, rates_ and tau_ for the caller to read.
+  void Evaluate(std::span<const double> x, std::span<double> xdot) {
+    const Eigen::Map<const Vec> xv(x.data(), layout_.size);
+    Eigen::Map<Vec> xdv(xdot.data(), layout_.size);
+    dynamics::EvaluateSystem(model_, force_active_, xv, data_);
+    if (continuous_) {
+      ControllerInput in{&data_.robot, data_.target_position, data_.target_velocity};
+      controller_.JointRates(controller_state_, in, workspace_, rates_);
+    } else {
+      rates_ = held_rates_;
+    }
+    const int n = layout_.joints;
+    controller_.ServoTorques(xv.segment(layout_.phi_ref, n), xv.segment(layout_.q + 3, n),
+                             xv.segment(layout_.qd + 3, n), rates_, tau_);
+    dynamics::ComputeStateDerivative(model_, tau_, rates_, data_, xdv);
+    double* quad = xdot.data() + layout_.size;
+    quad[0] = 0.0;
+    for (int k = 0; k < kNumArms; ++k) {
+      quad[0] += dynamics::ContactDissipation(data_.contact[k]);
+      quad[1 + 2 * k] = data_.contact[k].normal_force;
+      quad[2 + 2 * k] = data_.contact[k].friction_force;
+    }
+  }
+
+  int Rhs(double /*t*/, std::span<const double> x, std::span<double> xdot) override {
+    Evaluate(x, xdot);
+    for (double v : xdot) {
+      if (!std::isfinite(v)) return 1;  // a trial state the solution should not visit
+    }
+    return 0;
+  }
+
+  void Events(double /*t*/, std::span<const double> x, std::span<double> g) override {
+    const Eigen::Map<const Vec> xv(x.data(), layout_.size);
+    dynamics::ForwardKinematics(model_.robot, xv.segment(layout_.q, layout_.dof),
+                                xv.segment(layout_.qd, layout_.dof), events_robot_);
+    const Eigen::Vector2d p_t = xv.segment<2>(layout_.target_position);
+    const Eigen::Vector2d v_t = xv.segment<2>(layout_.target_velocity);
+    const double w_t = xv(layout_.target_rate);
+    const bool both = force_active_[0] && force_active_[1];
+    const double v_tol2 = scenario_.capture.v_tol * scenario_.capture.v_tol;
+    for (int k = 0; k < kNumArms; ++k) {
+      const int last = model_.robot.NumLinks(k) - 1;
+      const auto c = dynamics::ComputeContactKinematics<double>(
+          model_.target.radius, model_.robot.arms[k].tip_radius, p_t, v_t, w_t,
+          events_robot_.tip_position[k], events_robot_.tip_velocity[k],
+          events_robot_.link_rate[k][last]);
+      g[kForceContact0 + k] = c.penetration;
+      g[kControllerContact0 + k] = controller_state_.in_contact[k]
+                                       ? c.penetration
+                                       : c.penetration - controller_.params().delta_on;
+      g[kApproachSpeed0 + k] = both ? v_tol2 - c.penetration_rate * c.penetration_rate : 1.0;
+      g[kSlipSpeed0 + k] = both ? v_tol2 - c.slip_velocity * c.slip_velocity : 1.0;
+    }
+    const double r = scenario_.capture.escape_radius;
+    g[kEscape] = r * r - (p_t - events_robot_.base_position).squaredNorm();
+    const double v_min = controller_.params().v_min;
+    g[kTargetSpeed] = continuous_ && controller_state_.phase == Phase::kTrack
+                          ? v_t.squaredNorm() - v_min * v_min
+                          : 1.0;
+  }
+
+  // Discrete state, owned by the simulator.
+  ArmFlags force_active_{false, false};
+  ControllerState controller_state_;
+  bool continuous_ = true;
+
+  const Scenario& scenario_;
+  const dynamics::Model& model_;
+  dynamics::StateLayout layout_;
+  const CaptureController& controller_;
+  dynamics::SystemData<double> data_;
+  dynamics::RobotData<double> events_robot_{model_.robot};
+  ControllerWorkspace workspace_;
+  Vec rates_, held_rates_, tau_;
+};
+
+double SmallestSingularValue(const dynamics::Robot& robot, const dynamics::RobotData<double>& d) {
+  dynamics::TipJacobians<double> tips;
+  dynamics::ComputeTipJacobians(robot, d, tips);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(tips.generalized);
+  return svd.singularValues().minCoeff();
+}
+
+// The whole run: the event and phase logic of MODEL.md 5-6 around the integrator.
+class Run {
+ public:
+  Run(const Scenario& s, const SimulationOptions& options)
+      : s_(s),
+        options_(options),
+        controller_(s.model.robot, s.model.target.radius, s.control, ApproachDirection(s)),
+        ode_(s, controller_),
+        rng_(s.sensing.seed) {}
+
+  RunResult Execute();
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  void ObserveState();  // fills ode_ members at the integrator's current state
+  void Record(bool at_event);
+  bool HandleEvents(const integrators::AdvanceResult& r);
+  void UpdateCaptureCondition(const integrators::AdvanceResult* r);
+  ControllerInput Measured() const;
+  void TakeMeasurement(double use_time);  // queued for the control sample at use_time
+  void UpdateHeldCommand();
+  bool CheckSingular();
+  void Finish(Outcome outcome, std::string message);
+  const Vec& State() {
+    const auto st = integrator_->State();
+    x_ = Eigen::Map<const Vec>(st.data(), st.size());
+    return x_;
+  }
+
+  const Scenario& s_;
+  SimulationOptions options_;
+  CaptureController controller_;
+  CaptureOde ode_;
+  std::unique_ptr<integrators::Integrator> integrator_;
+  std::mt19937_64 rng_;
+  RunResult result_;
+  Vec x_, xdot_;
+  bool done_ = false;
+  // Capture detection.
+  std::array<bool, 2 * kNumArms> slow_flags_{};  // |delta_dot_k| < v_tol, |v_s,k| < v_tol
+  bool dwell_running_ = false;
+  double dwell_start_ = 0.0;
+  // Chattering detection.
+  std::deque<double> recent_contact_events_;
+  // Sampled control.
+  double control_period_ = 0.0;
+  long next_control_index_ = 0;
+  std::deque<std::pair<double, ControllerInput>> measurements_;  // (time of use, value)
+  long next_measurement_index_ = 0;
+  ControllerInput latest_measurement_;
+  // Momentum drift references.
+  Eigen::Vector2d p0_ = Eigen::Vector2d::Zero();
+  double l0_ = 0.0, p_scale_ = 0.0, l_scale_ = 0.0, max_dp_ = 0.0, max_dl_ = 0.0;
+  std::array<int, kNumArms> open_impact_{-1, -1};
+};
+
+ControllerInput Run::Measured() const { return latest_measurement_; }
+
+void Run::ObserveState() {
+  State();
+  xdot_.resize(x_.size());
+  ode_.Evaluate(std::span<const double>(x_.data(), x_.size()),
+                std::span<double>(xdot_.data(), xdot_.size()));
+}
+
+void Run::Record(bool at_event) {
+  ObserveState();
+  const auto& L = ode_.layout();
+  const auto& d = ode_.data_;
+  const auto balance = dynamics::ComputeBalance(s_.model, d);
+  const double t = integrator_->Time();
+  // Metrics over every observation.
+  for (int k = 0; k < kNumArms; ++k) {
+    const double f = d.contact[k].force.norm();
+    result_.peak_contact_force = std::max(result_.peak_contact_force, f);
+    if (open_impact_[k] >= 0) {
+      auto& rec = result_.impact_log[open_impact_[k]];
+      rec.peak_force = std::max(rec.peak_force, f);
+    }
+  }
+  result_.peak_joint_torque = std::max(result_.peak_joint_torque, ode_.tau_.cwiseAbs().maxCoeff());
+  result_.peak_base_attitude = std::max(result_.peak_base_attitude, std::abs(x_(L.q + 2)));
+  p_scale_ = std::max(p_scale_, s_.model.target.mass * d.target_velocity.norm());
+  max_dp_ = std::max(max_dp_, (balance.linear_momentum - p0_).norm());
+  max_dl_ = std::max(max_dl_, std::abs(balance.angular_momentum - l0_));
+  result_.energy_dissipated = x_(ode_.QuadratureIndex());
+  if (!options_.record_samples) return;
+  Sample smp;
+  smp.t = t;
+  smp.at_event = at_event;
+  smp.phase = ode_.controller_state_.phase;
+  smp.tracking_arm = ode_.controller_state_.tracking_arm;
+  smp.base = x_.segment<3>(L.q);
+  smp.base_velocity = x_.segment<3>(L.qd);
+  smp.target << d.target_position, d.target_angle;
+  smp.target_velocity = d.target_velocity;
+  smp.target_rate = d.target_rate;
+  for (int k = 0; k < kNumArms; ++k) {
+    smp.force_on_target += d.contact[k].force;
+    smp.torque_on_target += d.contact[k].target_torque;
+    smp.penetration[k] = d.contact[k].kin.penetration;
+    smp.normal_force[k] = d.contact[k].normal_force;
+    smp.friction_force[k] = d.contact[k].friction_force;
+    smp.force_contact[k] = d.contact[k].active;
+    smp.tip[k] = d.robot.tip_position[k];
+  }
+  smp.chaser_momentum = balance.chaser_linear_momentum;
+  smp.target_momentum = balance.target_linear_momentum;
+  smp.total_momentum = balance.linear_momentum;
+  smp.chaser_angular_momentum = balance.chaser_angular_momentum;
+  smp.target_angular_momentum = balance.target_angular_momentum;
+  smp.total_angular_momentum = balance.angular_momentum;
+  smp.kinetic_energy = balance.kinetic_energy;
+  smp.contact_potential = balance.contact_potential;
+  smp.energy_dissipated = x_(ode_.QuadratureIndex());
+  smp.min_singular_value = result_.min_singular_value;
+  smp.joints = x_.segment(L.q + 3, L.joints);
+  smp.torques = ode_.tau_;
+  result_.samples.push_back(std::move(smp));
+}
+
+bool Run::CheckSingular() {
+  const double sigma = SmallestSingularValue(s_.model.robot, ode_.data_.robot);
+  result_.min_singular_value = std::min(result_.min_singular_value, sigma);
+  if (sigma < s_.capture.singular_tol) {
+    Finish(Outcome::kFault, "generalised Jacobian singular: smallest singular value " +
+                                std::to_string(sigma) + " below " +
+                                std::to_string(s_.capture.singular_tol));
+    return true;
+  }
+  return false;
+}
+
+void Run::TakeMeasurement(double use_time) {
+  const auto& L = ode_.layout();
+  State();
+  ControllerInput m;
+  m.chaser = &ode_.data_.robot;
+  m.target_position = x_.segment<2>(L.target_position);
+  m.target_velocity = x_.segment<2>(L.target_velocity);
+  if (s_.sensing.noise_position > 0.0 || s_.sensing.noise_velocity > 0.0) {
+    std::normal_distribution<double> normal(0.0, 1.0);
+    for (int i = 0; i < 2; ++i) m.target_position(i) += s_.sensing.noise_position * normal(rng_);
+    for (int i = 0; i < 2; ++i) m.target_velocity(i) += s_.sensing.noise_velocity * normal(rng_);
+  }
+  measurements_.emplace_back(use_time, m);
+}
+
+// The command held until the next controller sample, from the latest usable measurement.
+void Run::UpdateHeldCommand() {
+  if (ode_.continuous_) return;
+  ObserveState();  // kinematics and H at the current state (the robot's own sensors)
+  latest_measurement_.chaser = &ode_.data_.robot;
+  ControllerInput in = latest_measurement_;
+  in.chaser = &ode_.data_.robot;
+  controller_.JointRates(ode_.controller_state_, in, ode_.workspace_, ode_.held_rates_);
+}
+
+void Run::Finish(Outcome outcome, std::string message) {
+  if (done_) return;
+  done_ = true;
+  result_.outcome = outcome;
+  result_.message = std::move(message);
+  result_.end_time = integrator_ ? integrator_->Time() : 0.0;
+}
+
+void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {
+  // Threshold flags: fired events give the side they crossed to; the others are read off
+  // their (non-zero) values.
+  State();
+  std::vector<double> g(kNumEvents);
+  ode_.Events(integrator_->Time(), std::span<const double>(x_.data(), x_.size()), g);
+  for (int i = 0; i < 2 * kNumArms; ++i) slow_flags_[i] = g[kApproachSpeed0 + i] > 0.0;
+  if (r != nullptr) {
+    for (size_t e = 0; e < r->events.size(); ++e) {
+      const int i = r->events[e];
+      if (i >= kApproachSpeed0 && i < kEscape) slow_flags_[i - kApproachSpeed0] = r->signs[e] > 0;
+    }
+  }
+  const bool both = ode_.force_active_[0] && ode_.force_active_[1];
+  const bool holds = both && std::all_of(slow_flags_.begin(), slow_flags_.end(), [](bool b) { return b; });
+  if (holds && !dwell_running_) {
+    dwell_running_ = true;
+    dwell_start_ = integrator_->Time();
+  } else if (!holds) {
+    dwell_running_ = false;
+  }
+}
+
+bool Run::HandleEvents(const integrators::AdvanceResult& r) {
+  const double t = integrator_->Time();
+  State();
+  const auto& L = ode_.layout();
+  ArmFlags force_on{false, false}, force_off{false, false}, ctl_on{false, false},
+      ctl_off{false, false};
+  bool escaped = false;
+  for (size_t e = 0; e < r.events.size(); ++e) {
+    const int i = r.events[e];
+    const bool rising = r.signs[e] > 0;
+    if (i < kControllerContact0) {
+      const int k = i - kForceContact0;
+      if (rising && !ode_.force_active_[k]) force_on[k] = true;
+      if (!rising && ode_.force_active_[k]) force_off[k] = true;
+    } else if (i < kApproachSpeed0) {
+      const int k = i - kControllerContact0;
+      const bool in = ode_.controller_state_.in_contact[k];
+      if (rising && !in) ctl_on[k] = true;
+      if (!rising && in) ctl_off[k] = true;
+    } else if (i == kEscape) {
+      escaped = escaped || !rising;
+    } else if (i == kTargetSpeed) {
+      controller_.OnTargetSpeedCrossing(rising, ode_.controller_state_);
+    }
+  }
+  // Force-law contacts and the impact log.
+  const Eigen::Vector2d v_t = x_.segment<2>(L.target_velocity);
+  const double w_t = x_(L.target_rate);
+  const int qi = ode_.QuadratureIndex();
+  for (int k = 0; k < kNumArms; ++k) {
+    if (force_on[k]) {
+      ode_.force_active_[k] = true;
+      ImpactRecord rec;
+      rec.arm = k;
+      rec.onset = t;
+      rec.spin_before = w_t;
+      rec.velocity_before = v_t;
+      rec.normal_impulse = -x_(qi + 1 + 2 * k);  // quadrature value at onset, subtracted
+      rec.friction_impulse = -x_(qi + 2 + 2 * k);
+      open_impact_[k] = static_cast<int>(result_.impact_log.size());
+      result_.impact_log.push_back(rec);
+    }
+    if (force_off[k]) {
+      ode_.force_active_[k] = false;
+      if (open_impact_[k] >= 0) {
+        auto& rec = result_.impact_log[open_impact_[k]];
+        rec.release = t;
+        rec.spin_after = w_t;
+        rec.velocity_after = v_t;
+        rec.normal_impulse += x_(qi + 1 + 2 * k);
+        rec.friction_impulse += x_(qi + 2 + 2 * k);
+        open_impact_[k] = -1;
+      }
+    }
+    if (force_on[k] || force_off[k] || ctl_on[k] || ctl_off[k]) recent_contact_events_.push_back(t);
+  }
+  // The controller's phases.
+  ObserveState();
+  ControllerInput in = ode_.continuous_ ? ControllerInput{&ode_.data_.robot, ode_.data_.target_position,
+                                                          ode_.data_.target_velocity}
+                                        : Measured();
+  in.chaser = &ode_.data_.robot;
+  for (int k = 0; k < kNumArms; ++k) {
+    if (ctl_on[k]) {
+      ++result_.impacts[k];
+      controller_.OnContactStart(k, ode_.controller_state_);
+    }
+  }
+  if (ctl_off[0] || ctl_off[1]) controller_.OnContactEnd(ctl_off, in, ode_.controller_state_);
+  // Chattering (MODEL.md 5.2).
+  while (!recent_contact_events_.empty() &&
+         recent_contact_events_.front() < t - s_.capture.chatter_window) {
+    recent_contact_events_.pop_front();
+  }
+  if (static_cast<int>(recent_contact_events_.size()) > s_.capture.chatter_events) {
+    Finish(Outcome::kFault, "contact chattering: more than " +
+                                std::to_string(s_.capture.chatter_events) +
+                                " contact events within " +
+                                std::to_string(s_.capture.chatter_window) + " s");
+    return true;
+  }
+  if (escaped) {
+    Finish(Outcome::kEscaped, "target beyond the escape radius");
+    return true;
+  }
+  UpdateHeldCommand();
+  UpdateCaptureCondition(&r);
+  return false;
+}
+
+RunResult Run::Execute() {
+  const auto wall_start = Clock::now();
+  const auto& L = ode_.layout();
+  integrators::IntegratorOptions iopt = s_.integrator;
+  integrator_ = integrators::MakeIntegrator(iopt);
+  Vec x0 = Vec::Zero(ode_.Size());
+  x0.head(L.size) = InitialState(s_);
+  ode_.continuous_ = s_.sensing.rate_hz <= 0.0;
+  integrator_->Initialize(ode_, 0.0, std::span<const double>(x0.data(), x0.size()));
+
+  // References for the momentum drift (MODEL.md 6).
+  ObserveState();
+  {
+    const auto b = dynamics::ComputeBalance(s_.model, ode_.data_);
+    p0_ = b.linear_momentum;
+    l0_ = b.angular_momentum;
+    p_scale_ = b.linear_momentum.norm();
+    l_scale_ = std::max(std::abs(b.angular_momentum),
+                        std::abs(s_.model.target.inertia * ode_.data_.target_rate));
+  }
+  if (!ode_.continuous_) {
+    control_period_ = 1.0 / s_.sensing.rate_hz;
+    // Measurements due before t = 0 see the initial state.
+    TakeMeasurement(0.0);
+    latest_measurement_ = measurements_.front().second;
+    measurements_.clear();
+    next_control_index_ = 1;
+    // Sample i is measured at i T - delay and used at i T.
+    next_measurement_index_ =
+        std::max<long>(1, static_cast<long>(std::ceil(s_.sensing.delay / control_period_ - 1e-9)));
+    UpdateHeldCommand();
+    integrator_->Restart(0.0, std::span<const double>(x0.data(), x0.size()));
+  }
+  CheckSingular();
+  UpdateCaptureCondition(nullptr);
+  Record(false);
+
+  const double dt_out = 1.0 / s_.run.output_rate;
+  long next_output_index = 1;
+  const double t_max = s_.run.t_max;
+  while (!done_) {
+    if (options_.cancel != nullptr && options_.cancel->load(std::memory_order_relaxed)) {
+      Finish(Outcome::kFault, "cancelled");
+      break;
+    }
+    const double t_output = next_output_index * dt_out;
+    double t_stop = t_max;
+    double t_control = std::numeric_limits<double>::infinity();
+    double t_measure = std::numeric_limits<double>::infinity();
+    if (!ode_.continuous_) {
+      t_control = next_control_index_ * control_period_;
+      t_stop = std::min(t_stop, t_control);
+      if (s_.sensing.delay > 0.0) {
+        t_measure = next_measurement_index_ * control_period_ - s_.sensing.delay;
+      }
+    }
+    const double t_dwell_end = dwell_running_ ? dwell_start_ + s_.capture.dwell
+                                              : std::numeric_limits<double>::infinity();
+    t_stop = std::min(t_stop, t_dwell_end);
+    const double t_out = std::min({t_output, t_stop, t_measure});
+    const auto r = integrator_->Advance(t_out, t_stop);
+    if (r.status == integrators::AdvanceStatus::kFailure) {
+      Finish(Outcome::kFault, "integrator failure: " + r.message);
+      break;
+    }
+    const double t = integrator_->Time();
+    State();
+    if (!x_.allFinite()) {
+      Finish(Outcome::kFault, "non-finite state at t = " + std::to_string(t));
+      break;
+    }
+    if (r.status == integrators::AdvanceStatus::kEvent) {
+      if (HandleEvents(r)) {
+        Record(true);
+        break;
+      }
+      if (CheckSingular()) {
+        Record(true);
+        break;
+      }
+      Record(true);
+      integrator_->Restart(t, std::span<const double>(x_.data(), x_.size()));
+      continue;
+    }
+    // Reached t_out: which of the grids it belongs to (several may coincide).
+    bool restart = false;
+    if (t >= t_measure) {
+      TakeMeasurement(next_measurement_index_ * control_period_);
+      ++next_measurement_index_;
+    }
+    if (!ode_.continuous_ && t >= t_control) {
+      if (s_.sensing.delay == 0.0) TakeMeasurement(t);
+      // The newest measurement due by now; before the first is due, the initial one stands.
+      while (!measurements_.empty() && measurements_.front().first <= t) {
+        latest_measurement_ = measurements_.front().second;
+        measurements_.pop_front();
+      }
+      ++next_control_index_;
+      auto& cs = ode_.controller_state_;
+      if (cs.phase == Phase::kTrack) cs.predict_path = !controller_.TargetIsSlow(latest_measurement_);
+      UpdateHeldCommand();
+      restart = true;
+    }
+    if (t >= t_output) {
+      ++next_output_index;
+      if (CheckSingular()) {
+        Record(false);
+        break;
+      }
+      Record(false);
+    }
+    if (dwell_running_ && t >= t_dwell_end) {
+      result_.capture_time = dwell_start_;
+      Record(false);
+      Finish(Outcome::kCaptured, "captured");
+      break;
+    }
+    if (t >= t_max) {
+      Finish(Outcome::kTimeout, "no capture within t_max");
+      break;
+    }
+    if (restart) integrator_->Restart(t, std::span<const double>(x_.data(), x_.size()));
+  }
+  if (!done_) Finish(Outcome::kFault, "stopped");
+  // Final metrics.
+  ObserveState();
+  const auto& d = ode_.data_;
+  result_.final_target_spin = d.target_rate;
+  const dynamics::Robot& robot = s_.model.robot;
+  const Eigen::Vector2d v_g = dynamics::LinearMomentum(robot, d.robot) / robot.TotalMass();
+  result_.final_relative_speed = (d.target_velocity - v_g).norm();
+  result_.momentum_drift_linear = p_scale_ > 0.0 ? max_dp_ / p_scale_ : max_dp_;
+  result_.momentum_drift_angular = l_scale_ > 0.0 ? max_dl_ / l_scale_ : max_dl_;
+  result_.stats = integrator_->Stats();
+  result_.wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  return std::move(result_);
+}
+
+}  // namespace
+
+Eigen::Vector2d ApproachDirection(const Scenario& s) {
+  const auto tips = InitialTips(s);
+  return (tips[1] - tips[0]).normalized();
+}
+
+Eigen::VectorXd InitialState(const Scenario& s) {
+  const dynamics::Robot& robot = s.model.robot;
+  const dynamics::StateLayout L(robot);
+  Vec x = Vec::Zero(L.size);
+  const Vec q = InitialChaserCoordinates(s);
+  x.segment(L.q, L.dof) = q;
+  const auto tips = InitialTips(s);
+  const Eigen::Vector2d along = (tips[1] - tips[0]).normalized();
+  const Eigen::Vector2d across(-along.y(), along.x());
+  x.segment<2>(L.target_position) = 0.5 * (tips[0] + tips[1]) + s.initial.target_offset * along +
+                                    s.initial.target_lateral * across;
+  x(L.target_angle) = s.initial.target_angle;
+  x.segment<2>(L.target_velocity) = s.initial.target_velocity;
+  x(L.target_rate) = s.initial.target_spin;
+  x.segment(L.phi_ref, L.joints) = q.tail(L.joints);  // phi_ref(0) = phi(0)
+  return x;
+}
+
+RunResult Simulate(const Scenario& scenario, const SimulationOptions& options) {
+  if (std::string e = scenario.Validate(); !e.empty()) throw std::invalid_argument(e);
+  Run run(scenario, options);
+  return run.Execute();
+}
+
+}  // namespace recap::planner

@@ -1,0 +1,131 @@
+// The capture controller's phases and joint-rate law (MODEL.md 5.2-5.5).
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "recap/dynamics/dynamics.h"
+#include "recap/dynamics/paper_model.h"
+#include "recap/planner/controller.h"
+
+namespace recap::planner {
+namespace {
+
+struct Fixture {
+  Fixture() : robot(dynamics::PaperSimulationModel().robot), data(robot) {
+    q = Eigen::VectorXd::Zero(robot.Dof());
+    const auto angles = dynamics::PaperSimulationJointAngles();
+    for (int j = 0; j < 3; ++j) {
+      q(3 + j) = angles[0][j];
+      q(6 + j) = angles[1][j];
+    }
+    dynamics::ForwardKinematics(robot, q, Eigen::VectorXd::Zero(robot.Dof()), data);
+    dynamics::ComputeMassMatrix(robot, data);
+  }
+  ControllerInput Input(const Eigen::Vector2d& v_t = Eigen::Vector2d::Zero()) const {
+    return ControllerInput{&data, Eigen::Vector2d(0.02, data.tip_position[0].y()), v_t};
+  }
+  dynamics::Robot robot;
+  Eigen::VectorXd q;
+  dynamics::RobotData<double> data;
+};
+
+TEST(Controller, ImpactHoldsEveryJoint) {
+  Fixture f;
+  CaptureController c(f.robot, 0.35, ControlParams{}, Eigen::Vector2d::UnitX());
+  ControllerState s;
+  s.phase = Phase::kImpact;
+  ControllerWorkspace ws;
+  Eigen::VectorXd rates = Eigen::VectorXd::Ones(6);
+  c.JointRates(s, f.Input(), ws, rates);
+  EXPECT_EQ(rates.norm(), 0.0);
+}
+
+TEST(Controller, ApproachRatesMoveBothTipsAtTheApproachVelocityWithZeroMomentum) {
+  Fixture f;
+  ControlParams p;
+  CaptureController c(f.robot, 0.35, p, Eigen::Vector2d::UnitX());
+  ControllerState s;  // APPROACH
+  ControllerWorkspace ws;
+  Eigen::VectorXd rates(6);
+  c.JointRates(s, f.Input(), ws, rates);
+  // Apply phi_dot with the base velocity that keeps the chaser's momentum zero.
+  const Eigen::Matrix3d Hb = f.data.mass_matrix.topLeftCorner<3, 3>();
+  const Eigen::Vector3d xb = -Hb.inverse() * (f.data.mass_matrix.topRightCorner(3, 6) * rates);
+  Eigen::VectorXd qd(9);
+  qd << xb, rates;
+  dynamics::RobotData<double> d(f.robot);
+  dynamics::ForwardKinematics(f.robot, f.q, qd, d);
+  // Damped least squares with lambda_d = 1e-3 is exact to about lambda_d^2 / sigma^2.
+  EXPECT_LT((d.tip_velocity[0] - Eigen::Vector2d(0.05, 0)).norm(), 1e-5);
+  EXPECT_LT((d.tip_velocity[1] - Eigen::Vector2d(-0.05, 0)).norm(), 1e-5);
+  EXPECT_NEAR(d.link_rate[0][2], 0.0, 1e-5);
+  EXPECT_NEAR(d.link_rate[1][2], 0.0, 1e-5);
+}
+
+TEST(Controller, TrackingArmFollowsTheLawAndTheOtherKeepsItsTipStill) {
+  Fixture f;
+  ControlParams p;
+  CaptureController c(f.robot, 0.35, p, Eigen::Vector2d::UnitX());
+  ControllerState s;
+  s.phase = Phase::kTrack;
+  s.tracking_arm = 0;
+  ControllerWorkspace ws;
+  Eigen::VectorXd rates(6);
+  const ControllerInput in = f.Input(Eigen::Vector2d(-0.01, 0.003));
+  c.JointRates(s, in, ws, rates);
+  EXPECT_LT((ws.task_rates.segment<2>(3)).norm(), 1e-15);
+  EXPECT_LT((ws.task_rates.segment<2>(0) - ws.tracking[0].velocity).norm(), 1e-15);
+  const Eigen::Matrix<double, 6, 1> achieved = ws.tips.generalized * rates;
+  EXPECT_LT((achieved - ws.task_rates).norm(), 1e-5 * (1 + ws.task_rates.norm()));
+}
+
+TEST(Controller, ContactEndingHandsTrackingToTheOtherArm) {
+  Fixture f;
+  CaptureController c(f.robot, 0.35, ControlParams{}, Eigen::Vector2d::UnitX());
+  ControllerState s;
+  c.OnContactStart(1, s);
+  EXPECT_EQ(s.phase, Phase::kImpact);
+  c.OnContactEnd({false, true}, f.Input(Eigen::Vector2d(-0.01, 0)), s);
+  EXPECT_EQ(s.phase, Phase::kTrack);
+  EXPECT_EQ(s.tracking_arm, 0);
+  EXPECT_TRUE(s.predict_path);
+  // Both in contact, one opens: both keep holding.
+  c.OnContactStart(0, s);
+  c.OnContactStart(1, s);
+  c.OnContactEnd({true, false}, f.Input(), s);
+  EXPECT_EQ(s.phase, Phase::kImpact);
+  // Then the other opens: the arm whose contact ended last leaves tracking to arm 0.
+  c.OnContactEnd({false, true}, f.Input(Eigen::Vector2d(1e-4, 0)), s);
+  EXPECT_EQ(s.phase, Phase::kTrack);
+  EXPECT_EQ(s.tracking_arm, 0);
+  EXPECT_FALSE(s.predict_path);  // slower than v_min: rule 8
+}
+
+TEST(Controller, SimultaneousReleaseGivesTrackingToTheArmAheadOfTheTarget) {
+  Fixture f;
+  CaptureController c(f.robot, 0.35, ControlParams{}, Eigen::Vector2d::UnitX());
+  for (double vx : {0.01, -0.01}) {
+    ControllerState s;
+    c.OnContactStart(0, s);
+    c.OnContactStart(1, s);
+    c.OnContactEnd({true, true}, f.Input(Eigen::Vector2d(vx, 0)), s);
+    EXPECT_EQ(s.phase, Phase::kTrack);
+    // Arm 1 (index 1) is at +x: ahead when the target moves towards +x.
+    EXPECT_EQ(s.tracking_arm, vx > 0 ? 1 : 0);
+  }
+}
+
+TEST(Controller, ServoClipsTorques) {
+  Fixture f;
+  ControlParams p;
+  CaptureController c(f.robot, 0.35, p, Eigen::Vector2d::UnitX());
+  Eigen::VectorXd tau(6);
+  const Eigen::VectorXd ref = Eigen::VectorXd::Constant(6, 1.0), zero = Eigen::VectorXd::Zero(6);
+  c.ServoTorques(ref, zero, zero, zero, tau);
+  EXPECT_NEAR(tau.maxCoeff(), p.tau_max, 1e-15);
+  c.ServoTorques(Eigen::VectorXd::Constant(6, 0.01), zero, zero, zero, tau);
+  EXPECT_NEAR(tau(0), p.kp * 0.01, 1e-12);
+}
+
+}  // namespace
+}  // namespace recap::planner
