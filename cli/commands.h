@@ -1,7 +1,7 @@
 // The subcommands of the `recap` executable, and how they report failure.
 //
-// Adding a subcommand `xxx`:
-//   1. Write cli/xxx_command.cc (cli/CMakeLists.txt picks up every cli/*_command.cc) with
+// Adding a subcommand `xxx`: write cli/xxx_command.cc (cli/CMakeLists.txt picks up every
+// cli/*_command.cc) with
 //
 //        void RegisterXxx(CLI::App& app) {
 //          CLI::App* cmd = app.add_subcommand("xxx", "One line that `recap --help` shows");
@@ -9,8 +9,10 @@
 //          cmd->add_option("SCENARIO", opts->scenario, "...")->required();
 //          cmd->callback([opts] { RunXxx(*opts); });
 //        }
+//        RECAP_COMMAND(30, RegisterXxx);   // 30: its place in `recap --help`
 //
-//   2. Declare RegisterXxx below and call it in the list in cli/main.cc.
+// No other file changes: the command registers itself before main() runs. Places in use:
+// simulate 10, tune 20, estimate 30, montecarlo 40, report 50, bench 60, version 90.
 //
 // The callback runs inside CLI::App::parse(); main() turns what it throws into an exit status:
 //
@@ -49,10 +51,15 @@ class UsageError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-// `recap version`: the version and how this binary was built.
-void RegisterVersion(CLI::App& app);
-// `recap simulate`: one capture run of a scenario file.
-void RegisterSimulate(CLI::App& app);
+using CommandRegistrar = void (*)(CLI::App&);
+// Adds a subcommand to the registry; `order` is its place in `recap --help`. Use RECAP_COMMAND.
+bool AddCommand(int order, CommandRegistrar registrar);
+// Registers every command in the registry with `app`, in order.
+void RegisterCommands(CLI::App& app);
+
+#define RECAP_COMMAND(order, registrar) \
+  [[maybe_unused]] static const bool recap_command_##registrar = \
+      ::recap::cli::AddCommand(order, registrar)
 
 }  // namespace recap::cli
 

@@ -1,8 +1,9 @@
 // recap: the command-line front end. Each subcommand lives in cli/<name>_command.cc and is
-// registered in RegisterCommands() below; exit statuses are documented in cli/commands.h.
+// registers itself with RECAP_COMMAND (commands.h); exit statuses are documented in cli/commands.h.
 #include <fmt/core.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <exception>
 #include <stdexcept>
 #include <string>
@@ -13,10 +14,11 @@
 namespace recap::cli {
 namespace {
 
-// The one list of subcommands, in the order `recap --help` shows them.
-void RegisterCommands(CLI::App& app) {
-  RegisterSimulate(app);
-  RegisterVersion(app);
+// The registry of subcommands (RECAP_COMMAND in each cli/*_command.cc), built during static
+// initialisation; a function-local static so that it exists before the first AddCommand.
+std::vector<std::pair<int, CommandRegistrar>>& Registry() {
+  static std::vector<std::pair<int, CommandRegistrar>> registry;
+  return registry;
 }
 
 std::string CommandNames(const CLI::App& app) {
@@ -104,6 +106,19 @@ int Run(int argc, char** argv) {
 }
 
 }  // namespace
+
+bool AddCommand(int order, CommandRegistrar registrar) {
+  Registry().emplace_back(order, registrar);
+  return true;
+}
+
+void RegisterCommands(CLI::App& app) {
+  auto entries = Registry();
+  std::stable_sort(entries.begin(), entries.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& entry : entries) entry.second(app);
+}
+
 }  // namespace recap::cli
 
 int main(int argc, char** argv) { return recap::cli::Run(argc, argv); }

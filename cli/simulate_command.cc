@@ -73,4 +73,6 @@ void RegisterSimulate(CLI::App& app) {
   cmd->callback([opts] { RunSimulate(*opts); });
 }
 
+RECAP_COMMAND(10, RegisterSimulate);
+
 }  // namespace recap::cli

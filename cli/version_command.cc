@@ -36,4 +36,6 @@ void RegisterVersion(CLI::App& app) {
   cmd->callback([build] { PrintVersion(*build); });
 }
 
+RECAP_COMMAND(90, RegisterVersion);
+
 }  // namespace recap::cli
