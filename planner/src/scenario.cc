@@ -1,0 +1,198 @@
+#include "recap/planner/scenario.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+#include "recap/dynamics/kinematics.h"
+#include "recap/dynamics/paper_model.h"
+#include "recap/planner/scenario_io.h"
+
+namespace recap::planner {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// Model::Validate() names values as the model stores them ("arm1.link2.com", "base.mass");
+// a scenario's user knows the file keys, whose links are shared by both arms.
+std::string InFileTerms(const std::string& message) {
+  const auto starts = [&](const char* prefix) { return message.rfind(prefix, 0) == 0; };
+  if (starts("base.")) return "chaser.base_" + message.substr(5);
+  if (message.size() > 4 && starts("arm") && message[4] == '.') {
+    const char arm = message[3];
+    const std::string rest = message.substr(5);
+    if (rest.rfind("tip_radius", 0) == 0 || rest.rfind("mount", 0) == 0) return "chaser." + rest;
+    int link = 0;
+    const size_t dot = rest.find('.');
+    if (std::sscanf(rest.c_str(), "link%d", &link) == 1 && dot != std::string::npos) {
+      const size_t end = std::min(rest.find(' ', dot), rest.size());
+      return fmt::format("chaser.links.{}[{}]{} (arm {})", rest.substr(dot + 1, end - dot - 1),
+                         link - 1, rest.substr(end), arm);
+    }
+  }
+  return message;
+}
+
+// The target's start (scenario.h, InitialState): on the line through the two tip centres,
+// target_offset from their midpoint towards arm 2, target_lateral along z x (line).
+struct StartGeometry {
+  std::array<Eigen::Vector2d, dynamics::kNumArms> tips;
+  Eigen::Vector2d target;
+  double tip_distance = 0.0;
+};
+
+StartGeometry ComputeStartGeometry(const Scenario& s) {
+  const dynamics::Robot& robot = s.model.robot;
+  dynamics::VecN<double> q = dynamics::VecN<double>::Zero(robot.Dof());
+  q.head<2>() = s.initial.base_position;
+  q(2) = s.initial.base_angle;
+  for (int k = 0; k < dynamics::kNumArms; ++k)
+    for (int j = 0; j < robot.NumLinks(k); ++j)
+      q(robot.JointOffset(k) + j) = s.initial.joint_angles[k][j];
+  dynamics::RobotData<double> data(robot);
+  dynamics::ForwardKinematics(robot, q, dynamics::VecN<double>::Zero(robot.Dof()), data);
+
+  StartGeometry g;
+  g.tips = data.tip_position;
+  const Eigen::Vector2d along = g.tips[1] - g.tips[0];
+  g.tip_distance = along.norm();
+  const Eigen::Vector2d u =
+      g.tip_distance > 0 ? Eigen::Vector2d(along / g.tip_distance) : Eigen::Vector2d::UnitX();
+  g.target = 0.5 * (g.tips[0] + g.tips[1]) + s.initial.target_offset * u +
+             s.initial.target_lateral * dynamics::Perp(u);
+  return g;
+}
+
+std::string GeometryProblem(const Scenario& s) {
+  const StartGeometry g = ComputeStartGeometry(s);
+  if (!(g.tip_distance > 1e-9)) {
+    return "initial geometry: the two tips start at the same point, so the line the target "
+           "starts on is undefined; change chaser.arm1_joints_deg or chaser.arm2_joints_deg";
+  }
+  for (int k = 0; k < dynamics::kNumArms; ++k) {
+    const double reach = s.model.target.radius + s.model.robot.arms[k].tip_radius;
+    const double penetration = reach - (g.target - g.tips[k]).norm();
+    if (penetration > 0.0) {
+      const bool offset_pushes = k == 1 ? s.initial.target_offset > 0 : s.initial.target_offset < 0;
+      const std::string advice =
+          offset_pushes ? (k == 1 ? "reduce target.offset or move the arms"
+                                  : "increase target.offset or move the arms")
+                        : fmt::format(
+                              "the tips are only {:.4g} m apart for a target reach of 2 x {:.4g} "
+                              "m; open the arms (chaser.arm*_joints_deg) or use a smaller "
+                              "target.radius",
+                              g.tip_distance, reach);
+      return fmt::format(
+          "initial geometry: tip of arm {} starts inside the target "
+          "(penetration {:.3g} m); {}",
+          k + 1, penetration, advice);
+    }
+  }
+  return "";
+}
+
+}  // namespace
+
+std::string Scenario::Validate() const {
+  // Every key's own range first: these messages name the file key and its allowed range.
+  if (std::string e = CheckSchemaRanges(*this); !e.empty()) return e;
+  for (int k = 0; k < dynamics::kNumArms; ++k) {
+    const size_t n = model.robot.arms[k].links.size();
+    if (initial.joint_angles[k].size() != n) {
+      return fmt::format(
+          "chaser.arm{}_joints_deg has {} entries but the arm has {} links "
+          "(chaser.links.length): one angle per joint",
+          k + 1, initial.joint_angles[k].size(), n);
+    }
+  }
+  const std::vector<dynamics::Link>& links = model.robot.arms[0].links;
+  for (size_t j = 0; j < links.size(); ++j) {
+    if (links[j].com > links[j].length) {
+      return fmt::format(
+          "chaser.links.com[{}] = {} is out of range: allowed <= "
+          "chaser.links.length[{}] = {} [m]",
+          j, links[j].com, j, links[j].length);
+    }
+  }
+  if (std::string e = model.Validate(); !e.empty()) return InFileTerms(e);
+  if (std::string e = integrator.Validate(); !e.empty()) return e;
+  // Noise inside a continuously evaluated law would differ between integrator stages.
+  if ((sensing.noise_position > 0 || sensing.noise_velocity > 0) && sensing.rate_hz == 0) {
+    return "control.noise_position and control.noise_velocity need sampled control: set "
+           "control.rate_hz > 0";
+  }
+  return GeometryProblem(*this);
+}
+
+Scenario PaperSimulationScenario() {
+  Scenario s;
+  s.name = "paper-simulation";
+  s.model = dynamics::PaperSimulationModel();
+  s.initial = InitialState{};
+  s.initial.joint_angles = dynamics::PaperSimulationJointAngles();
+  s.initial.target_offset = 0.02;
+  s.initial.target_lateral = 0.0;
+  s.initial.target_velocity = Eigen::Vector2d::Zero();
+  s.initial.target_spin = 10 * kDeg;
+  s.control = ControlParams{};
+  s.control.theta_p = 0.0;
+  s.control.theta_h = 40 * kDeg;
+  s.control.k_h = 10.0;
+  s.control.approach_speed = 0.05;
+  s.control.kp = 500.0;
+  s.control.kd = 100.0;
+  s.control.tau_max = 50.0;
+  s.sensing = SensingParams{};
+  s.sensing.rate_hz = 0.0;  // continuous control
+  s.run.t_max = 120.0;
+  return s;
+}
+
+Scenario PaperExperimentScenario() {
+  Scenario s;
+  s.name = "paper-experiment";
+  s.model = dynamics::PaperExperimentModel();
+  s.initial = InitialState{};
+  s.initial.joint_angles = dynamics::PaperExperimentJointAngles();
+  s.initial.target_offset = 0.01;
+  s.initial.target_lateral = 0.0;
+  s.initial.target_velocity = Eigen::Vector2d::Zero();
+  s.initial.target_spin = 20 * kDeg;
+  s.control = ControlParams{};
+  s.control.theta_p = 0.0;
+  s.control.theta_h = 60 * kDeg;
+  s.control.k_h = 6.0;
+  s.control.approach_speed = 0.015;
+  s.control.kp = 100.0;
+  s.control.kd = 10.0;
+  s.control.tau_max = 5.0;
+  s.sensing = SensingParams{};
+  s.sensing.rate_hz = 100.0;  // the test bed's motion capture
+  s.run.t_max = 120.0;
+  return s;
+}
+
+Scenario Mirrored(const Scenario& s) {
+  Scenario m = s;
+  m.model.robot = dynamics::Mirrored(s.model.robot);
+  for (int k = 0; k < dynamics::kNumArms; ++k) {
+    m.initial.joint_angles[k] = s.initial.joint_angles[dynamics::kNumArms - 1 - k];
+    for (double& phi : m.initial.joint_angles[k]) phi = -phi;
+  }
+  m.initial.base_angle = -s.initial.base_angle;
+  m.initial.base_position.x() = -s.initial.base_position.x();
+  // The tips' line keeps its direction (arm 1's tip is still on the left), so the target
+  // that was nearer arm 2 is now nearer the new arm 1, and its lateral side is unchanged.
+  m.initial.target_offset = -s.initial.target_offset;
+  m.initial.target_velocity.x() = -s.initial.target_velocity.x();
+  m.initial.target_spin = -s.initial.target_spin;
+  m.initial.target_angle = -s.initial.target_angle;
+  m.control.theta_p = -s.control.theta_p;
+  return m;
+}
+
+}  // namespace recap::planner
