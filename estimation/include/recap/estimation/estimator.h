@@ -1,0 +1,115 @@
+// Fits the target's mass m_t, inertia I_t and friction mu (and optionally the contact's
+// stiffness K_n and damping C_n) to an observation log, with Ceres (docs/estimation.md).
+//
+//   ObservationLog log = ReadObservationLog("observations.csv");
+//   EstimationOptions o;                       // default: mass, inertia, friction, Huber
+//   o.estimate = ParseParameterList("mass,inertia,friction");
+//   EstimationResult r = Estimate(log, o);     // throws NotIdentifiable when no impact
+//   for (const ParameterEstimate& p : r.parameters)
+//     p.identifiable ? use(p.value, p.sd) : explain(p.reason);
+//
+// How (pseudocode):
+//   windows = runs of samples where the observed gap r_t + r_e - |p_t - p_e| > -margin for
+//             either arm, padded by `window_padding`, merged, split at `max_window`;
+//             a run whose observed gap never turns positive is not an impact
+//   per window: unknown initial target state (6), guessed by a line fit to its first poses
+//   residuals: predicted minus observed pose at every sample of every window, in sigma
+//             units (window_model.h: target-only dynamics, tips interpolated from the log)
+//   solve: Levenberg-Marquardt, Schur elimination of the window states, mu >= 0
+//   sigmas: the log's noise (sidecar or options); when unknown, a first fit without the
+//           robust loss measures them from its residuals and a second fit uses them
+//   uncertainty: ceres::Covariance of the physical parameters, converted from log m etc.
+//           to physical units by the delta method (sd(m) = m sd(log m)); a rank-deficient
+//           Jacobian or a relative sd > 1 makes a parameter "not identifiable", named with
+//           the reason, and no number is reported for it.
+// Parameters that are not estimated are held at EstimationOptions::fixed, or else at the
+// sidecar's truth; K_n, C_n and epsilon must come from one of them.
+#pragma once
+
+#include <Eigen/Core>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "recap/estimation/observations.h"
+#include "recap/estimation/window_model.h"
+
+namespace recap::estimation {
+
+enum class Parameter { kMass = 0, kInertia = 1, kFriction = 2, kStiffness = 3, kDamping = 4 };
+inline constexpr int kNumParameters = 5;
+
+const char* ParameterName(Parameter p);  // "mass", "inertia", ...
+const char* ParameterUnit(Parameter p);  // "kg", "kg m^2", ...
+double Get(const PhysicalParams& params, Parameter p);
+// "mass,inertia,friction" -> the list; throws std::invalid_argument naming a bad entry.
+std::vector<Parameter> ParseParameterList(const std::string& list);
+LossKind ParseLoss(const std::string& name);  // "huber", "cauchy", "none"
+
+struct EstimationOptions {
+  std::vector<Parameter> estimate{Parameter::kMass, Parameter::kInertia, Parameter::kFriction};
+  PhysicalParams fixed;    // values of the parameters not estimated (NAN: sidecar truth)
+  PhysicalParams initial;  // starting guesses (NAN: mass 10 kg, I = m r_t^2 / 2, mu 0.3,
+                           // K and C their fixed values or 1000 N/m, 10 N s/m)
+  double target_radius = NAN;                   // NAN: from the sidecar
+  std::array<double, kArms> tip_radius{NAN, NAN};
+  double sigma_position = NAN;  // [m]; NAN: the sidecar's noise, else measured
+  double sigma_angle = NAN;     // [rad]
+  LossKind loss = LossKind::kHuber;
+  double loss_scale = 3.0;       // sigma units of a pose residual's norm
+  double window_margin = NAN;    // [m]; NAN: 2 mm + 3 sigma_position
+  double window_padding = 0.2;   // [s] each side of a run of near-contact samples
+  double max_window = 2.0;       // [s] longer windows are split (each gets its own state)
+  double max_step = 2e-3;        // [s] RK4 step bound
+  int max_iterations = 100;
+};
+
+struct ParameterEstimate {
+  Parameter parameter = Parameter::kMass;
+  bool identifiable = true;
+  std::string reason;  // why not, when !identifiable
+  double value = NAN;  // physical units
+  double sd = NAN;
+  double truth = NAN;  // when the log has it
+};
+
+struct ImpactWindow {
+  double start = 0.0, end = 0.0;
+  int samples = 0;
+  double max_gap = 0.0;  // largest observed r_t + r_e - |p_t - p_e| [m]
+};
+
+struct EstimationResult {
+  std::vector<ParameterEstimate> parameters;  // the estimated ones, in Parameter order
+  Eigen::MatrixXd correlation;                // same order; NAN rows when not identifiable
+  std::vector<ImpactWindow> windows;
+  PhysicalParams held;  // the values used for the parameters not estimated
+  double initial_cost = NAN, final_cost = NAN;
+  int iterations = 0;
+  bool converged = false;
+  std::string solver_report;
+  double sigma_position = NAN, sigma_angle = NAN;
+  std::string sigma_source;  // "options", "sidecar" or "residuals"
+  double reduced_chi2 = NAN;
+  int num_residuals = 0;
+  double wall_time = 0.0;  // [s]
+  std::vector<std::string> notes;  // identifiability findings, in words
+};
+
+// The log cannot identify anything: no impact at all (exit status 2 in the CLI).
+class NotIdentifiable : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// Throws NotIdentifiable without an impact, std::invalid_argument for bad input (a missing
+// radius or fixed value, a log too short).
+EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& options);
+
+// The impact windows the estimator would fit (exposed for tests and reports).
+std::vector<std::pair<int, int>> FindImpactWindows(const ObservationLog& log, double target_radius,
+                                                   const std::array<double, kArms>& tip_radius,
+                                                   const EstimationOptions& options,
+                                                   double margin);
+
+}  // namespace recap::estimation

@@ -1,0 +1,186 @@
+// The model that the estimator fits over one impact window: the target alone, a free disc
+// pushed by the logged tips through the contact law of dynamics/contact.h (MODEL.md 4),
+// integrated with a fixed-step RK4 that is templated on the scalar so that Ceres
+// differentiates it with Jets.
+//
+//   TipTrack track(log, arm);                      // C1 cubic Hermite through the samples
+//   WindowData w = MakeWindowData(log, tracks, first, last, max_step, sigmas);
+//   WindowResidual r{&w, constants};
+//   r(state6, log_m, log_I, mu, log_K, log_C, residuals);   // 3 per sample of the window
+//
+// Unknowns: the window's initial target state [x, y, theta, vx, vy, omega] and the
+// physical parameters as log m_t, log I_t, mu, log K_n, log C_n (logs keep them positive
+// and put accelerations F/m, tau/I on a uniform relative scale). The contact is on while
+// the predicted penetration delta > 0 and then f_n = max(0, K delta + C delta_dot).
+//
+// The robust loss acts per observed pose (one motion-capture frame), not per window: a
+// window is one Ceres residual block, and ceres::LossFunction would down-weight the whole
+// window. Each pose residual r (3 values, in sigma units) is therefore returned as
+// r sqrt(rho(|r|^2) / |r|^2), whose squared norm is rho(|r|^2): the same objective as a
+// per-frame loss, and smooth (rho(s) / s -> 1 as s -> 0).
+#pragma once
+
+#include <ceres/jet.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "recap/dynamics/contact.h"
+#include "recap/estimation/observations.h"
+
+namespace recap::estimation {
+
+enum class LossKind { kNone, kHuber, kCauchy };
+
+// Position, velocity, angle and angular rate of one tip at one time.
+struct TipState {
+  Eigen::Vector2d position = Eigen::Vector2d::Zero();
+  Eigen::Vector2d velocity = Eigen::Vector2d::Zero();
+  double angle = 0.0;
+  double rate = 0.0;
+};
+
+// C1 piecewise cubic Hermite interpolant of one arm's logged tip centre and last-link
+// angle. The slopes are the logged velocities when the log has them, otherwise the
+// three-point (second-order, non-uniform) finite difference of the samples.
+class TipTrack {
+ public:
+  TipTrack(const ObservationLog& log, int arm);
+  TipState At(double t) const;
+
+ private:
+  std::vector<double> t_;
+  std::vector<Eigen::Vector3d> value_, slope_;  // x, y, angle and their rates
+};
+
+struct WindowData {
+  int first = 0, last = 0;  // sample indices, inclusive
+  std::vector<double> times;
+  std::vector<Eigen::Vector3d> observed;  // x, y, theta (unwrapped)
+  std::vector<int> substeps;              // RK4 steps between consecutive samples
+  // Tip states at every RK4 stage time: for global step s, entries 2s (start), 2s+1
+  // (midpoint) and 2s+2 (end, the next step's start).
+  std::vector<std::array<TipState, kArms>> tips;
+};
+
+struct WindowConstants {
+  double target_radius = 0.0;
+  std::array<double, kArms> tip_radius{0.0, 0.0};
+  double regularization = 1e-4;
+  double sigma_position = 1e-3;  // [m]
+  double sigma_angle = 1e-2;     // [rad]
+  LossKind loss = LossKind::kNone;
+  double loss_scale = 3.0;       // in sigma units of a pose residual's norm
+};
+
+WindowData MakeWindowData(const ObservationLog& log, const std::array<TipTrack, kArms>& tracks,
+                          int first, int last, double max_step);
+
+inline double ValueOf(double x) { return x; }
+template <typename T, int N>
+double ValueOf(const ceres::Jet<T, N>& x) {
+  return ValueOf(x.a);
+}
+
+template <typename T>
+using State6 = Eigen::Matrix<T, 6, 1>;
+
+// d/dt [x, y, theta, vx, vy, omega] of the target under the tips' contact forces.
+template <typename T>
+State6<T> TargetDerivative(const State6<T>& y, const std::array<TipState, kArms>& tips,
+                           const dynamics::ContactParams<T>& contact, const T& inv_mass,
+                           const T& inv_inertia, const WindowConstants& c) {
+  using dynamics::Vec2;
+  const Vec2<T> p_t(y(0), y(1)), v_t(y(3), y(4));
+  Vec2<T> force = Vec2<T>::Zero();
+  T torque(0);
+  for (int k = 0; k < kArms; ++k) {
+    const TipState& tip = tips[k];
+    const double gap_value =
+        c.target_radius + c.tip_radius[k] -
+        std::hypot(ValueOf(y(0)) - tip.position.x(), ValueOf(y(1)) - tip.position.y());
+    if (!(gap_value > 0.0)) continue;
+    const auto f = dynamics::ComputeContactForce<T>(
+        contact, T(c.target_radius), T(c.tip_radius[k]), p_t, v_t, y(5),
+        tip.position.cast<T>(), tip.velocity.cast<T>(), T(tip.rate), true);
+    force += f.force;
+    torque += f.target_torque;
+  }
+  State6<T> d;
+  d << y(3), y(4), y(5), force.x() * inv_mass, force.y() * inv_mass, torque * inv_inertia;
+  return d;
+}
+
+template <typename T>
+T RobustFactor(const T& s, const WindowConstants& c) {
+  using std::log;
+  using std::sqrt;
+  const double a2 = c.loss_scale * c.loss_scale;
+  switch (c.loss) {
+    case LossKind::kNone:
+      return T(1);
+    case LossKind::kHuber:  // rho(s) = s for s <= a^2, 2 a sqrt(s) - a^2 beyond
+      if (ValueOf(s) <= a2) return T(1);
+      return sqrt((T(2.0 * c.loss_scale) * sqrt(s) - T(a2)) / s);
+    case LossKind::kCauchy:  // rho(s) = a^2 log(1 + s / a^2)
+      if (ValueOf(s) < 1e-12) return T(1);
+      return sqrt(T(a2) * log(T(1) + s / T(a2)) / s);
+  }
+  return T(1);
+}
+
+struct WindowResidual {
+  const WindowData* window;
+  WindowConstants constants;
+
+  int NumResiduals() const { return 3 * static_cast<int>(window->times.size()); }
+
+  template <typename T>
+  bool operator()(const T* state, const T* log_mass, const T* log_inertia, const T* friction,
+                  const T* log_stiffness, const T* log_damping, T* residuals) const {
+    using std::exp;
+    dynamics::ContactParams<T> contact;
+    contact.law = dynamics::NormalLaw::kSpringDamper;
+    contact.stiffness = exp(log_stiffness[0]);
+    contact.damping = exp(log_damping[0]);
+    contact.friction = friction[0];
+    contact.regularization = T(constants.regularization);
+    const T inv_mass = exp(-log_mass[0]), inv_inertia = exp(-log_inertia[0]);
+    State6<T> y;
+    for (int i = 0; i < 6; ++i) y(i) = state[i];
+    const WindowData& w = *window;
+    int stage = 0;
+    for (size_t j = 0; j < w.times.size(); ++j) {
+      if (j > 0) {
+        const double h = (w.times[j] - w.times[j - 1]) / w.substeps[j - 1];
+        for (int s = 0; s < w.substeps[j - 1]; ++s, stage += 2) {
+          const auto& t0 = w.tips[stage];
+          const auto& tm = w.tips[stage + 1];
+          const auto& t1 = w.tips[stage + 2];
+          const State6<T> k1 = TargetDerivative(y, t0, contact, inv_mass, inv_inertia, constants);
+          const State6<T> k2 = TargetDerivative<T>(y + T(h / 2) * k1, tm, contact, inv_mass,
+                                                   inv_inertia, constants);
+          const State6<T> k3 = TargetDerivative<T>(y + T(h / 2) * k2, tm, contact, inv_mass,
+                                                   inv_inertia, constants);
+          const State6<T> k4 =
+              TargetDerivative<T>(y + T(h) * k3, t1, contact, inv_mass, inv_inertia, constants);
+          y += T(h / 6) * (k1 + T(2) * k2 + T(2) * k3 + k4);
+        }
+      }
+      const Eigen::Vector3d& o = w.observed[j];
+      T r[3];
+      r[0] = (y(0) - o.x()) / constants.sigma_position;
+      r[1] = (y(1) - o.y()) / constants.sigma_position;
+      // Compare attitudes modulo 2 pi: the shift is a constant, so derivatives are unchanged.
+      const double turns = std::round((ValueOf(y(2)) - o.z()) / (2.0 * M_PI));
+      r[2] = (y(2) - o.z() - 2.0 * M_PI * turns) / constants.sigma_angle;
+      const T factor = RobustFactor(T(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), constants);
+      for (int i = 0; i < 3; ++i) residuals[3 * j + i] = r[i] * factor;
+    }
+    return true;
+  }
+};
+
+}  // namespace recap::estimation

@@ -1,0 +1,446 @@
+#include "recap/estimation/estimator.h"
+
+#include <ceres/ceres.h>
+#include <fmt/core.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+namespace recap::estimation {
+namespace {
+
+constexpr std::array<const char*, kNumParameters> kNames{"mass", "inertia", "friction",
+                                                         "stiffness", "damping"};
+constexpr std::array<const char*, kNumParameters> kUnits{"kg", "kg m^2", "-", "N/m", "N s/m"};
+
+bool IsLogParameter(Parameter p) { return p != Parameter::kFriction; }
+
+double& Ref(PhysicalParams& params, Parameter p) {
+  switch (p) {
+    case Parameter::kMass:
+      return params.mass;
+    case Parameter::kInertia:
+      return params.inertia;
+    case Parameter::kFriction:
+      return params.friction;
+    case Parameter::kStiffness:
+      return params.stiffness;
+    case Parameter::kDamping:
+      return params.damping;
+  }
+  return params.mass;
+}
+
+std::string JoinNames(const std::vector<Parameter>& ps) {
+  std::string s;
+  for (size_t i = 0; i < ps.size(); ++i) {
+    if (i > 0) s += i + 1 == ps.size() ? " and " : ", ";
+    s += ParameterName(ps[i]);
+  }
+  return s;
+}
+
+struct Fit {
+  ceres::Solver::Summary summary;
+  std::vector<std::array<double, 6>> states;
+};
+
+// Gap r_t + r_e - |p_t - p_e| of the closer arm at sample i, from the observations alone.
+double ObservedGap(const ObservationSample& s, double r_t, const std::array<double, kArms>& r_e) {
+  double gap = -INFINITY;
+  for (int k = 0; k < kArms; ++k) {
+    gap = std::max(gap, r_t + r_e[k] - (s.target.head<2>() - s.arms[k].tip).norm());
+  }
+  return gap;
+}
+
+// Line fit x(t) = a + b (t - t0) to the first few poses of a window: the target is free
+// there (the window is padded), so this is a good start for the shooting state.
+std::array<double, 6> GuessState(const WindowData& w) {
+  const int n = std::min<int>(6, static_cast<int>(w.times.size()));
+  std::array<double, 6> x{};
+  const double t0 = w.times[0];
+  double st = 0, stt = 0;
+  Eigen::Vector3d sy = Eigen::Vector3d::Zero(), sty = Eigen::Vector3d::Zero();
+  for (int i = 0; i < n; ++i) {
+    const double t = w.times[i] - t0;
+    st += t;
+    stt += t * t;
+    sy += w.observed[i];
+    sty += t * w.observed[i];
+  }
+  const double det = n * stt - st * st;
+  for (int c = 0; c < 3; ++c) {
+    const double slope = det > 0 ? (n * sty(c) - st * sy(c)) / det : 0.0;
+    x[c] = (sy(c) - slope * st) / n;
+    x[3 + c] = slope;
+  }
+  return x;
+}
+
+}  // namespace
+
+const char* ParameterName(Parameter p) { return kNames[static_cast<int>(p)]; }
+const char* ParameterUnit(Parameter p) { return kUnits[static_cast<int>(p)]; }
+double Get(const PhysicalParams& params, Parameter p) {
+  PhysicalParams copy = params;
+  return Ref(copy, p);
+}
+
+std::vector<Parameter> ParseParameterList(const std::string& list) {
+  std::vector<Parameter> out;
+  std::stringstream in(list);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    int found = -1;
+    for (int i = 0; i < kNumParameters; ++i) {
+      if (item == kNames[i]) found = i;
+    }
+    if (found < 0) {
+      throw std::invalid_argument(fmt::format(
+          "unknown parameter '{}' (allowed: mass, inertia, friction, stiffness, damping)", item));
+    }
+    const Parameter p = static_cast<Parameter>(found);
+    if (std::find(out.begin(), out.end(), p) == out.end()) out.push_back(p);
+  }
+  if (out.empty()) throw std::invalid_argument("the list of parameters to estimate is empty");
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+LossKind ParseLoss(const std::string& name) {
+  if (name == "huber") return LossKind::kHuber;
+  if (name == "cauchy") return LossKind::kCauchy;
+  if (name == "none") return LossKind::kNone;
+  throw std::invalid_argument(
+      fmt::format("unknown loss '{}' (allowed: huber, cauchy, none)", name));
+}
+
+std::vector<std::pair<int, int>> FindImpactWindows(const ObservationLog& log, double r_t,
+                                                   const std::array<double, kArms>& r_e,
+                                                   const EstimationOptions& o, double margin) {
+  const auto& s = log.samples;
+  const int n = static_cast<int>(s.size());
+  // Runs of near-contact samples that reach contact.
+  std::vector<std::pair<double, double>> spans;
+  for (int i = 0; i < n;) {
+    if (!(ObservedGap(s[i], r_t, r_e) > -margin)) {
+      ++i;
+      continue;
+    }
+    int j = i;
+    double max_gap = -INFINITY;
+    while (j < n && ObservedGap(s[j], r_t, r_e) > -margin) {
+      max_gap = std::max(max_gap, ObservedGap(s[j], r_t, r_e));
+      ++j;
+    }
+    if (max_gap > 0.0) {
+      const double a = s[i].t - o.window_padding, b = s[j - 1].t + o.window_padding;
+      if (!spans.empty() && a <= spans.back().second) {
+        spans.back().second = b;
+      } else {
+        spans.emplace_back(a, b);
+      }
+    }
+    i = j;
+  }
+  std::vector<std::pair<int, int>> windows;
+  for (const auto& [a, b] : spans) {
+    int first = static_cast<int>(
+        std::lower_bound(s.begin(), s.end(), a, [](const auto& x, double t) { return x.t < t; }) -
+        s.begin());
+    int last = static_cast<int>(
+                   std::upper_bound(s.begin(), s.end(), b,
+                                    [](double t, const auto& x) { return t < x.t; }) -
+                   s.begin()) -
+               1;
+    // Split long windows into near-equal pieces, each with its own initial state.
+    const double length = s[last].t - s[first].t;
+    const int pieces = std::max(1, static_cast<int>(std::ceil(length / o.max_window - 1e-9)));
+    const int count = last - first + 1;
+    for (int p = 0; p < pieces; ++p) {
+      const int f = first + p * count / pieces, l = first + (p + 1) * count / pieces - 1;
+      if (l - f + 1 >= 8) windows.emplace_back(f, l);
+    }
+  }
+  return windows;
+}
+
+EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  EstimationResult result;
+  const ObservationMeta& meta = log.meta;
+  const PhysicalParams truth = meta.truth.value_or(PhysicalParams{});
+
+  WindowConstants c;
+  c.target_radius = std::isfinite(options.target_radius) ? options.target_radius
+                                                         : meta.target_radius;
+  for (int k = 0; k < kArms; ++k) {
+    c.tip_radius[k] =
+        std::isfinite(options.tip_radius[k]) ? options.tip_radius[k] : meta.tip_radius[k];
+  }
+  if (!(c.target_radius > 0.0) || !(c.tip_radius[0] > 0.0) || !(c.tip_radius[1] > 0.0)) {
+    throw std::invalid_argument(
+        "the contact geometry is unknown: give the target radius and the tip radius (the "
+        "sidecar observations.json or --target-radius and --tip-radius)");
+  }
+  if (log.samples.size() < 8) throw std::invalid_argument("the log has fewer than 8 samples");
+  auto is_estimated = [&](Parameter p) {
+    return std::find(options.estimate.begin(), options.estimate.end(), p) !=
+           options.estimate.end();
+  };
+  // Values of the parameters held fixed.
+  PhysicalParams held;
+  for (int i = 0; i < kNumParameters; ++i) {
+    const Parameter p = static_cast<Parameter>(i);
+    if (is_estimated(p)) continue;
+    double v = Get(options.fixed, p);
+    if (!std::isfinite(v)) v = Get(truth, p);
+    if (!std::isfinite(v) && (p == Parameter::kStiffness || p == Parameter::kDamping)) {
+      throw std::invalid_argument(fmt::format(
+          "the contact {} is neither estimated nor known: give --{} or estimate it",
+          ParameterName(p), ParameterName(p)));
+    }
+    Ref(held, p) = v;
+  }
+  c.regularization = std::isfinite(options.fixed.regularization) ? options.fixed.regularization
+                     : std::isfinite(truth.regularization)       ? truth.regularization
+                                                                 : 1e-4;
+  held.regularization = c.regularization;
+  result.held = held;
+
+  // Noise sigmas: given, recorded, or measured by a first fit.
+  bool measure_sigmas = false;
+  if (std::isfinite(options.sigma_position) && std::isfinite(options.sigma_angle)) {
+    c.sigma_position = options.sigma_position;
+    c.sigma_angle = options.sigma_angle;
+    result.sigma_source = "options";
+  } else if (meta.noise_position > 0.0 && meta.noise_angle > 0.0) {
+    c.sigma_position = meta.noise_position;
+    c.sigma_angle = meta.noise_angle;
+    result.sigma_source = "sidecar";
+  } else {
+    // Provisional weights (1 mm ~ 1 mrad) until the residuals tell.
+    c.sigma_position = 1e-3;
+    c.sigma_angle = 1e-3;
+    measure_sigmas = true;
+    result.sigma_source = "residuals";
+  }
+
+  const double margin = std::isfinite(options.window_margin)
+                            ? options.window_margin
+                            : 2e-3 + 3.0 * (measure_sigmas ? 0.0 : c.sigma_position);
+  const auto spans = FindImpactWindows(log, c.target_radius, c.tip_radius, options, margin);
+  if (spans.empty()) {
+    throw NotIdentifiable(fmt::format(
+        "no impact in the log: the target never touches a tip (observed gap r_t + r_e - "
+        "|p_t - p_e| never positive), so {} cannot be identified",
+        JoinNames(options.estimate)));
+  }
+  const std::array<TipTrack, kArms> tracks{TipTrack(log, 0), TipTrack(log, 1)};
+  std::vector<WindowData> windows;
+  for (const auto& [f, l] : spans) {
+    windows.push_back(MakeWindowData(log, tracks, f, l, options.max_step));
+    ImpactWindow iw;
+    iw.start = log.samples[f].t;
+    iw.end = log.samples[l].t;
+    iw.samples = l - f + 1;
+    iw.max_gap = -INFINITY;
+    for (int i = f; i <= l; ++i) {
+      iw.max_gap = std::max(iw.max_gap, ObservedGap(log.samples[i], c.target_radius, c.tip_radius));
+    }
+    result.windows.push_back(iw);
+  }
+
+  // Unknowns: log m, log I, mu, log K, log C.
+  PhysicalParams start;
+  start.mass = std::isfinite(options.initial.mass) ? options.initial.mass : 10.0;
+  start.inertia = std::isfinite(options.initial.inertia)
+                      ? options.initial.inertia
+                      : 0.5 * start.mass * c.target_radius * c.target_radius;
+  start.friction = std::isfinite(options.initial.friction) ? options.initial.friction : 0.3;
+  start.stiffness = std::isfinite(options.initial.stiffness) ? options.initial.stiffness
+                    : std::isfinite(Get(held, Parameter::kStiffness)) ? held.stiffness
+                                                                      : 1000.0;
+  start.damping = std::isfinite(options.initial.damping) ? options.initial.damping
+                  : std::isfinite(Get(held, Parameter::kDamping)) ? held.damping
+                                                                  : 10.0;
+  std::array<double, kNumParameters> theta{};
+  for (int i = 0; i < kNumParameters; ++i) {
+    const Parameter p = static_cast<Parameter>(i);
+    const double v = is_estimated(p) ? Get(start, p) : Get(held, p);
+    theta[i] = IsLogParameter(p) ? std::log(std::max(v, 1e-300)) : v;
+  }
+  std::vector<std::array<double, 6>> states;
+  for (const WindowData& w : windows) states.push_back(GuessState(w));
+
+  // With unknown sigmas the first pass (no robust loss) measures them, the second fits
+  // with them: the weights between position and attitude, the loss scale and the
+  // covariance all need the right sigmas.
+  const int passes = measure_sigmas ? 2 : 1;
+  ceres::Problem::Options problem_options;
+  std::unique_ptr<ceres::Problem> problem;
+  ceres::Solver::Summary summary;
+  for (int pass = 0; pass < passes; ++pass) {
+    WindowConstants pc = c;
+    pc.loss = (measure_sigmas && pass == 0) ? LossKind::kNone : options.loss;
+    pc.loss_scale = options.loss_scale;
+    problem = std::make_unique<ceres::Problem>(problem_options);
+    for (int i = 0; i < kNumParameters; ++i) problem->AddParameterBlock(&theta[i], 1);
+    for (size_t w = 0; w < windows.size(); ++w) {
+      auto* functor = new WindowResidual{&windows[w], pc};
+      auto* cost = new ceres::AutoDiffCostFunction<WindowResidual, ceres::DYNAMIC, 6, 1, 1, 1, 1, 1>(
+          functor, functor->NumResiduals());
+      problem->AddResidualBlock(cost, nullptr, states[w].data(), &theta[0], &theta[1], &theta[2],
+                                &theta[3], &theta[4]);
+    }
+    for (int i = 0; i < kNumParameters; ++i) {
+      if (!is_estimated(static_cast<Parameter>(i))) problem->SetParameterBlockConstant(&theta[i]);
+    }
+    if (is_estimated(Parameter::kFriction)) problem->SetParameterLowerBound(&theta[2], 0, 0.0);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    so.max_num_iterations = options.max_iterations;
+    so.function_tolerance = 1e-12;
+    so.parameter_tolerance = 1e-12;
+    so.gradient_tolerance = 1e-14;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    ceres::Solve(so, problem.get(), &summary);
+    if (pass == 0) result.initial_cost = summary.initial_cost;
+    result.iterations += static_cast<int>(summary.iterations.size()) - 1;
+    if (measure_sigmas && pass == 0) {
+      // Measure the noise per channel from the unweighted fit's residuals.
+      std::vector<double> r;
+      problem->Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &r, nullptr, nullptr);
+      double sp = 0, sa = 0;
+      const size_t n = r.size() / 3;
+      for (size_t i = 0; i < n; ++i) {
+        sp += r[3 * i] * r[3 * i] + r[3 * i + 1] * r[3 * i + 1];
+        sa += r[3 * i + 2] * r[3 * i + 2];
+      }
+      const double dof = std::max<double>(1.0, 3.0 * n - 6.0 * windows.size() -
+                                                   options.estimate.size());
+      const double scale = 3.0 * n / dof;  // share the fitted parameters' dof out evenly
+      c.sigma_position = std::max(1e-9, c.sigma_position * std::sqrt(scale * sp / (2.0 * n)));
+      c.sigma_angle = std::max(1e-9, c.sigma_angle * std::sqrt(scale * sa / n));
+    }
+  }
+  result.final_cost = summary.final_cost;
+  result.converged = summary.termination_type == ceres::CONVERGENCE;
+  result.solver_report = summary.BriefReport();
+  result.sigma_position = c.sigma_position;
+  result.sigma_angle = c.sigma_angle;
+  result.num_residuals = summary.num_residuals;
+  const double dof = std::max(1, summary.num_residuals - summary.num_effective_parameters);
+  result.reduced_chi2 = 2.0 * summary.final_cost / dof;
+
+  // Uncertainty of the estimated physical parameters.
+  const int ne = static_cast<int>(options.estimate.size());
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(ne, ne, NAN);
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.num_threads = 1;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> blocks;
+  for (int a = 0; a < ne; ++a) {
+    for (int b = a; b < ne; ++b) {
+      blocks.emplace_back(&theta[static_cast<int>(options.estimate[a])],
+                          &theta[static_cast<int>(options.estimate[b])]);
+    }
+  }
+  const bool have_covariance = covariance.Compute(blocks, problem.get());
+  std::vector<Parameter> degenerate;
+  if (have_covariance) {
+    for (int a = 0; a < ne; ++a) {
+      for (int b = 0; b < ne; ++b) {
+        double v = NAN;
+        covariance.GetCovarianceBlock(&theta[static_cast<int>(options.estimate[a])],
+                                      &theta[static_cast<int>(options.estimate[b])], &v);
+        cov(a, b) = v;
+      }
+    }
+  } else {
+    // Name the parameters in the Jacobian's null space (columns scaled to unit norm).
+    ceres::CRSMatrix crs;
+    ceres::Problem::EvaluateOptions eo;
+    for (Parameter p : options.estimate) eo.parameter_blocks.push_back(&theta[static_cast<int>(p)]);
+    for (auto& state : states) eo.parameter_blocks.push_back(state.data());
+    problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs);
+    Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(crs.num_cols, crs.num_cols);
+    for (int row = 0; row < crs.num_rows; ++row) {
+      for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) {
+        for (int j = crs.rows[row]; j < crs.rows[row + 1]; ++j) {
+          jtj(crs.cols[i], crs.cols[j]) += crs.values[i] * crs.values[j];
+        }
+      }
+    }
+    // Columns: the estimated parameters first (eo's order), then the window states.
+    Eigen::VectorXd scale = jtj.diagonal().cwiseSqrt();
+    for (int i = 0; i < scale.size(); ++i) scale(i) = scale(i) > 0 ? 1.0 / scale(i) : 1.0;
+    const Eigen::MatrixXd normalized = scale.asDiagonal() * jtj * scale.asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(normalized);
+    const double top = eig.eigenvalues().maxCoeff();
+    for (int v = 0; v < eig.eigenvalues().size(); ++v) {
+      if (eig.eigenvalues()(v) > 1e-10 * top) continue;
+      for (int a = 0; a < ne; ++a) {
+        if (std::abs(eig.eigenvectors()(a, v)) > 0.1 &&
+            std::find(degenerate.begin(), degenerate.end(), options.estimate[a]) ==
+                degenerate.end()) {
+          degenerate.push_back(options.estimate[a]);
+        }
+      }
+    }
+    std::sort(degenerate.begin(), degenerate.end());
+    if (degenerate.empty()) degenerate = options.estimate;
+    result.notes.push_back(fmt::format(
+        "the Jacobian is rank-deficient: the log cannot separate {} (e.g. scaling mass, "
+        "inertia, stiffness and damping together leaves the motion unchanged; friction needs "
+        "slip)",
+        JoinNames(degenerate)));
+  }
+
+  for (int a = 0; a < ne; ++a) {
+    const Parameter p = options.estimate[a];
+    const int i = static_cast<int>(p);
+    ParameterEstimate e;
+    e.parameter = p;
+    e.truth = Get(truth, p);
+    const double value = IsLogParameter(p) ? std::exp(theta[i]) : theta[i];
+    const double sd_internal = std::sqrt(std::max(0.0, cov(a, a)));
+    const double sd = IsLogParameter(p) ? value * sd_internal : sd_internal;  // delta method
+    if (std::find(degenerate.begin(), degenerate.end(), p) != degenerate.end()) {
+      e.identifiable = false;
+      e.reason = "rank-deficient Jacobian";
+    } else if (!have_covariance) {
+      e.value = value;  // identifiable, but its sd needs the full covariance
+    } else if (!(sd <= std::abs(value))) {
+      e.identifiable = false;
+      e.reason = fmt::format("relative sd {:.3g} > 1", sd / std::abs(value));
+      result.notes.push_back(fmt::format("{} is not identifiable from this log: {}",
+                                         ParameterName(p), e.reason));
+    } else {
+      e.value = value;
+      e.sd = sd;
+    }
+    result.parameters.push_back(e);
+  }
+  result.correlation = Eigen::MatrixXd::Constant(ne, ne, NAN);
+  for (int a = 0; a < ne; ++a) {
+    for (int b = 0; b < ne; ++b) {
+      if (result.parameters[a].identifiable && result.parameters[b].identifiable &&
+          have_covariance) {
+        result.correlation(a, b) = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
+      }
+    }
+  }
+  result.wall_time =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return result;
+}
+
+}  // namespace recap::estimation
