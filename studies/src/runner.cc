@@ -1,0 +1,369 @@
+#include "recap/studies/runner.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <fmt/format.h>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "recap/planner/output.h"
+#include "recap/planner/simulator.h"
+
+namespace recap::studies {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr double kSyncInterval = 2.0;  // [s] between fsyncs of runs.csv
+
+double SteadySeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+[[noreturn]] void FailErrno(const std::string& what, const fs::path& path) {
+  throw std::runtime_error(fmt::format("{} {}: {}", what, path.string(), std::strerror(errno)));
+}
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) FailErrno("cannot read", path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::vector<std::string> SplitLines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+std::vector<std::string> SplitFields(const std::string& line) {
+  std::vector<std::string> fields;
+  size_t start = 0;
+  for (;;) {
+    const size_t comma = line.find(',', start);
+    fields.push_back(line.substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return fields;
+}
+
+double ParseDouble(const std::string& field) {
+  double value = 0;
+  const auto r = std::from_chars(field.data(), field.data() + field.size(), value);
+  if (r.ec != std::errc() || r.ptr != field.data() + field.size()) {
+    throw std::runtime_error("'" + field + "' is not a number");
+  }
+  return value;
+}
+
+template <typename Int>
+Int ParseInteger(const std::string& field) {
+  Int value = 0;
+  const auto r = std::from_chars(field.data(), field.data() + field.size(), value);
+  if (r.ec != std::errc() || r.ptr != field.data() + field.size()) {
+    throw std::runtime_error("'" + field + "' is not an integer");
+  }
+  return value;
+}
+
+std::vector<double> Metrics(const planner::RunResult& r) {
+  return {r.capture_time,
+          r.end_time,
+          static_cast<double>(r.impacts[0]),
+          static_cast<double>(r.impacts[1]),
+          static_cast<double>(r.impact_log.size()),
+          r.peak_contact_force,
+          r.peak_joint_torque,
+          r.peak_base_attitude * kRadToDeg,
+          r.final_target_spin * kRadToDeg,
+          r.final_relative_speed,
+          r.momentum_drift_linear,
+          r.momentum_drift_angular,
+          r.energy_dissipated,
+          r.min_singular_value};
+}
+
+}  // namespace
+
+const std::vector<std::string>& MetricColumns() {
+  static const std::vector<std::string> columns = {
+      "capture_time_s",         "end_time_s",           "impacts_arm_1",
+      "impacts_arm_2",          "physical_impacts",     "peak_contact_force_N",
+      "peak_joint_torque_Nm",   "peak_base_attitude_deg", "final_target_spin_deg_s",
+      "final_relative_speed_m_s", "momentum_drift_linear", "momentum_drift_angular",
+      "energy_dissipated_J",    "min_singular_value"};
+  return columns;
+}
+
+size_t MetricIndex(const std::string& name) {
+  const auto& columns = MetricColumns();
+  const auto it = std::find(columns.begin(), columns.end(), name);
+  if (it == columns.end()) throw std::invalid_argument("no metric column " + name);
+  return static_cast<size_t>(it - columns.begin());
+}
+
+std::string CsvHeader(const Study& study) {
+  std::string header = "sample,seed";
+  for (const std::string& key : study.keys()) header += fmt::format(",{}", key);
+  header += ",outcome";
+  for (const std::string& column : MetricColumns()) header += fmt::format(",{}", column);
+  header += ",wall_time_s\n";
+  return header;
+}
+
+std::string FormatRow(const RunRow& row) {
+  std::string line = fmt::format("{},{}", row.sample, row.seed);
+  // Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "," + string here.
+  auto field = [&line](const std::string& text) {
+    line += ',';
+    line += text;
+  };
+  for (double v : row.values) field(planner::FormatNumber(v));
+  field(row.outcome);
+  for (double v : row.metrics) field(planner::FormatNumber(v));
+  field(fmt::format("{:.6f}", row.wall_time));
+  line += '\n';
+  return line;
+}
+
+RunRow ParseRow(const std::string& line, size_t keys) {
+  const std::vector<std::string> fields = SplitFields(line);
+  const size_t expected = 2 + keys + 1 + MetricColumns().size() + 1;
+  if (fields.size() != expected) {
+    throw std::runtime_error(
+        fmt::format("has {} fields, the header {}", fields.size(), expected));
+  }
+  RunRow row;
+  size_t i = 0;
+  row.sample = ParseInteger<int64_t>(fields[i++]);
+  row.seed = ParseInteger<uint64_t>(fields[i++]);
+  for (size_t k = 0; k < keys; ++k) row.values.push_back(ParseDouble(fields[i++]));
+  row.outcome = fields[i++];
+  for (size_t m = 0; m < MetricColumns().size(); ++m) row.metrics.push_back(ParseDouble(fields[i++]));
+  row.wall_time = ParseDouble(fields[i++]);
+  return row;
+}
+
+RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* cancel) {
+  RunRow row;
+  row.sample = sample;
+  row.seed = SampleSeed(study.seed(), sample);
+  row.values = study.Draw(sample);
+  const double start = SteadySeconds();
+  planner::Scenario scenario;
+  try {
+    scenario = study.Resolve(row.values).Build();
+  } catch (const std::exception&) {
+    // planner::InputError: a drawn value outside its key's range or geometry that does not
+    // fit. A result of the study (its distributions reach such values), not an error.
+    row.outcome = kInvalidOutcome;
+    row.metrics.assign(MetricColumns().size(), NAN);
+    row.wall_time = SteadySeconds() - start;
+    return row;
+  }
+  planner::SimulationOptions options;
+  options.record_samples = false;
+  options.cancel = cancel;
+  const planner::RunResult result = planner::Simulate(scenario, options);
+  row.outcome = planner::ToString(result.outcome);
+  row.metrics = Metrics(result);
+  row.wall_time = SteadySeconds() - start;
+  return row;
+}
+
+StudyFolder::StudyFolder(const Study& study, fs::path path, bool force)
+    : path_(std::move(path)), samples_(study.samples()), keys_(study.keys().size()) {
+  const fs::path fingerprint = path_ / "fingerprint.txt";
+  const fs::path runs = path_ / "runs.csv";
+  std::string expected;
+  for (const std::string& line : study.Fingerprint()) expected += line + "\n";
+
+  if (force && fs::exists(path_)) fs::remove_all(path_);
+  if (fs::exists(path_)) {
+    if (!fs::is_directory(path_)) {
+      throw std::invalid_argument(path_.string() + " exists and is not a folder");
+    }
+    if (!fs::exists(fingerprint)) {
+      if (!fs::is_empty(path_)) {
+        throw std::invalid_argument(fmt::format(
+            "{} is not a study result folder (no fingerprint.txt): choose another --out or "
+            "replace it with --force",
+            path_.string()));
+      }
+    } else {
+      const std::string found = ReadFile(fingerprint);
+      if (found != expected) {
+        const std::vector<std::string> was = SplitLines(found), now = SplitLines(expected);
+        std::string changes;
+        for (const std::string& line : was) {
+          if (std::find(now.begin(), now.end(), line) == now.end())
+            changes += "\n  folder: " + line;
+        }
+        for (const std::string& line : now) {
+          if (std::find(was.begin(), was.end(), line) == was.end())
+            changes += "\n  now:    " + line;
+        }
+        throw std::invalid_argument(fmt::format(
+            "{} was started by a different study: {} changed since then:{}\nrun it into "
+            "another --out folder, or start afresh with --force",
+            path_.string(), study.source_name(), changes));
+      }
+    }
+  }
+  fs::create_directories(path_);
+  // The fingerprint first: a folder with any other file of ours always has one.
+  if (!fs::exists(fingerprint)) planner::WriteFileAtomically(fingerprint, expected);
+  planner::WriteFileAtomically(path_ / "study.toml", study.text());
+  planner::WriteFileAtomically(path_ / "scenario.toml", study.base().ToToml());
+  const std::string header = CsvHeader(study);
+  if (!fs::exists(runs)) planner::WriteFileAtomically(runs, header);
+
+  // Resume: keep every whole row, cut off a torn last line.
+  std::string text = ReadFile(runs);
+  if (!text.empty() && text.back() != '\n') {
+    const size_t keep = text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1;
+    if (::truncate(runs.c_str(), static_cast<off_t>(keep)) != 0) FailErrno("cannot truncate", runs);
+    text.resize(keep);
+  }
+  if (text.empty()) {  // killed before the header reached the disk: write it again
+    planner::WriteFileAtomically(runs, header);
+    text = header;
+  }
+  const std::vector<std::string> lines = SplitLines(text);
+  if (lines.front() + "\n" != header) {
+    throw std::invalid_argument(fmt::format("{}: unexpected header '{}', expected '{}'",
+                                            runs.string(), lines.front(),
+                                            header.substr(0, header.size() - 1)));
+  }
+  done_.assign(static_cast<size_t>(samples_), false);
+  for (size_t i = 1; i < lines.size(); ++i) {
+    RunRow row;
+    try {
+      row = ParseRow(lines[i], keys_);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: {}", runs.string(), i + 1, e.what()));
+    }
+    if (row.sample < 0 || row.sample >= samples_ || done_[static_cast<size_t>(row.sample)]) {
+      throw std::runtime_error(fmt::format("{}:{}: sample {} is out of range or repeated",
+                                           runs.string(), i + 1, row.sample));
+    }
+    done_[static_cast<size_t>(row.sample)] = true;
+    rows_.push_back(std::move(row));
+  }
+  resumed_ = static_cast<int64_t>(rows_.size());
+  fd_ = ::open(runs.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd_ < 0) FailErrno("cannot open", runs);
+  last_sync_ = SteadySeconds();
+}
+
+StudyFolder::~StudyFolder() {
+  if (fd_ >= 0) {
+    ::fsync(fd_);
+    ::close(fd_);
+  }
+}
+
+std::vector<RunRow> StudyFolder::Rows() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return rows_;
+}
+
+std::vector<int64_t> StudyFolder::Pending() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<int64_t> pending;
+  for (int64_t k = 0; k < samples_; ++k) {
+    if (!done_[static_cast<size_t>(k)]) pending.push_back(k);
+  }
+  return pending;
+}
+
+void StudyFolder::Append(const RunRow& row) {
+  const std::string line = FormatRow(row);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (row.sample < 0 || row.sample >= samples_ || done_[static_cast<size_t>(row.sample)]) {
+    throw std::logic_error(fmt::format("sample {} appended twice or out of range", row.sample));
+  }
+  // One write(2) of the whole line: a kill leaves all of it or a prefix without newline.
+  size_t written = 0;
+  while (written < line.size()) {
+    const ssize_t n = ::write(fd_, line.data() + written, line.size() - written);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      FailErrno("cannot append to", path_ / "runs.csv");
+    }
+    written += static_cast<size_t>(n);
+  }
+  done_[static_cast<size_t>(row.sample)] = true;
+  rows_.push_back(row);
+  const double now = SteadySeconds();
+  if (now - last_sync_ > kSyncInterval) {
+    ::fsync(fd_);
+    last_sync_ = now;
+  }
+}
+
+void StudyFolder::Sync() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (::fsync(fd_) != 0) FailErrno("cannot fsync", path_ / "runs.csv");
+}
+
+RunStats RunStudy(const Study& study, StudyFolder& folder, const RunOptions& options) {
+  const std::vector<int64_t> pending = folder.Pending();
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const double start = SteadySeconds();
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> done{0};
+  std::mutex progress_mutex;
+  std::exception_ptr failure;
+  const int64_t total = static_cast<int64_t>(pending.size());
+  const std::atomic<bool>* cancel = options.cancel;
+
+  // One sample per chunk: run times differ by an order of magnitude between an early
+  // escape and a run to t_max. Each sample owns its generator, so the assignment of samples
+  // to threads does not change any number.
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (int64_t i = 0; i < total; ++i) {
+    if (stop.load() || (cancel && cancel->load())) continue;
+    try {
+      const RunRow row = RunSample(study, pending[static_cast<size_t>(i)], cancel);
+      if (cancel && cancel->load()) continue;  // possibly cut short: run it next time
+      folder.Append(row);
+      const int64_t finished = ++done;
+      if (options.progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        options.progress(finished, total);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      if (!failure) failure = std::current_exception();
+      stop = true;
+    }
+  }
+  folder.Sync();
+  if (failure) std::rethrow_exception(failure);
+  RunStats stats;
+  stats.ran = done.load();
+  stats.wall_time = SteadySeconds() - start;
+  stats.cancelled = cancel && cancel->load();
+  return stats;
+}
+
+}  // namespace recap::studies
