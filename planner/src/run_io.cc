@@ -38,7 +38,7 @@ std::string TimeseriesCsv(const RunResult& r, const Scenario& s) {
       "tip_1_x_m,tip_1_y_m,tip_2_x_m,tip_2_y_m,"
       "chaser_px_Ns,chaser_py_Ns,target_px_Ns,target_py_Ns,total_px_Ns,total_py_Ns,"
       "chaser_L_Nms,target_L_Nms,total_L_Nms,"
-      "kinetic_energy_J,contact_potential_J,energy_dissipated_J,min_singular_value";
+      "kinetic_energy_J,contact_potential_J,energy_dissipated_J,actuator_work_J,min_singular_value";
   const dynamics::Robot& robot = s.model.robot;
   for (int k = 0; k < dynamics::kNumArms; ++k)
     for (int j = 0; j < robot.NumLinks(k); ++j) out += fmt::format(",joint_{}_{}_deg", k + 1, j + 1);
@@ -87,6 +87,7 @@ std::string TimeseriesCsv(const RunResult& r, const Scenario& s) {
     Append(row, p.kinetic_energy);
     Append(row, p.contact_potential);
     Append(row, p.energy_dissipated);
+    Append(row, p.actuator_work);
     Append(row, p.min_singular_value);
     for (Eigen::Index i = 0; i < p.joints.size(); ++i) Append(row, p.joints(i) * kRadToDeg);
     for (Eigen::Index i = 0; i < p.torques.size(); ++i) Append(row, p.torques(i));

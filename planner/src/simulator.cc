@@ -68,10 +68,14 @@ enum EventIndex : int {
 // changed only by the simulator between integrator restarts.
 class CaptureOde final : public integrators::OdeSystem {
  public:
-  static constexpr int kNumQuadratures = 1 + 2 * kNumArms;
+  // Quadratures, in this order: dissipated energy, actuator work, then per arm the normal
+  // and friction impulse.
+  static constexpr int kNumQuadratures = 2 + 2 * kNumArms;
+  static constexpr int kImpulse0 = 2;
 
-  CaptureOde(const Scenario& s, const CaptureController& controller)
-      : scenario_(s),
+  CaptureOde(const Scenario& s, const CaptureController& controller, Formulation formulation)
+      : reduced_(formulation == Formulation::kMomentum),
+        scenario_(s),
         model_(s.model),
         layout_(s.model.robot),
         controller_(controller),
@@ -80,8 +84,62 @@ class CaptureOde final : public integrators::OdeSystem {
         held_rates_(Vec::Zero(s.model.robot.NumJoints())),
         tau_(Vec::Zero(s.model.robot.NumJoints())) {}
 
-  int Size() const override { return layout_.size + kNumQuadratures; }
+  // The integrated state: the full state (dynamics::StateLayout plus the quadratures), less
+  // the base velocity in the momentum formulation.
+  int Size() const override { return FullSize() - (reduced_ ? dynamics::kBaseDof : 0); }
+  int FullSize() const { return layout_.size + kNumQuadratures; }
   int NumEvents() const override { return kNumEvents; }
+
+  // Momentum formulation: the base velocity is not integrated but follows from the conserved
+  // totals, so linear and angular momentum hold to round-off whatever the tolerance:
+  //   P_c = P - m_t v_t,  L_c = L - (m_t p_t x v_t + I_t w_t)        (chaser's share)
+  //   l_b = [P_c; L_c - r0 x P_c]  (conjugate to x0, y0, theta0)
+  //   base velocity = H_b^-1 (l_b - H_bm phi_dot)
+  void SetConservedMomentum(const Eigen::Vector2d& linear, double angular) {
+    linear_momentum_ = linear;
+    angular_momentum_ = angular;
+  }
+  void Expand(std::span<const double> y, Vec& x) {
+    x.resize(FullSize());
+    if (!reduced_) {
+      x = Eigen::Map<const Vec>(y.data(), y.size());
+      return;
+    }
+    const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
+    const Eigen::Map<const Vec> yv(y.data(), y.size());
+    x.segment(layout_.q, dof) = yv.head(dof);
+    x.segment(layout_.qd + b, n) = yv.segment(dof, n);
+    x.segment(layout_.target_position, FullSize() - layout_.target_position) =
+        yv.tail(FullSize() - layout_.target_position);
+    x.segment(layout_.qd, b).setZero();
+    dynamics::ForwardKinematics(model_.robot, x.segment(layout_.q, dof),
+                                x.segment(layout_.qd, dof), expand_robot_);
+    dynamics::ComputeMassMatrix(model_.robot, expand_robot_, /*with_bias=*/false);
+    const Eigen::Vector2d p_t = x.segment<2>(layout_.target_position);
+    const Eigen::Vector2d v_t = x.segment<2>(layout_.target_velocity);
+    const double mt = model_.target.mass;
+    const Eigen::Vector2d p_c = linear_momentum_ - mt * v_t;
+    const double l_c = angular_momentum_ -
+                       (mt * dynamics::Cross<double>(p_t, v_t) +
+                        model_.target.inertia * x(layout_.target_rate));
+    const Eigen::Vector2d r0 = x.segment<2>(layout_.q);
+    const Eigen::Vector3d l_b(p_c.x(), p_c.y(), l_c - dynamics::Cross<double>(r0, p_c));
+    const auto& H = expand_robot_.mass_matrix;
+    const Eigen::Matrix3d Hb = H.topLeftCorner<3, 3>();
+    x.segment(layout_.qd, b) =
+        Hb.llt().solve(Eigen::Vector3d(l_b - H.topRightCorner(3, n) * x.segment(layout_.qd + b, n)));
+  }
+  void Compress(const Vec& x, Vec& y) const {
+    if (!reduced_) {
+      y = x;
+      return;
+    }
+    const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
+    y.resize(Size());
+    y.head(dof) = x.segment(layout_.q, dof);
+    y.segment(dof, n) = x.segment(layout_.qd + b, n);
+    y.tail(FullSize() - layout_.target_position) = x.tail(FullSize() - layout_.target_position);
+  }
   const dynamics::StateLayout& layout() const { return layout_; }
   int QuadratureIndex() const { return layout_.size; }
 
@@ -103,22 +161,41 @@ class CaptureOde final : public integrators::OdeSystem {
     dynamics::ComputeStateDerivative(model_, tau_, rates_, data_, xdv);
     double* quad = xdot.data() + layout_.size;
     quad[0] = 0.0;
+    quad[1] = dynamics::ActuatorPower(model_.robot, data_.robot, tau_);
     for (int k = 0; k < kNumArms; ++k) {
       quad[0] += dynamics::ContactDissipation(data_.contact[k]);
-      quad[1 + 2 * k] = data_.contact[k].normal_force;
-      quad[2 + 2 * k] = data_.contact[k].friction_force;
+      quad[kImpulse0 + 2 * k] = data_.contact[k].normal_force;
+      quad[kImpulse0 + 1 + 2 * k] = data_.contact[k].friction_force;
     }
   }
 
-  int Rhs(double /*t*/, std::span<const double> x, std::span<double> xdot) override {
-    Evaluate(x, xdot);
-    for (double v : xdot) {
+  int Rhs(double /*t*/, std::span<const double> y, std::span<double> ydot) override {
+    if (reduced_) {
+      Expand(y, full_x_);
+      full_xdot_.resize(FullSize());
+      Evaluate(std::span<const double>(full_x_.data(), full_x_.size()),
+               std::span<double>(full_xdot_.data(), full_xdot_.size()));
+      Compress(full_xdot_, packed_ydot_);
+      std::copy(packed_ydot_.data(), packed_ydot_.data() + packed_ydot_.size(), ydot.data());
+    } else {
+      Evaluate(y, ydot);
+    }
+    for (double v : ydot) {
       if (!std::isfinite(v)) return 1;  // a trial state the solution should not visit
     }
     return 0;
   }
 
-  void Events(double /*t*/, std::span<const double> x, std::span<double> g) override {
+  void Events(double t, std::span<const double> y, std::span<double> g) override {
+    if (reduced_) {
+      Expand(y, full_x_);
+      FullEvents(t, std::span<const double>(full_x_.data(), full_x_.size()), g);
+    } else {
+      FullEvents(t, y, g);
+    }
+  }
+
+  void FullEvents(double /*t*/, std::span<const double> x, std::span<double> g) {
     const Eigen::Map<const Vec> xv(x.data(), layout_.size);
     dynamics::ForwardKinematics(model_.robot, xv.segment(layout_.q, layout_.dof),
                                 xv.segment(layout_.qd, layout_.dof), events_robot_);
@@ -149,6 +226,10 @@ class CaptureOde final : public integrators::OdeSystem {
   }
 
   // Discrete state, owned by the simulator.
+  bool reduced_;
+  Eigen::Vector2d linear_momentum_ = Eigen::Vector2d::Zero();
+  double angular_momentum_ = 0.0;
+  Vec full_x_, full_xdot_, packed_ydot_;
   ArmFlags force_active_{false, false};
   ControllerState controller_state_;
   bool continuous_ = true;
@@ -159,6 +240,7 @@ class CaptureOde final : public integrators::OdeSystem {
   const CaptureController& controller_;
   dynamics::SystemData<double> data_;
   dynamics::RobotData<double> events_robot_{model_.robot};
+  dynamics::RobotData<double> expand_robot_{model_.robot};
   ControllerWorkspace workspace_;
   Vec rates_, held_rates_, tau_;
 };
@@ -177,7 +259,7 @@ class Run {
       : s_(s),
         options_(options),
         controller_(s.model.robot, s.model.target.radius, s.control, ApproachDirection(s)),
-        ode_(s, controller_),
+        ode_(s, controller_, options.formulation),
         rng_(s.sensing.seed) {}
 
   RunResult Execute();
@@ -194,10 +276,15 @@ class Run {
   void UpdateHeldCommand();
   bool CheckSingular();
   void Finish(Outcome outcome, std::string message);
+  // The full state (with the base velocity) at the integrator's current point.
   const Vec& State() {
-    const auto st = integrator_->State();
-    x_ = Eigen::Map<const Vec>(st.data(), st.size());
+    ode_.Expand(integrator_->State(), x_);
     return x_;
+  }
+  // Restart the integrator from the full state x_ (after a discrete change).
+  void RestartFrom(double t) {
+    ode_.Compress(x_, y_);
+    integrator_->Restart(t, std::span<const double>(y_.data(), y_.size()));
   }
 
   const Scenario& s_;
@@ -207,7 +294,7 @@ class Run {
   std::unique_ptr<integrators::Integrator> integrator_;
   std::mt19937_64 rng_;
   RunResult result_;
-  Vec x_, xdot_;
+  Vec x_, xdot_, y_;
   bool done_ = false;
   // Capture detection.
   std::array<bool, 2 * kNumArms> slow_flags_{};  // |delta_dot_k| < v_tol, |v_s,k| < v_tol
@@ -286,6 +373,7 @@ void Run::Record(bool at_event) {
   smp.kinetic_energy = balance.kinetic_energy;
   smp.contact_potential = balance.contact_potential;
   smp.energy_dissipated = x_(ode_.QuadratureIndex());
+  smp.actuator_work = x_(ode_.QuadratureIndex() + 1);
   smp.min_singular_value = result_.min_singular_value;
   smp.joints = x_.segment(L.q + 3, L.joints);
   smp.torques = ode_.tau_;
@@ -342,7 +430,7 @@ void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {
   // their (non-zero) values.
   State();
   std::vector<double> g(kNumEvents);
-  ode_.Events(integrator_->Time(), std::span<const double>(x_.data(), x_.size()), g);
+  ode_.FullEvents(integrator_->Time(), std::span<const double>(x_.data(), x_.size()), g);
   for (int i = 0; i < 2 * kNumArms; ++i) slow_flags_[i] = g[kApproachSpeed0 + i] > 0.0;
   if (r != nullptr) {
     for (size_t e = 0; e < r->events.size(); ++e) {
@@ -397,8 +485,9 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
       rec.onset = t;
       rec.spin_before = w_t;
       rec.velocity_before = v_t;
-      rec.normal_impulse = -x_(qi + 1 + 2 * k);  // quadrature value at onset, subtracted
-      rec.friction_impulse = -x_(qi + 2 + 2 * k);
+      // The quadratures' values at onset, subtracted at release.
+      rec.normal_impulse = -x_(qi + CaptureOde::kImpulse0 + 2 * k);
+      rec.friction_impulse = -x_(qi + CaptureOde::kImpulse0 + 1 + 2 * k);
       open_impact_[k] = static_cast<int>(result_.impact_log.size());
       result_.impact_log.push_back(rec);
     }
@@ -409,8 +498,8 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
         rec.release = t;
         rec.spin_after = w_t;
         rec.velocity_after = v_t;
-        rec.normal_impulse += x_(qi + 1 + 2 * k);
-        rec.friction_impulse += x_(qi + 2 + 2 * k);
+        rec.normal_impulse += x_(qi + CaptureOde::kImpulse0 + 2 * k);
+        rec.friction_impulse += x_(qi + CaptureOde::kImpulse0 + 1 + 2 * k);
         open_impact_[k] = -1;
       }
     }
@@ -455,21 +544,24 @@ RunResult Run::Execute() {
   const auto& L = ode_.layout();
   integrators::IntegratorOptions iopt = s_.integrator;
   integrator_ = integrators::MakeIntegrator(iopt);
-  Vec x0 = Vec::Zero(ode_.Size());
+  Vec x0 = Vec::Zero(ode_.FullSize());
   x0.head(L.size) = InitialState(s_);
   ode_.continuous_ = s_.sensing.rate_hz <= 0.0;
-  integrator_->Initialize(ode_, 0.0, std::span<const double>(x0.data(), x0.size()));
-
-  // References for the momentum drift (MODEL.md 6).
-  ObserveState();
+  // References for the momentum drift (MODEL.md 6), and the totals the momentum formulation
+  // keeps.
   {
-    const auto b = dynamics::ComputeBalance(s_.model, ode_.data_);
+    dynamics::SystemData<double> initial(s_.model.robot);
+    dynamics::EvaluateSystem(s_.model, ode_.force_active_, x0.head(L.size), initial);
+    const auto b = dynamics::ComputeBalance(s_.model, initial);
+    ode_.SetConservedMomentum(b.linear_momentum, b.angular_momentum);
     p0_ = b.linear_momentum;
     l0_ = b.angular_momentum;
     p_scale_ = b.linear_momentum.norm();
     l_scale_ = std::max(std::abs(b.angular_momentum),
-                        std::abs(s_.model.target.inertia * ode_.data_.target_rate));
+                        std::abs(s_.model.target.inertia * initial.target_rate));
   }
+  ode_.Compress(x0, y_);
+  integrator_->Initialize(ode_, 0.0, std::span<const double>(y_.data(), y_.size()));
   if (!ode_.continuous_) {
     control_period_ = 1.0 / s_.sensing.rate_hz;
     // Measurements due before t = 0 see the initial state.
@@ -481,8 +573,10 @@ RunResult Run::Execute() {
     next_measurement_index_ =
         std::max<long>(1, static_cast<long>(std::ceil(s_.sensing.delay / control_period_ - 1e-9)));
     UpdateHeldCommand();
-    integrator_->Restart(0.0, std::span<const double>(x0.data(), x0.size()));
+    State();
+    RestartFrom(0.0);
   }
+  ObserveState();
   CheckSingular();
   UpdateCaptureCondition(nullptr);
   Record(false);
@@ -531,7 +625,8 @@ RunResult Run::Execute() {
         break;
       }
       Record(true);
-      integrator_->Restart(t, std::span<const double>(x_.data(), x_.size()));
+      State();
+      RestartFrom(t);
       continue;
     }
     // Reached t_out: which of the grids it belongs to (several may coincide).
@@ -571,7 +666,10 @@ RunResult Run::Execute() {
       Finish(Outcome::kTimeout, "no capture within t_max");
       break;
     }
-    if (restart) integrator_->Restart(t, std::span<const double>(x_.data(), x_.size()));
+    if (restart) {
+      State();
+      RestartFrom(t);
+    }
   }
   if (!done_) Finish(Outcome::kFault, "stopped");
   // Final metrics.

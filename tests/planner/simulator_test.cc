@@ -53,17 +53,54 @@ TEST(PaperSimulation, MomentumIsConservedThroughEveryImpact) {
   EXPECT_GT(max_target, 1e-3);
 }
 
-TEST(PaperSimulation, EnergyDissipatedEqualsTheKineticEnergyLost) {
-  // Power balance over the run: E(0) + work of the actuators = E(t) + dissipated; the work is
-  // not recorded, so check the weaker statement that dissipation is positive and bounded by
-  // the initial kinetic energy plus the largest actuator work the servo limits allow.
+TEST(PaperSimulation, FullFormulationAgreesAndItsDriftShrinksWithTolerance) {
+  // Integrating the base velocity too (no momentum built in) must give the same capture, and
+  // its momentum drift must be integration error: it falls as the tolerance tightens.
+  SimulationOptions full;
+  full.formulation = Formulation::kFull;
+  full.record_samples = false;
+  Scenario s = PaperSimulationScenario();
+  const RunResult loose = Simulate(s, full);
+  s.integrator.rtol = 1e-10;
+  s.integrator.atol = 1e-12;
+  const RunResult tight = Simulate(s, full);
+  ASSERT_EQ(loose.outcome, Outcome::kCaptured);
+  ASSERT_EQ(tight.outcome, Outcome::kCaptured);
+  EXPECT_NEAR(loose.capture_time, PaperRun().capture_time, 1e-3);
+  EXPECT_NEAR(tight.capture_time, PaperRun().capture_time, 1e-3);
+  EXPECT_EQ(ImpactSequence(loose), ImpactSequence(PaperRun()));
+  EXPECT_LT(tight.momentum_drift_linear, loose.momentum_drift_linear / 10);
+  EXPECT_LT(tight.momentum_drift_angular, loose.momentum_drift_angular / 10);
+  EXPECT_LT(loose.momentum_drift_linear, 1e-5);
+}
+
+TEST(PaperSimulation, CaptureTimeConvergesWithTolerance) {
+  // The default tolerances give t_c within 1e-3 s of a run at rtol 1e-10.
+  Scenario s = PaperSimulationScenario();
+  s.integrator.rtol = 1e-10;
+  s.integrator.atol = 1e-12;
+  SimulationOptions o;
+  o.record_samples = false;
+  const RunResult tight = Simulate(s, o);
+  ASSERT_EQ(tight.outcome, Outcome::kCaptured);
+  EXPECT_NEAR(PaperRun().capture_time, tight.capture_time, 1e-3);
+}
+
+TEST(PaperSimulation, EnergyBalanceHoldsOverTheWholeRun) {
+  // E(t) + V(t) + dissipated(t) = E(0) + V(0) + actuator work(t), at every sample; the
+  // dissipation is non-negative and grows monotonically.
   const RunResult& r = PaperRun();
-  EXPECT_GT(r.energy_dissipated, 0.0);
-  double last = 0.0;
+  const Sample& first = r.samples.front();
+  const double e0 = first.kinetic_energy + first.contact_potential;
+  double last = 0.0, scale = 0.0;
+  for (const Sample& s : r.samples) scale = std::max(scale, std::abs(s.actuator_work) + s.kinetic_energy);
   for (const Sample& s : r.samples) {
-    EXPECT_GE(s.energy_dissipated, last - 1e-12);  // monotone
+    const double lhs = s.kinetic_energy + s.contact_potential + s.energy_dissipated;
+    EXPECT_NEAR(lhs, e0 + s.actuator_work, 1e-6 * scale) << "t = " << s.t;
+    EXPECT_GE(s.energy_dissipated, last - 1e-12);
     last = s.energy_dissipated;
   }
+  EXPECT_GT(r.energy_dissipated, 0.0);
 }
 
 TEST(PaperSimulation, MirroredScenarioGivesTheMirroredResult) {

@@ -17,8 +17,9 @@
 
 namespace recap::dynamics {
 
+// H(q) and, unless with_bias is false, c(q, qd). H needs only the positions.
 template <typename S>
-void ComputeMassMatrix(const Robot& robot, RobotData<S>& d) {
+void ComputeMassMatrix(const Robot& robot, RobotData<S>& d, bool with_bias = true) {
   auto& H = d.mass_matrix;
   auto& c = d.bias;
   H.setZero();
@@ -47,7 +48,8 @@ void ComputeMassMatrix(const Robot& robot, RobotData<S>& d) {
         cols[kBaseDof + i] = offset + i;
         jv[kBaseDof + i] = Perp(Vec2<S>(r - d.joint_position[k][i]));
       }
-      const Vec2<S> a_bias = PointBiasAcceleration(d, BodyId{k, j}, r);
+      const Vec2<S> a_bias =
+          with_bias ? PointBiasAcceleration(d, BodyId{k, j}, r) : Vec2<S>(Vec2<S>::Zero());
       for (int a = 0; a < n; ++a) {
         const bool rot_a = a >= 2;  // the angular Jacobian is 1 on theta0 and the joints
         for (int b = a; b < n; ++b) {

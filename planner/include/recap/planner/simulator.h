@@ -56,6 +56,7 @@ struct Sample {
   double chaser_angular_momentum = 0.0, target_angular_momentum = 0.0,
          total_angular_momentum = 0.0;
   double kinetic_energy = 0.0, contact_potential = 0.0, energy_dissipated = 0.0;
+  double actuator_work = 0.0;  // integral of tau . phi_dot since t = 0 [J]
   double min_singular_value = 0.0;
   Eigen::VectorXd joints;  // phi, arm 0 then arm 1 [rad]
   Eigen::VectorXd torques; // tau [N m]
@@ -95,7 +96,13 @@ struct RunResult {
   std::vector<ImpactRecord> impact_log;
 };
 
+// How the chaser's base velocity is integrated. kMomentum (the default) derives it from the
+// conserved total momentum, so momentum holds to round-off at any tolerance; kFull integrates
+// it like every other velocity, so the momentum drift measures the integration error.
+enum class Formulation { kMomentum, kFull };
+
 struct SimulationOptions {
+  Formulation formulation = Formulation::kMomentum;
   bool record_samples = true;          // false: metrics only (studies and tuning)
   const std::atomic<bool>* cancel = nullptr;  // set to stop early (outcome FAULT "cancelled")
 };
