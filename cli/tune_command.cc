@@ -1,0 +1,429 @@
+// `recap tune SCENARIO [--params theta_h,k_h] [--algorithm A] [--max-evals N] [--robust N]
+//                      [--landscape theta_h=10:80:15,k_h=1:20:20] [--out DIR] [--force]`
+// Offline tuning of the controller's parameters (planner/tuning.h, docs/tuning.md).
+#include <fmt/core.h>
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <iterator>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "recap/planner/output.h"
+#include "recap/planner/scenario_io.h"
+#include "recap/planner/tuning.h"
+
+namespace recap::cli {
+namespace {
+
+using planner::FormatNumber;
+using planner::TuningEvaluation;
+using planner::TuningParameter;
+
+struct TuneOptions {
+  std::string scenario;
+  std::vector<std::string> overrides;
+  std::string params = "theta_h,k_h";
+  std::string bounds;
+  std::string algorithm = "auto";
+  int max_evals = 60;
+  double xtol = 1e-4, ftol = 1e-6, global_fraction = 0.7, fd_step = 2e-3;
+  std::uint64_t seed = 1;
+  double max_force = INFINITY, max_torque = INFINITY, max_attitude_deg = INFINITY;
+  int robust = 0;
+  std::string spread;
+  double quantile = -1;
+  std::uint64_t robust_seed = 1;
+  int threads = 0;
+  std::string landscape;
+  bool no_shorten = false;
+  std::string out;
+  bool force = false;
+  bool quiet = false;
+};
+
+// Set by SIGINT: the running simulations and the optimiser stop, the best so far is written.
+std::atomic<bool> g_interrupted{false};
+extern "C" void OnInterrupt(int) { g_interrupted.store(true); }
+
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');)
+    if (!item.empty()) items.push_back(item);
+  return items;
+}
+
+double ParseNumber(const std::string& text, const std::string& what) {
+  try {
+    size_t used = 0;
+    const double v = std::stod(text, &used);
+    if (used == text.size() && std::isfinite(v)) return v;
+  } catch (const std::exception&) {
+  }
+  throw UsageError(fmt::format("{}: '{}' is not a number", what, text));
+}
+
+// "name=a:b[:c]" -> name and its numbers.
+std::pair<std::string, std::vector<double>> ParseAssignment(const std::string& item,
+                                                            const std::string& option,
+                                                            size_t count) {
+  const size_t eq = item.find('=');
+  if (eq == std::string::npos)
+    throw UsageError(fmt::format("{} '{}': expected NAME={}", option, item,
+                                 count == 2 ? "LOW:HIGH" : "LOW:HIGH:POINTS"));
+  std::vector<double> numbers;
+  std::stringstream in(item.substr(eq + 1));
+  for (std::string part; std::getline(in, part, ':');) numbers.push_back(ParseNumber(part, option));
+  if (numbers.size() != count)
+    throw UsageError(fmt::format("{} '{}': expected {} numbers separated by ':'", option, item,
+                                 count));
+  return {item.substr(0, eq), numbers};
+}
+
+TuningParameter ParameterNamed(const std::string& name, const std::string& option) {
+  try {
+    return planner::ParseTuningParameter(name);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(option + ": " + e.what());
+  }
+}
+
+planner::TargetSpread ParseSpread(const std::string& text) {
+  planner::TargetSpread s;
+  for (const std::string& item : SplitList(text)) {
+    const size_t eq = item.find('=');
+    const std::string name = item.substr(0, eq);
+    const double v = eq == std::string::npos ? NAN : ParseNumber(item.substr(eq + 1), "--spread");
+    if (name == "mass") s.mass = v;
+    else if (name == "inertia") s.inertia = v;
+    else if (name == "friction") s.friction = v;
+    else if (name == "spin") s.spin = v;
+    else if (name == "offset") s.offset = v;
+    else
+      throw UsageError(fmt::format(
+          "--spread '{}': expected NAME=VALUE with NAME mass, inertia, friction, spin or offset",
+          item));
+  }
+  return s;
+}
+
+nlohmann::json EvaluationJson(const TuningEvaluation& e,
+                              const std::vector<planner::ParameterRange>& params) {
+  nlohmann::json j;
+  nlohmann::json values = nlohmann::json::object();
+  for (size_t i = 0; i < params.size() && i < e.values.size(); ++i)
+    values[planner::ToString(params[i].parameter)] = e.values[i];
+  j["parameters"] = values;
+  j["objective"] = e.objective;
+  j["capture_time"] = std::isfinite(e.capture_time) ? nlohmann::json(e.capture_time) : nullptr;
+  j["outcome"] = e.outcome;
+  j["captured"] = e.captured;
+  j["samples"] = e.samples;
+  j["peak_contact_force"] = e.peak_contact_force;
+  j["peak_joint_torque"] = e.peak_joint_torque;
+  j["peak_base_attitude_deg"] = e.peak_base_attitude * 180 / M_PI;
+  return j;
+}
+
+// Column name of a parameter: theta_h_deg, k_h, approach_speed_m_s.
+std::string ColumnName(TuningParameter p) {
+  switch (p) {
+    case TuningParameter::kThetaP: return "theta_p_deg";
+    case TuningParameter::kThetaH: return "theta_h_deg";
+    case TuningParameter::kKh: return "k_h";
+    case TuningParameter::kApproachSpeed: return "approach_speed_m_s";
+  }
+  return "?";
+}
+
+std::string HistoryCsv(const std::vector<TuningEvaluation>& rows,
+                       const std::vector<planner::ParameterRange>& params) {
+  fmt::memory_buffer csv;
+  fmt::format_to(std::back_inserter(csv), "index");
+  for (const planner::ParameterRange& p : params)
+    fmt::format_to(std::back_inserter(csv), ",{}", ColumnName(p.parameter));
+  fmt::format_to(std::back_inserter(csv),
+                 ",objective,capture_time,outcome,peak_contact_force,peak_joint_torque,"
+                 "peak_base_attitude_deg,elapsed_s\n");
+  for (const TuningEvaluation& e : rows) {
+    fmt::format_to(std::back_inserter(csv), "{}", e.index);
+    for (double v : e.values) fmt::format_to(std::back_inserter(csv), ",{}", FormatNumber(v));
+    fmt::format_to(std::back_inserter(csv), ",{},{},{},{},{},{},{}\n", FormatNumber(e.objective),
+                   std::isfinite(e.capture_time) ? FormatNumber(e.capture_time) : std::string(),
+                   e.outcome, FormatNumber(e.peak_contact_force),
+                   FormatNumber(e.peak_joint_torque),
+                   FormatNumber(e.peak_base_attitude * 180 / M_PI), FormatNumber(e.elapsed));
+  }
+  return fmt::to_string(csv);
+}
+
+std::string Describe(const std::vector<double>& values,
+                     const std::vector<planner::ParameterRange>& params) {
+  std::string s;
+  for (size_t i = 0; i < values.size(); ++i) {
+    const std::string unit = planner::UnitOf(params[i].parameter);
+    s += fmt::format("{}{} = {:.4g}{}", i ? ", " : "", planner::ToString(params[i].parameter),
+                     values[i], unit == "-" ? "" : (unit == "deg" ? " deg" : " m/s"));
+  }
+  return s;
+}
+
+std::string TimeText(const TuningEvaluation& e) {
+  return std::isfinite(e.capture_time) ? fmt::format("t_c = {:.3f} s", e.capture_time)
+                                       : std::string("no capture");
+}
+
+void RunTune(const TuneOptions& opts) {
+  planner::ScenarioDocument doc;
+  planner::Scenario scenario;
+  try {
+    doc = planner::ScenarioDocument::FromFile(opts.scenario);
+    for (const std::string& assignment : opts.overrides) doc.Set(assignment);
+    scenario = doc.Build();
+  } catch (const planner::InputError& e) {
+    throw UsageError(e.what());
+  }
+
+  planner::TuningOptions t;
+  for (const std::string& name : SplitList(opts.params))
+    t.parameters.push_back(planner::DefaultRange(ParameterNamed(name, "--params")));
+  for (const std::string& item : SplitList(opts.bounds)) {
+    const auto [name, numbers] = ParseAssignment(item, "--bounds", 2);
+    const TuningParameter p = ParameterNamed(name, "--bounds");
+    bool found = false;
+    for (planner::ParameterRange& r : t.parameters)
+      if (r.parameter == p) {
+        r.lower = numbers[0];
+        r.upper = numbers[1];
+        found = true;
+      }
+    if (!found)
+      throw UsageError(fmt::format("--bounds {}: {} is not in --params", item, name));
+  }
+  std::vector<planner::LandscapeAxis> axes;
+  for (const std::string& item : SplitList(opts.landscape)) {
+    const auto [name, numbers] = ParseAssignment(item, "--landscape", 3);
+    if (numbers[2] < 1 || numbers[2] != std::floor(numbers[2]))
+      throw UsageError(fmt::format("--landscape {}: POINTS must be a whole number >= 1", item));
+    axes.push_back({{ParameterNamed(name, "--landscape"), numbers[0], numbers[1]},
+                    static_cast<int>(numbers[2])});
+  }
+  t.constraints.max_contact_force = opts.max_force;
+  t.constraints.max_joint_torque = opts.max_torque;
+  t.constraints.max_base_attitude = opts.max_attitude_deg * M_PI / 180;
+  t.robust.samples = opts.robust;
+  t.robust.spread = ParseSpread(opts.spread);
+  t.robust.quantile = opts.quantile;
+  t.robust.seed = opts.robust_seed;
+  if (opts.quantile != -1 && !(opts.quantile > 0 && opts.quantile <= 1))
+    throw UsageError(fmt::format("--quantile {}: allowed > 0 and <= 1", opts.quantile));
+  t.optimizer.algorithm = opts.algorithm;
+  t.optimizer.max_evaluations = opts.max_evals;
+  t.optimizer.xtol_rel = opts.xtol;
+  t.optimizer.ftol_rel = opts.ftol;
+  t.optimizer.global_fraction = opts.global_fraction;
+  t.optimizer.fd_step = opts.fd_step;
+  t.optimizer.seed = opts.seed;
+  t.threads = opts.threads;
+  t.shorten_runs = !opts.no_shorten;
+  t.cancel = &g_interrupted;
+  if (axes.empty()) {
+    if (const std::string e = t.Validate(); !e.empty()) throw UsageError(e);
+    const bool constrained = std::isfinite(opts.max_force) || std::isfinite(opts.max_torque) ||
+                             std::isfinite(opts.max_attitude_deg);
+    if (!planner::IsKnownAlgorithm(opts.algorithm, constrained))
+      throw UsageError(fmt::format(
+          "--algorithm {}: unknown{}; allowed bobyqa, cobyla, sbplx, neldermead, direct-l, crs2, "
+          "isres, mlsl, GLOBAL+LOCAL (e.g. direct-l+bobyqa), auto, ipopt",
+          opts.algorithm, constrained ? " or ignores the constraints (use cobyla, isres, "
+                                        "isres+cobyla, auto or ipopt)" : ""));
+  }
+
+  const std::filesystem::path out =
+      opts.out.empty()
+          ? std::filesystem::path("results") /
+                (std::filesystem::path(opts.scenario).stem().string() + "-tune")
+          : std::filesystem::path(opts.out);
+  planner::ResultDirectory dir(out, opts.force);
+
+  g_interrupted = false;
+  auto previous = std::signal(SIGINT, OnInterrupt);
+  const bool progress = !opts.quiet && isatty(STDERR_FILENO);
+  nlohmann::json summary;
+  summary["scenario"] = doc.ToJson();
+  summary["scenario_file"] = opts.scenario;
+  nlohmann::json options_json = {
+      {"algorithm", opts.algorithm}, {"max_evaluations", opts.max_evals},
+      {"xtol_rel", opts.xtol}, {"ftol_rel", opts.ftol}, {"global_fraction", opts.global_fraction},
+      {"fd_step", opts.fd_step}, {"seed", opts.seed}, {"shorten_runs", t.shorten_runs},
+      {"robust", {{"samples", opts.robust}, {"spread", {{"mass", t.robust.spread.mass},
+                                                        {"inertia", t.robust.spread.inertia},
+                                                        {"friction", t.robust.spread.friction},
+                                                        {"spin", t.robust.spread.spin},
+                                                        {"offset", t.robust.spread.offset}}},
+                  {"statistic", opts.quantile > 0 ? fmt::format("quantile {}", opts.quantile)
+                                                  : std::string("mean")},
+                  {"seed", opts.robust_seed}}}};
+  nlohmann::json bounds = nlohmann::json::object();
+  for (const planner::ParameterRange& r : t.parameters)
+    bounds[planner::ToString(r.parameter)] = {r.lower, r.upper};
+  options_json["bounds"] = bounds;
+  nlohmann::json limits = nlohmann::json::object();
+  if (std::isfinite(opts.max_force)) limits["max_contact_force"] = opts.max_force;
+  if (std::isfinite(opts.max_torque)) limits["max_joint_torque"] = opts.max_torque;
+  if (std::isfinite(opts.max_attitude_deg)) limits["max_base_attitude_deg"] = opts.max_attitude_deg;
+  options_json["constraints"] = limits;
+  summary["options"] = options_json;
+  const auto start = std::chrono::steady_clock::now();
+
+  try {
+    if (!axes.empty()) {
+      std::vector<planner::ParameterRange> params;
+      for (const planner::LandscapeAxis& a : axes) params.push_back(a.range);
+      if (progress) fmt::print(stderr, "evaluating a grid of {} points...\n", [&] {
+          int n = 1;
+          for (const auto& a : axes) n *= a.points;
+          return n;
+        }());
+      const std::vector<TuningEvaluation> grid = planner::EvaluateLandscape(scenario, axes, t);
+      if (grid.empty()) throw std::runtime_error("interrupted: the landscape was not written");
+      planner::WriteFileAtomically(dir.Path("landscape.csv"), HistoryCsv(grid, params));
+      const TuningEvaluation* best = &grid.front();
+      for (const TuningEvaluation& e : grid)
+        if (e.objective < best->objective) best = &e;
+      summary["mode"] = "landscape";
+      summary["points"] = grid.size();
+      summary["best"] = EvaluationJson(*best, params);
+      summary["wall_time"] =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
+      dir.Commit();
+      std::signal(SIGINT, previous);
+      if (!opts.quiet)
+        fmt::print("{}: {} grid points in {:.1f} s; best {}: {}\nresults in {}/\n", scenario.name,
+                   grid.size(), summary["wall_time"].get<double>(), Describe(best->values, params),
+                   TimeText(*best), out.string());
+      return;
+    }
+
+    auto observer = [&](const TuningEvaluation& e, const TuningEvaluation& best) {
+      if (!progress) return;
+      fmt::print(stderr, "\r[{:4d}/{}] {:.1f} s  best {} ({})   ", e.index + 1, opts.max_evals,
+                 e.elapsed, TimeText(best), Describe(best.values, t.parameters));
+    };
+    const planner::TuningResult r = planner::Tune(scenario, t, observer);
+    if (progress) fmt::print(stderr, "\n");
+    summary["mode"] = "optimize";
+    summary["algorithm"] = r.optimizer.algorithm;
+    summary["status"] = g_interrupted ? "interrupted" : r.optimizer.status;
+    summary["evaluations"] = r.history.size();
+    summary["wall_time"] = r.wall_time;
+    summary["feasible"] = r.feasible;
+    summary["best"] = EvaluationJson(r.best, t.parameters);
+    if (r.best_true) {
+      summary["best"]["surrogate"] = r.best.objective;
+      summary["best"]["objective"] = r.best_true->objective;
+      summary["best"]["capture_time"] = std::isfinite(r.best_true->capture_time)
+                                            ? nlohmann::json(r.best_true->capture_time)
+                                            : nullptr;
+      summary["best"]["outcome"] = r.best_true->outcome;
+      summary["best"]["peak_contact_force"] = r.best_true->peak_contact_force;
+      summary["best"]["peak_joint_torque"] = r.best_true->peak_joint_torque;
+      summary["best"]["peak_base_attitude_deg"] = r.best_true->peak_base_attitude * 180 / M_PI;
+    }
+    nlohmann::json constraint_values = nlohmann::json::object();
+    const TuningEvaluation& shown = r.best_true ? *r.best_true : r.best;
+    if (std::isfinite(opts.max_force))
+      constraint_values["peak_contact_force"] = {{"value", shown.peak_contact_force},
+                                                 {"limit", opts.max_force}};
+    if (std::isfinite(opts.max_torque))
+      constraint_values["peak_joint_torque"] = {{"value", shown.peak_joint_torque},
+                                                {"limit", opts.max_torque}};
+    if (std::isfinite(opts.max_attitude_deg))
+      constraint_values["peak_base_attitude_deg"] = {
+          {"value", shown.peak_base_attitude * 180 / M_PI}, {"limit", opts.max_attitude_deg}};
+    summary["constraints"] = constraint_values;
+    summary["nominal"] = EvaluationJson(r.nominal, t.parameters);
+    planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
+    planner::WriteFileAtomically(dir.Path("history.csv"), HistoryCsv(r.history, t.parameters));
+    dir.Commit();
+    std::signal(SIGINT, previous);
+    if (!opts.quiet) {
+      fmt::print("{}: {} ({}, {} evaluations, {:.1f} s{})\n", scenario.name,
+                 summary["status"].get<std::string>(), r.optimizer.algorithm, r.history.size(),
+                 r.wall_time, r.feasible ? "" : ", no feasible point");
+      fmt::print("  best:    {}: {}{}\n", Describe(r.best.values, t.parameters), TimeText(shown),
+                 r.best_true ? fmt::format(" (surrogate {:.3f} s)", r.best.objective) : "");
+      fmt::print("  nominal: {}: {}\n", Describe(r.nominal.values, t.parameters),
+                 TimeText(r.nominal));
+      fmt::print("results in {}/\n", out.string());
+    }
+  } catch (...) {
+    std::signal(SIGINT, previous);
+    throw;
+  }
+}
+
+}  // namespace
+
+void RegisterTune(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "tune", "Tune theta_p, theta_h, k_h, approach speed for the fastest capture (tune.json)");
+  auto o = std::make_shared<TuneOptions>();
+  cmd->add_option("SCENARIO", o->scenario, "Scenario file (TOML, docs/scenarios.md)")->required();
+  cmd->add_option("--set", o->overrides, "Override a scenario key (repeatable)")
+      ->type_name("KEY=VALUE");
+  cmd->add_option("--params", o->params,
+                  "Parameters to tune: theta_p, theta_h, k_h, approach_speed")->capture_default_str();
+  cmd->add_option("--bounds", o->bounds,
+                  "Bounds in file units, e.g. theta_h=10:80,k_h=1:20 (defaults: theta_p -30:30, "
+                  "theta_h 5:90, k_h 1:20, approach_speed 0.01:0.1)");
+  cmd->add_option("--algorithm", o->algorithm,
+                  "bobyqa, cobyla, sbplx, neldermead, direct-l, crs2, isres, mlsl, GLOBAL+LOCAL, "
+                  "auto (direct-l+bobyqa; isres+cobyla with constraints) or ipopt")->capture_default_str();
+  cmd->add_option("--max-evals", o->max_evals, "Budget of objective evaluations")->capture_default_str();
+  cmd->add_option("--xtol", o->xtol, "Relative tolerance on the scaled parameters")->capture_default_str();
+  cmd->add_option("--ftol", o->ftol, "Relative tolerance on the objective")->capture_default_str();
+  cmd->add_option("--global-fraction", o->global_fraction,
+                  "Share of the budget for the global stage of GLOBAL+LOCAL")->capture_default_str();
+  cmd->add_option("--fd-step", o->fd_step,
+                  "Ipopt: central-difference step on the [0, 1]-scaled parameters")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Seed of the stochastic NLopt methods")->capture_default_str();
+  cmd->add_option("--max-force", o->max_force, "Constraint: peak contact force <= F [N]");
+  cmd->add_option("--max-torque", o->max_torque, "Constraint: peak joint torque <= T [N m]");
+  cmd->add_option("--max-attitude-deg", o->max_attitude_deg,
+                  "Constraint: peak base attitude |theta0| <= A [deg]");
+  cmd->add_option("--robust", o->robust, "Robust mode: N sampled targets per evaluation");
+  cmd->add_option("--spread", o->spread,
+                  "Robust spreads: mass, inertia, friction, spin relative (sigma of the factor), "
+                  "offset absolute [m], e.g. mass=0.1,friction=0.2,offset=0.005");
+  cmd->add_option("--quantile", o->quantile, "Robust statistic: this quantile (default: mean)");
+  cmd->add_option("--robust-seed", o->robust_seed, "Seed of the robust samples")->capture_default_str();
+  cmd->add_option("--threads", o->threads, "Threads for robust samples and grids (0: all cores)")->capture_default_str();
+  cmd->add_option("--landscape", o->landscape,
+                  "Evaluate a grid instead, e.g. theta_h=10:80:15,k_h=1:20:20 (landscape.csv)");
+  cmd->add_flag("--no-shorten", o->no_shorten,
+                "Run every evaluation to t_max (default: stop at 1.5 x best t_c + dwell + 1 s)");
+  cmd->add_option("--out", o->out, "Result folder (default: results/<scenario>-tune)");
+  cmd->add_flag("--force", o->force, "Replace the result folder if it exists");
+  cmd->add_flag("--quiet", o->quiet, "Print nothing on success");
+  cmd->footer(
+      "Writes tune.json (best parameters, objective, t_c, constraints, evaluations, wall time,\n"
+      "options, the scenario's own parameters for comparison) and history.csv; Ctrl-C stops\n"
+      "and keeps the best so far. docs/tuning.md explains the objective and the options.");
+  cmd->callback([o] { RunTune(*o); });
+}
+
+RECAP_COMMAND(20, RegisterTune);
+
+}  // namespace recap::cli
