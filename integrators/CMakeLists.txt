@@ -5,6 +5,7 @@ add_library(recap_integrators
   src/arkode_erk_integrator.cc
   src/common.cc
   src/cvode_integrator.cc
+  src/eigen_linear_solver.cc
   src/integrator.cc
   src/rk4_integrator.cc
   src/sundials_support.cc)

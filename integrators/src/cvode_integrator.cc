@@ -1,5 +1,7 @@
 #include "cvode_integrator.h"
 
+#include "eigen_linear_solver.h"
+
 #include <cvode/cvode.h>
 #include <cvode/cvode_ls.h>
 #include <sunlinsol/sunlinsol_dense.h>
@@ -66,8 +68,8 @@ void CvodeIntegrator::Initialize(OdeSystem& system, double t0, std::span<const d
   // CVodeCreate already attaches a Newton nonlinear solver; it needs a linear solver.
   matrix_.reset(SUNDenseMatrix(n, n, context_.get()));
   if (!matrix_) throw std::runtime_error("SUNDenseMatrix failed");
-  linear_solver_.reset(SUNLinSol_Dense(state_.get(), matrix_.get(), context_.get()));
-  if (!linear_solver_) throw std::runtime_error("SUNLinSol_Dense failed");
+  linear_solver_.reset(internal::MakeEigenDenseSolver(n, context_.get()));
+  if (!linear_solver_) throw std::runtime_error("creating the dense linear solver failed");
   Check(CVodeSetLinearSolver(mem, linear_solver_.get(), matrix_.get()), "CVodeSetLinearSolver");
   if (system.HasJacobian()) {
     Check(CVodeSetJacFn(mem, internal::JacobianCallback), "CVodeSetJacFn");

@@ -1,6 +1,6 @@
 #include "recap/planner/simulator.h"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <deque>
@@ -99,6 +99,7 @@ class CaptureOde final : public integrators::OdeSystem {
     linear_momentum_ = linear;
     angular_momentum_ = angular;
   }
+  // After Expand, data_.robot.mass_matrix holds H at the expanded positions.
   void Expand(std::span<const double> y, Vec& x) {
     x.resize(FullSize());
     if (!reduced_) {
@@ -113,8 +114,8 @@ class CaptureOde final : public integrators::OdeSystem {
         yv.tail(FullSize() - layout_.target_position);
     x.segment(layout_.qd, b).setZero();
     dynamics::ForwardKinematics(model_.robot, x.segment(layout_.q, dof),
-                                x.segment(layout_.qd, dof), expand_robot_);
-    dynamics::ComputeMassMatrix(model_.robot, expand_robot_, /*with_bias=*/false);
+                                x.segment(layout_.qd, dof), data_.robot);
+    dynamics::ComputeMassMatrix(model_.robot, data_.robot, /*with_bias=*/false);
     const Eigen::Vector2d p_t = x.segment<2>(layout_.target_position);
     const Eigen::Vector2d v_t = x.segment<2>(layout_.target_velocity);
     const double mt = model_.target.mass;
@@ -124,7 +125,7 @@ class CaptureOde final : public integrators::OdeSystem {
                         model_.target.inertia * x(layout_.target_rate));
     const Eigen::Vector2d r0 = x.segment<2>(layout_.q);
     const Eigen::Vector3d l_b(p_c.x(), p_c.y(), l_c - dynamics::Cross<double>(r0, p_c));
-    const auto& H = expand_robot_.mass_matrix;
+    const auto& H = data_.robot.mass_matrix;
     const Eigen::Matrix3d Hb = H.topLeftCorner<3, 3>();
     x.segment(layout_.qd, b) =
         Hb.llt().solve(Eigen::Vector3d(l_b - H.topRightCorner(3, n) * x.segment(layout_.qd + b, n)));
@@ -145,10 +146,11 @@ class CaptureOde final : public integrators::OdeSystem {
 
   // Full evaluation at (t, x): kinematics, contact, command, torques, accelerations.
   // Leaves everything in data_, rates_ and tau_ for the caller to read.
-  void Evaluate(std::span<const double> x, std::span<double> xdot) {
+  // `mass_matrix_ready`: Expand has just put H at these positions into data_.
+  void Evaluate(std::span<const double> x, std::span<double> xdot, bool mass_matrix_ready = false) {
     const Eigen::Map<const Vec> xv(x.data(), layout_.size);
     Eigen::Map<Vec> xdv(xdot.data(), layout_.size);
-    dynamics::EvaluateSystem(model_, force_active_, xv, data_);
+    dynamics::EvaluateSystem(model_, force_active_, xv, data_, mass_matrix_ready);
     if (continuous_) {
       ControllerInput in{&data_.robot, data_.target_position, data_.target_velocity};
       controller_.JointRates(controller_state_, in, workspace_, rates_);
@@ -174,7 +176,7 @@ class CaptureOde final : public integrators::OdeSystem {
       Expand(y, full_x_);
       full_xdot_.resize(FullSize());
       Evaluate(std::span<const double>(full_x_.data(), full_x_.size()),
-               std::span<double>(full_xdot_.data(), full_xdot_.size()));
+               std::span<double>(full_xdot_.data(), full_xdot_.size()), /*mass_matrix_ready=*/true);
       Compress(full_xdot_, packed_ydot_);
       std::copy(packed_ydot_.data(), packed_ydot_.data() + packed_ydot_.size(), ydot.data());
     } else {
@@ -240,16 +242,25 @@ class CaptureOde final : public integrators::OdeSystem {
   const CaptureController& controller_;
   dynamics::SystemData<double> data_;
   dynamics::RobotData<double> events_robot_{model_.robot};
-  dynamics::RobotData<double> expand_robot_{model_.robot};
   ControllerWorkspace workspace_;
   Vec rates_, held_rates_, tau_;
 };
 
+// sigma_min(J_g) from the eigenvalues of the 6 x 6 J_g J_g^T (its squared singular values):
+// a fixed-size symmetric eigensolver costs a tenth of a general SVD. For an arm with fewer
+// than 3 joints J_g has rank below 6 and sigma_min is 0 by definition; use J_g^T J_g then.
 double SmallestSingularValue(const dynamics::Robot& robot, const dynamics::RobotData<double>& d) {
   dynamics::TipJacobians<double> tips;
   dynamics::ComputeTipJacobians(robot, d, tips);
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(tips.generalized);
-  return svd.singularValues().minCoeff();
+  const auto& J = tips.generalized;
+  if (J.cols() >= 6) {
+    const Eigen::Matrix<double, 6, 6> gram = J * J.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(gram, Eigen::EigenvaluesOnly);
+    return std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
+  }
+  const Eigen::MatrixXd gram = J.transpose() * J;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram, Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
 }
 
 // The whole run: the event and phase logic of MODEL.md 5-6 around the integrator.

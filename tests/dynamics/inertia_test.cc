@@ -106,6 +106,17 @@ TEST_P(InertiaTest, VelocityTermMatchesLagrangianByFiniteDifferences) {
   }
 }
 
+TEST_P(InertiaTest, VelocityTermAloneEqualsTheOneComputedWithH) {
+  std::mt19937_64 rng(400 + GetParam());
+  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+  RobotData<double> d(r);
+  ForwardKinematics(r, RandomVector(r.Dof(), 3.0, rng), RandomVector(r.Dof(), 1.0, rng), d);
+  ComputeMassMatrix(r, d);
+  const Eigen::VectorXd c = d.bias;
+  ComputeVelocityTerm(r, d);
+  EXPECT_LT((d.bias - c).norm(), 1e-12 * (1 + c.norm()));
+}
+
 INSTANTIATE_TEST_SUITE_P(ThreeAndFiveLinkArms, InertiaTest, ::testing::Values(3, 5));
 
 }  // namespace

@@ -64,6 +64,25 @@ void ComputeMassMatrix(const Robot& robot, RobotData<S>& d, bool with_bias = tru
   }
 }
 
+// c(q, qd) alone, when H is already known at these positions.
+template <typename S>
+void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d) {
+  auto& c = d.bias;
+  c.setZero();
+  for (int k = 0; k < kNumArms; ++k) {
+    const int offset = robot.JointOffset(k);
+    for (int j = 0; j < robot.NumLinks(k); ++j) {
+      const S m(robot.arms[k].links[j].mass);
+      const Vec2<S>& r = d.com_position[k][j];
+      const Vec2<S> ma = m * PointBiasAcceleration(d, BodyId{k, j}, r);
+      c(0) += ma.x();
+      c(1) += ma.y();
+      c(2) += Cross(Vec2<S>(r - d.base_position), ma);
+      for (int i = 0; i <= j; ++i) c(offset + i) += Cross(Vec2<S>(r - d.joint_position[k][i]), ma);
+    }
+  }
+}
+
 // Kinetic energy from the body velocities (independent of H: the tests compare the two).
 template <typename S>
 S KineticEnergy(const Robot& robot, const RobotData<S>& d) {

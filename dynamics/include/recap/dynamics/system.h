@@ -58,13 +58,20 @@ struct SystemData {
 
 // Step 1: kinematics of the chaser, unpacking of the target, contact forces and H, c.
 // After this, the controller can read data (tips, Jacobians, H) to compute tau.
+// `mass_matrix_ready`: data.robot.mass_matrix already holds H at these positions (the caller
+// computed it, e.g. to find the base velocity); only c is then computed.
 template <typename S, typename DerivedX>
 void EvaluateSystem(const Model& model, const std::array<bool, kNumArms>& contact_active,
-                    const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data) {
+                    const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data,
+                    bool mass_matrix_ready = false) {
   const Robot& robot = model.robot;
   const StateLayout& L = data.layout;
   ForwardKinematics(robot, x.segment(L.q, L.dof), x.segment(L.qd, L.dof), data.robot);
-  ComputeMassMatrix(robot, data.robot);
+  if (mass_matrix_ready) {
+    ComputeVelocityTerm(robot, data.robot);
+  } else {
+    ComputeMassMatrix(robot, data.robot);
+  }
   data.target_position = x.template segment<2>(L.target_position);
   data.target_angle = x(L.target_angle);
   data.target_velocity = x.template segment<2>(L.target_velocity);
