@@ -9,10 +9,12 @@
 #include <vector>
 
 #include "commands.h"
+#include "recap/planner/observation_log.h"
 #include "recap/planner/output.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
+#include "recap/studies/study.h"
 
 namespace recap::cli {
 namespace {
@@ -23,20 +25,40 @@ struct SimulateOptions {
   std::string out;
   bool force = false;
   bool quiet = false;
+  std::string study;   // --study: replay one sample of a Monte-Carlo study (docs/montecarlo.md)
+  int64_t sample = -1;  // --sample
+  planner::ObservationOptions observe{.rate_hz = 0.0};  // --observe: observations.csv
 };
 
 void RunSimulate(const SimulateOptions& opts) {
   planner::ScenarioDocument doc;
   planner::Scenario scenario;
+  std::string name = opts.scenario;  // names the default result folder
   try {
-    doc = planner::ScenarioDocument::FromFile(opts.scenario);
+    if (!opts.study.empty()) {
+      if (!opts.scenario.empty()) throw UsageError("give SCENARIO or --study, not both");
+      const studies::Study study = studies::Study::FromFile(opts.study);
+      if (opts.sample < 0 || opts.sample >= study.samples()) {
+        throw UsageError(fmt::format("--sample {} is not a sample of {}: allowed 0 to {}",
+                                     opts.sample, opts.study, study.samples() - 1));
+      }
+      doc = study.Resolve(opts.sample);
+      name = fmt::format("{}-sample-{}.toml",
+                         std::filesystem::path(opts.study).stem().stem().string(), opts.sample);
+    } else {
+      if (opts.scenario.empty()) throw UsageError("SCENARIO is required (or --study and --sample)");
+      if (opts.sample >= 0) throw UsageError("--sample needs --study");
+      doc = planner::ScenarioDocument::FromFile(opts.scenario);
+    }
     for (const std::string& assignment : opts.overrides) doc.Set(assignment);
     scenario = doc.Build();
   } catch (const planner::InputError& e) {
     throw UsageError(e.what());
   }
+  // The log takes the output samples on its grid (docs/estimation.md).
+  if (opts.observe.rate_hz > 0.0) scenario.run.output_rate = opts.observe.rate_hz;
   const std::filesystem::path out =
-      opts.out.empty() ? std::filesystem::path("results") / std::filesystem::path(opts.scenario).stem()
+      opts.out.empty() ? std::filesystem::path("results") / std::filesystem::path(name).stem()
                        : std::filesystem::path(opts.out);
   // Refuse an existing folder before spending time on the run.
   planner::ResultDirectory dir(out, opts.force);
@@ -46,6 +68,13 @@ void RunSimulate(const SimulateOptions& opts) {
   planner::WriteFileAtomically(dir.Path("timeseries.csv"), planner::TimeseriesCsv(result, scenario));
   planner::WriteFileAtomically(dir.Path("events.csv"), planner::EventsCsv(result));
   planner::WriteFileAtomically(dir.Path("scenario.toml"), doc.ToToml());
+  if (opts.observe.rate_hz > 0.0) {
+    planner::WriteFileAtomically(dir.Path("observations.csv"),
+                                 planner::ObservationCsv(result, scenario, opts.observe));
+    planner::WriteFileAtomically(
+        dir.Path("observations.json"),
+        planner::ObservationSidecar(scenario, opts.observe).dump(2) + "\n");
+  }
   dir.Commit();
   if (!opts.quiet) {
     fmt::print("{}: {}", scenario.name, planner::HumanSummary(result));
@@ -59,14 +88,30 @@ void RegisterSimulate(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "simulate", "Simulate one capture and write summary.json, timeseries.csv, events.csv");
   auto opts = std::make_shared<SimulateOptions>();
-  cmd->add_option("SCENARIO", opts->scenario, "Scenario file (TOML, docs/scenarios.md)")
-      ->required();
+  cmd->add_option("SCENARIO", opts->scenario, "Scenario file (TOML, docs/scenarios.md)");
+  cmd->add_option("--study", opts->study,
+                  "Replay sample --sample of this Monte-Carlo study instead of SCENARIO");
+  cmd->add_option("--sample", opts->sample, "Sample index for --study (0-based)");
   cmd->add_option("--set", opts->overrides,
                   "Override a scenario key, e.g. --set target.offset=0.015 (repeatable)")
       ->type_name("KEY=VALUE");
   cmd->add_option("--out", opts->out, "Result folder (default: results/<scenario name>)");
   cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
   cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
+  auto* observe = cmd->add_option("--observe", opts->observe.rate_hz,
+                                  "Also write observations.csv/.json sampled at RATE_HZ "
+                                  "(docs/estimation.md; sets run.output_rate)")
+                      ->type_name("RATE_HZ")
+                      ->check(CLI::PositiveNumber);
+  cmd->add_option("--noise-position", opts->observe.noise_position,
+                  "Observed target position noise sigma [m]")
+      ->needs(observe)
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--noise-angle", opts->observe.noise_angle,
+                  "Observed target attitude noise sigma [rad]")
+      ->needs(observe)
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", opts->observe.seed, "Seed of the observation noise")->needs(observe);
   cmd->footer(
       "Exit status 0 whatever the outcome (CAPTURED, ESCAPED, TIMEOUT and FAULT are results,\n"
       "recorded in summary.json); 2 for bad input; 1 for an internal error.");

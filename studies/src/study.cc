@@ -456,6 +456,7 @@ Study Study::FromString(const std::string& text, const std::string& source_name,
   // distributions
   std::vector<std::pair<std::string, const toml::table*>> tables;
   if (const toml::node* node = root.get("distributions")) {
+    if (!node->is_table()) problems.Fail(node, "distributions", "distributions must be a table");
     CollectDistributions(*node->as_table(), "", tables, problems);
   }
   if (tables.empty()) {

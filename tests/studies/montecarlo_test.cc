@@ -1,0 +1,336 @@
+// `recap montecarlo` run as a user runs it: the same runs.csv for any number of threads or
+// MPI ranks, no lost or repeated sample after SIGKILL and resume, a changed study refused,
+// the nominal run reproduced by a study without spread, and any sample replayed alone by
+// `recap simulate --study S --sample K`.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const std::string kScenario = std::string(RECAP_SOURCE_DIR) + "/scenarios/paper-simulation.toml";
+
+struct Outcome {
+  int status = -1;  // exit status, or 128 + signal
+  std::string out, err;
+};
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void WriteFile(const fs::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+// A fresh folder per test under the GoogleTest temporary directory.
+fs::path TestDir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path dir = fs::path(::testing::TempDir()) /
+                       (std::string("recap_mc_") + info->name() + "_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// Starts `argv` with stdout and stderr into files in `dir`; returns the pid.
+pid_t Spawn(const std::vector<std::string>& args, const fs::path& dir) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  const std::string out = (dir / "stdout.txt").string(), err = (dir / "stderr.txt").string();
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> storage = args;
+  std::vector<char*> argv;
+  for (std::string& arg : storage) argv.push_back(arg.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int error = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (error != 0) throw std::runtime_error("posix_spawn " + args[0] + ": " + std::strerror(error));
+  return pid;
+}
+
+int Wait(pid_t pid) {
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+Outcome Run(std::vector<std::string> args, const fs::path& dir) {
+  const fs::path logs = dir / "logs";
+  fs::create_directories(logs);
+  Outcome o;
+  o.status = Wait(Spawn(args, logs));
+  o.out = ReadFile(logs / "stdout.txt");
+  o.err = ReadFile(logs / "stderr.txt");
+  return o;
+}
+
+Outcome Recap(std::vector<std::string> args, const fs::path& dir) {
+  args.insert(args.begin(), RECAP_EXECUTABLE);
+  return Run(args, dir);
+}
+
+// A short study around the paper's simulation: a few samples, some captured by t_max = 50 s
+// (nominal t_c = 45.4 s), some not.
+fs::path WriteStudy(const fs::path& dir, int samples, int seed = 11,
+                    const std::string& name = "short.study.toml") {
+  const fs::path path = dir / name;
+  WriteFile(path, "[study]\nscenario = \"" + kScenario + "\"\nsamples = " +
+                      std::to_string(samples) + "\nseed = " + std::to_string(seed) +
+                      "\nset = [\"run.t_max=50\"]\n\n[distributions]\n"
+                      "\"target.spin_deg_s\" = { dist = \"uniform\", min = 8, max = 12 }\n"
+                      "\"target.offset\" = { dist = \"normal\", mean = 0.02, sd = 0.005 }\n"
+                      "\"contact.friction\" = { dist = \"uniform\", min = 0.05, max = 0.15 }\n");
+  return path;
+}
+
+// runs.csv rows by sample, wall_time_s (the last column) cut off.
+std::map<long, std::string> Rows(const fs::path& out) {
+  std::istringstream in(ReadFile(out / "runs.csv"));
+  std::string line;
+  std::getline(in, line);  // header
+  std::map<long, std::string> rows;
+  while (std::getline(in, line)) {
+    const long sample = std::stol(line.substr(0, line.find(',')));
+    EXPECT_EQ(rows.count(sample), 0u) << "sample " << sample << " appears twice";
+    rows[sample] = line.substr(0, line.rfind(','));
+  }
+  return rows;
+}
+
+std::vector<std::string> Fields(const std::string& row) {
+  std::vector<std::string> fields;
+  std::istringstream in(row);
+  for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
+  return fields;
+}
+
+// The field of `row` under `column` of runs.csv's header.
+std::string Field(const fs::path& out, const std::string& row, const std::string& column) {
+  std::istringstream in(ReadFile(out / "runs.csv"));
+  std::string header;
+  std::getline(in, header);
+  const std::vector<std::string> names = Fields(header), values = Fields(row);
+  const auto it = std::find(names.begin(), names.end(), column);
+  if (it == names.end()) throw std::runtime_error("no column " + column);
+  return values.at(static_cast<size_t>(it - names.begin()));
+}
+
+// The metrics a row shares with summary.json of `recap simulate`, compared exactly: both
+// files write shortest round-trip numbers.
+void ExpectRowEqualsSimulation(const fs::path& out, const std::string& row,
+                               const nlohmann::json& summary) {
+  EXPECT_EQ(Field(out, row, "outcome"), summary["outcome"].get<std::string>());
+  EXPECT_EQ(std::stod(Field(out, row, "capture_time_s")), summary["capture_time_s"].get<double>());
+  EXPECT_EQ(std::stod(Field(out, row, "end_time_s")), summary["end_time_s"].get<double>());
+  EXPECT_EQ(std::stoi(Field(out, row, "impacts_arm_1")), summary["impacts"]["arm_1"].get<int>());
+  EXPECT_EQ(std::stoi(Field(out, row, "impacts_arm_2")), summary["impacts"]["arm_2"].get<int>());
+  for (const char* key : {"peak_contact_force_N", "peak_joint_torque_Nm", "final_target_spin_deg_s",
+                          "energy_dissipated_J"}) {
+    EXPECT_EQ(std::stod(Field(out, row, key)), summary[key].get<double>()) << key;
+  }
+  EXPECT_EQ(std::stod(Field(out, row, "momentum_drift_linear")),
+            summary["momentum_drift"]["linear"].get<double>());
+}
+
+TEST(MonteCarlo, RunsCsvIsTheSameForOneAndTwoThreads) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 6);
+  const Outcome one = Recap({"montecarlo", study.string(), "--threads", "1", "--out",
+                             (dir / "one").string()}, dir);
+  ASSERT_EQ(one.status, 0) << one.err;
+  EXPECT_EQ(one.err, "") << "no progress line when stderr is not a terminal";
+  EXPECT_THAT(one.out, HasSubstr("6 samples run in"));
+  const Outcome two = Recap({"montecarlo", study.string(), "--threads", "2", "--out",
+                             (dir / "two").string()}, dir);
+  ASSERT_EQ(two.status, 0) << two.err;
+  const auto rows = Rows(dir / "one");
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_EQ(Rows(dir / "two"), rows);
+  EXPECT_EQ(ReadFile(dir / "two" / "summary.json"), ReadFile(dir / "one" / "summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(dir / "one" / "summary.json"));
+  EXPECT_EQ(summary["finished"].get<int>(), 6);
+}
+
+TEST(MonteCarlo, MpiRunEqualsTheThreadedRun) {
+  const std::string mpiexec = RECAP_MPIEXEC;
+  if (mpiexec.empty() || access(mpiexec.c_str(), X_OK) != 0) {
+    GTEST_SKIP() << "built without MPI or mpirun not found";
+  }
+  // Open MPI as root in a container (DEPENDENCIES.md pitfall 10).
+  setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
+  setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
+  setenv("OMPI_MCA_btl", "self,vader", 1);
+  setenv("OMPI_MCA_btl_vader_single_copy_mechanism", "none", 1);
+  setenv("OPENBLAS_NUM_THREADS", "1", 1);
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 5);
+  const Outcome threaded = Recap({"montecarlo", study.string(), "--threads", "2", "--out",
+                                  (dir / "threads").string()}, dir);
+  ASSERT_EQ(threaded.status, 0) << threaded.err;
+  const Outcome mpi = Run({mpiexec, "-np", "2", "--oversubscribe", RECAP_EXECUTABLE, "montecarlo",
+                           "--mpi", study.string(), "--out", (dir / "mpi").string()},
+                          dir);
+  ASSERT_EQ(mpi.status, 0) << mpi.out << mpi.err;
+  EXPECT_EQ(Rows(dir / "mpi"), Rows(dir / "threads"));
+  EXPECT_EQ(ReadFile(dir / "mpi" / "summary.json"), ReadFile(dir / "threads" / "summary.json"));
+}
+
+TEST(MonteCarlo, SigkillMidwayThenResumeGivesEverySampleOnceAndUnchanged) {
+  const fs::path dir = TestDir();
+  const int samples = 12;
+  const fs::path study = WriteStudy(dir, samples);
+  const Outcome reference = Recap({"montecarlo", study.string(), "--out",
+                                   (dir / "reference").string()}, dir);
+  ASSERT_EQ(reference.status, 0) << reference.err;
+
+  const fs::path out = dir / "killed";
+  const pid_t pid = Spawn({RECAP_EXECUTABLE, "montecarlo", study.string(), "--threads", "2",
+                           "--out", out.string()},
+                          dir);
+  // Kill it once a few rows are written (and before it ends, which takes several seconds).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  size_t rows_seen = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    rows_seen = Rows(out).size();
+    if (rows_seen >= 3) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  kill(pid, SIGKILL);
+  EXPECT_EQ(Wait(pid), 128 + SIGKILL);
+  const size_t survived = Rows(out).size();
+  ASSERT_GE(survived, 3u);
+  ASSERT_LT(survived, static_cast<size_t>(samples)) << "the run ended before the kill";
+  // What a kill inside write(2) could leave: the start of a row without its newline.
+  {
+    std::ofstream torn(out / "runs.csv", std::ios::app | std::ios::binary);
+    torn << "11,1234,9.5,0.0";
+  }
+
+  const Outcome resumed = Recap({"montecarlo", study.string(), "--out", out.string()}, dir);
+  ASSERT_EQ(resumed.status, 0) << resumed.err;
+  EXPECT_THAT(resumed.out, HasSubstr(std::to_string(survived) + " resumed from the folder"));
+  const auto rows = Rows(out);
+  EXPECT_EQ(rows.size(), static_cast<size_t>(samples));
+  EXPECT_EQ(rows, Rows(dir / "reference"));
+  EXPECT_EQ(ReadFile(out / "summary.json"), ReadFile(dir / "reference" / "summary.json"));
+  const std::string csv = ReadFile(out / "runs.csv");
+  EXPECT_EQ(csv.back(), '\n');
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), samples + 1);
+
+  // Running a finished study again runs nothing and changes nothing.
+  const Outcome again = Recap({"montecarlo", study.string(), "--out", out.string()}, dir);
+  ASSERT_EQ(again.status, 0) << again.err;
+  EXPECT_THAT(again.out, HasSubstr("0 samples run"));
+  EXPECT_EQ(ReadFile(out / "runs.csv"), csv);
+}
+
+TEST(MonteCarlo, RefusesAFolderStartedByAChangedStudy) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 1, 11);
+  const fs::path out = dir / "out";
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", out.string()}, dir).status, 0);
+  WriteStudy(dir, 1, 12);  // the same file, another seed
+  const Outcome changed = Recap({"montecarlo", study.string(), "--out", out.string()}, dir);
+  EXPECT_EQ(changed.status, 2);
+  EXPECT_THAT(changed.err, HasSubstr("was started by a different study"));
+  EXPECT_THAT(changed.err, HasSubstr("folder: study.seed = 11"));
+  EXPECT_THAT(changed.err, HasSubstr("now:    study.seed = 12"));
+  EXPECT_THAT(changed.err, HasSubstr("--force"));
+  // --force starts afresh.
+  EXPECT_EQ(Recap({"montecarlo", study.string(), "--out", out.string(), "--force"}, dir).status,
+            0);
+  EXPECT_EQ(Rows(out).size(), 1u);
+}
+
+TEST(MonteCarlo, StudyWithoutSpreadReproducesTheNominalRun) {
+  const fs::path dir = TestDir();
+  const fs::path study = dir / "nominal.study.toml";
+  // The nominal values of scenarios/paper-simulation.toml, with every distribution's spread
+  // at zero.
+  WriteFile(study, "[study]\nscenario = \"" + kScenario + "\"\nsamples = 2\nseed = 5\n\n"
+                   "[distributions]\n"
+                   "\"target.mass\" = { dist = \"normal\", mean = 50, sd = 0 }\n"
+                   "\"target.offset\" = { dist = \"uniform\", min = 0.02, max = 0.02 }\n"
+                   "\"contact.damping\" = { dist = \"truncated-normal\", mean = 6, sd = 0, "
+                   "min = 0, max = 12 }\n"
+                   "\"contact.friction\" = { dist = \"choice\", values = [0.1] }\n");
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", (dir / "mc").string()}, dir).status, 0);
+  const Outcome nominal =
+      Recap({"simulate", kScenario, "--out", (dir / "nominal").string(), "--quiet"}, dir);
+  ASSERT_EQ(nominal.status, 0) << nominal.err;
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(dir / "nominal" / "summary.json"));
+  ASSERT_EQ(summary["outcome"], "CAPTURED");
+  const auto rows = Rows(dir / "mc");
+  ASSERT_EQ(rows.size(), 2u);
+  for (const auto& [sample, row] : rows) ExpectRowEqualsSimulation(dir / "mc", row, summary);
+  const nlohmann::json mc = nlohmann::json::parse(ReadFile(dir / "mc" / "summary.json"));
+  EXPECT_EQ(mc["success"]["rate"].get<double>(), 1.0);
+  EXPECT_EQ(mc["capture_time_s"]["p99"].get<double>(), summary["capture_time_s"].get<double>());
+}
+
+TEST(MonteCarlo, SimulateReplaysOneSampleOfTheStudy) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 4);
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", (dir / "mc").string()}, dir).status, 0);
+  const Outcome replay = Recap({"simulate", "--study", study.string(), "--sample", "2", "--out",
+                                (dir / "replay").string(), "--quiet"},
+                               dir);
+  ASSERT_EQ(replay.status, 0) << replay.err;
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(dir / "replay" / "summary.json"));
+  ExpectRowEqualsSimulation(dir / "mc", Rows(dir / "mc").at(2), summary);
+  // The replayed scenario holds the sample's drawn values.
+  EXPECT_EQ(summary["scenario"]["target"]["offset"].get<double>(),
+            std::stod(Field(dir / "mc", Rows(dir / "mc").at(2), "target.offset")));
+  const Outcome out_of_range =
+      Recap({"simulate", "--study", study.string(), "--sample", "4", "--quiet"}, dir);
+  EXPECT_EQ(out_of_range.status, 2);
+  EXPECT_THAT(out_of_range.err, HasSubstr("--sample 4 is not a sample of"));
+}
+
+TEST(MonteCarlo, RejectsABadStudyFileWithStatus2AndTheLine) {
+  const fs::path dir = TestDir();
+  const fs::path study = dir / "bad.study.toml";
+  WriteFile(study, "[study]\nscenario = \"" + kScenario + "\"\nsamples = 3\nseed = 1\n\n"
+                   "[distributions]\n\"target.mass\" = { dist = \"normal\", mean = 50, sd = -2 }\n");
+  const Outcome bad = Recap({"montecarlo", study.string(), "--out", (dir / "out").string()}, dir);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_THAT(bad.err, HasSubstr("bad.study.toml:7:"));
+  EXPECT_THAT(bad.err, HasSubstr("sd = -2 must be >= 0"));
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+}  // namespace
