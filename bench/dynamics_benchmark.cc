@@ -7,6 +7,8 @@
 #include "recap/dynamics/paper_model.h"
 #include "recap/dynamics/system.h"
 #include "recap/planner/controller.h"
+#include "recap/planner/scenario.h"
+#include "recap/planner/simulator.h"
 
 namespace recap {
 namespace {
@@ -88,6 +90,32 @@ void BM_ControllerJointRates(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ControllerJointRates);
+
+}  // namespace
+}  // namespace recap
+
+namespace recap {
+namespace {
+
+// The whole paper-simulation run with CVODE at the default tolerances; the counters give
+// the integrator's work, and ns_per_step the cost of one CVODE step with everything in it
+// (Newton iterations, difference-quotient Jacobians, event functions, output samples).
+void BM_PaperSimulationCvode(benchmark::State& state) {
+  const planner::Scenario s = planner::PaperSimulationScenario();
+  planner::SimulationOptions o;
+  o.record_samples = false;
+  planner::RunResult r;
+  for (auto _ : state) {
+    r = planner::Simulate(s, o);
+    benchmark::DoNotOptimize(r.capture_time);
+  }
+  state.counters["steps"] = static_cast<double>(r.stats.steps);
+  state.counters["rhs"] = static_cast<double>(r.stats.rhs_evaluations);
+  state.counters["ns_per_step"] = benchmark::Counter(
+      static_cast<double>(r.stats.steps) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_PaperSimulationCvode)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace recap
