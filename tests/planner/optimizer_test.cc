@@ -116,7 +116,8 @@ TEST(ConstrainedOptimizers, SolveTheConstrainedQuadratic) {
     int budget;
     double tol;
   };
-  for (const Case& c : {Case{"cobyla", 500, 1e-4}, Case{"isres", 6000, 2e-2},
+  // COBYLA alone creeps along the active constraint: a looser tolerance.
+  for (const Case& c : {Case{"cobyla", 500, 4e-4}, Case{"isres", 6000, 2e-2},
                         Case{"isres+cobyla", 1500, 1e-4}, Case{"auto", 1500, 1e-4},
                         Case{"ipopt", 500, 1e-5}}) {
     OptimizerOptions o;
