@@ -210,7 +210,9 @@ OptimizerResult MinimizeIpopt(ScaledEvaluator& evaluator, const std::vector<doub
   }
   app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
   r.status = StatusOf(nlp->status());
-  if (evaluator.BudgetSpent() && nlp->status() == Ipopt::USER_REQUESTED_STOP) r.status = "budget";
+  // Once the budget is spent every evaluation returns false, which Ipopt reports as a user
+  // stop or, inside a line search or gradient, as an invalid number: both mean "budget".
+  if (evaluator.BudgetSpent()) r.status = "budget";
   r.evaluations = evaluator.evaluations();
   return r;
 }
