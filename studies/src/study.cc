@@ -222,7 +222,7 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
       if (table.contains("weights")) {
         d.weights = numbers("weights");
         if (d.weights.size() != d.values.size()) {
-          fail_at("weights", fmt::format("has {} entries but values has {}", d.weights.size(),
+          fail_at("weights", fmt::format("weights has {} entries but values has {}", d.weights.size(),
                                          d.values.size()));
         }
         for (double w : d.weights) {

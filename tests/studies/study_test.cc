@@ -83,7 +83,7 @@ TEST(StudyFile, RejectsBadParameters) {
               HasSubstr("must be a finite number"));
   EXPECT_THAT(
       LoadError("\"target.mass\" = { dist = \"choice\", values = [40, 50], weights = [1] }\n"),
-      HasSubstr("weights: has 1 entries but values has 2"));
+      HasSubstr("weights has 1 entries but values has 2"));
   EXPECT_THAT(LoadError("\"target.mass\" = { dist = \"truncated-normal\", mean = 50, sd = 1, "
                         "min = 60, max = 70 }\n"),
               HasSubstr("holds only"));
