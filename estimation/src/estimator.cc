@@ -44,11 +44,6 @@ std::string JoinNames(const std::vector<Parameter>& ps) {
   return s;
 }
 
-struct Fit {
-  ceres::Solver::Summary summary;
-  std::vector<std::array<double, 6>> states;
-};
-
 // Gap r_t + r_e - |p_t - p_e| of the closer arm at sample i, from the observations alone.
 double ObservedGap(const ObservationSample& s, double r_t, const std::array<double, kArms>& r_e) {
   double gap = -INFINITY;
@@ -58,10 +53,12 @@ double ObservedGap(const ObservationSample& s, double r_t, const std::array<doub
   return gap;
 }
 
-// Line fit x(t) = a + b (t - t0) to the first few poses of a window: the target is free
-// there (the window is padded), so this is a good start for the shooting state.
-std::array<double, 6> GuessState(const WindowData& w) {
-  const int n = std::min<int>(6, static_cast<int>(w.times.size()));
+// Line fit x(t) = a + b (t - t0) to the first `count` poses of a window (at least 3): the
+// poses before its first near-contact sample, where the target is free; the padding makes
+// them many enough to average the motion-capture noise out of the velocity.
+std::array<double, 6> GuessState(const WindowData& w, int count) {
+  const int size = static_cast<int>(w.times.size());
+  const int n = std::clamp(count, std::min(3, size), size);
   std::array<double, 6> x{};
   const double t0 = w.times[0];
   double st = 0, stt = 0;
@@ -80,6 +77,54 @@ std::array<double, 6> GuessState(const WindowData& w) {
     x[3 + c] = slope;
   }
   return x;
+}
+
+// Starting mass from the impulse-momentum balance m (v_after - v_before) = sum F dt over the
+// windows with free flight on both sides, with F = K delta n from the observed gap (damping
+// and friction left out: a start within tens of percent is all Levenberg-Marquardt needs,
+// while a start far off can end in a local minimum where a light target rides on the tip).
+double GuessMass(const ObservationLog& log, const std::vector<WindowData>& windows,
+                 const std::vector<std::array<double, 6>>& before, const WindowConstants& c,
+                 double stiffness, double margin) {
+  double num = 0.0, den = 0.0;
+  for (size_t w = 0; w < windows.size(); ++w) {
+    const WindowData& wd = windows[w];
+    int free_after = 0;  // free poses at the end
+    while (wd.last - free_after >= wd.first &&
+           ObservedGap(log.samples[wd.last - free_after], c.target_radius, c.tip_radius) <=
+               -margin) {
+      ++free_after;
+    }
+    int free_before = 0;
+    while (wd.first + free_before <= wd.last &&
+           ObservedGap(log.samples[wd.first + free_before], c.target_radius, c.tip_radius) <=
+               -margin) {
+      ++free_before;
+    }
+    if (free_after < 10 || free_before < 10 || free_before + free_after >= wd.last - wd.first) {
+      continue;
+    }
+    WindowData tail;
+    for (int i = wd.last - free_after + 1; i <= wd.last; ++i) {
+      tail.times.push_back(log.samples[i].t);
+      tail.observed.push_back(log.samples[i].target);
+    }
+    const std::array<double, 6> after = GuessState(tail, free_after);
+    const Eigen::Vector2d dv(after[3] - before[w][3], after[4] - before[w][4]);
+    Eigen::Vector2d impulse = Eigen::Vector2d::Zero();
+    for (int i = wd.first + 1; i <= wd.last; ++i) {
+      const ObservationSample& s = log.samples[i];
+      const double dt = s.t - log.samples[i - 1].t;
+      for (int k = 0; k < kArms; ++k) {
+        const Eigen::Vector2d d = s.target.head<2>() - s.arms[k].tip;
+        const double delta = c.target_radius + c.tip_radius[k] - d.norm();
+        if (delta > 0.0) impulse += stiffness * delta * dt * d.normalized();
+      }
+    }
+    num += impulse.dot(dv);
+    den += dv.squaredNorm();
+  }
+  return num > 0.0 && den > 0.0 ? num / den : NAN;
 }
 
 }  // namespace
@@ -256,27 +301,40 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     result.windows.push_back(iw);
   }
 
+  std::vector<std::array<double, 6>> states;
+  for (const WindowData& w : windows) {
+    int free_count = 0;
+    while (w.first + free_count <= w.last &&
+           ObservedGap(log.samples[w.first + free_count], c.target_radius, c.tip_radius) <=
+               -margin) {
+      ++free_count;
+    }
+    states.push_back(GuessState(w, free_count));
+  }
+
   // Unknowns: log m, log I, mu, log K, log C.
   PhysicalParams start;
-  start.mass = std::isfinite(options.initial.mass) ? options.initial.mass : 10.0;
-  start.inertia = std::isfinite(options.initial.inertia)
-                      ? options.initial.inertia
-                      : 0.5 * start.mass * c.target_radius * c.target_radius;
-  start.friction = std::isfinite(options.initial.friction) ? options.initial.friction : 0.3;
   start.stiffness = std::isfinite(options.initial.stiffness) ? options.initial.stiffness
                     : std::isfinite(Get(held, Parameter::kStiffness)) ? held.stiffness
                                                                       : 1000.0;
   start.damping = std::isfinite(options.initial.damping) ? options.initial.damping
                   : std::isfinite(Get(held, Parameter::kDamping)) ? held.damping
                                                                   : 10.0;
+  start.mass = std::isfinite(options.initial.mass) ? options.initial.mass : 10.0;
+  if (!std::isfinite(options.initial.mass) && is_estimated(Parameter::kMass)) {
+    const double guess = GuessMass(log, windows, states, c, start.stiffness, margin);
+    if (std::isfinite(guess)) start.mass = guess;
+  }
+  start.inertia = std::isfinite(options.initial.inertia)
+                      ? options.initial.inertia
+                      : 0.5 * start.mass * c.target_radius * c.target_radius;
+  start.friction = std::isfinite(options.initial.friction) ? options.initial.friction : 0.3;
   std::array<double, kNumParameters> theta{};
   for (int i = 0; i < kNumParameters; ++i) {
     const Parameter p = static_cast<Parameter>(i);
     const double v = is_estimated(p) ? Get(start, p) : Get(held, p);
     theta[i] = IsLogParameter(p) ? std::log(std::max(v, 1e-300)) : v;
   }
-  std::vector<std::array<double, 6>> states;
-  for (const WindowData& w : windows) states.push_back(GuessState(w));
 
   // With unknown sigmas the first pass (no robust loss) measures them, the second fits
   // with them: the weights between position and attitude, the loss scale and the
@@ -310,6 +368,15 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     so.gradient_tolerance = 1e-14;
     so.num_threads = 1;
     so.logging_type = ceres::SILENT;
+    if (pass == 0) {
+      // The window states first, with the parameters at their start: from states guessed
+      // off noisy poses, a joint first step tends to trade mass for state errors and slide
+      // into the light-target local minimum.
+      for (Parameter p : options.estimate) problem->SetParameterBlockConstant(&theta[static_cast<int>(p)]);
+      ceres::Solve(so, problem.get(), &summary);
+      result.iterations += static_cast<int>(summary.iterations.size()) - 1;
+      for (Parameter p : options.estimate) problem->SetParameterBlockVariable(&theta[static_cast<int>(p)]);
+    }
     ceres::Solve(so, problem.get(), &summary);
     if (pass == 0) result.initial_cost = summary.initial_cost;
     result.iterations += static_cast<int>(summary.iterations.size()) - 1;

@@ -25,6 +25,41 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
   return cells;
 }
 
+// Wrong units, guessed from magnitudes where that is cheap and safe: the robot and target
+// fit in a few metres, so a position beyond 100 m is millimetres; a link never turns a full
+// revolution, so a link angle beyond 2 pi is degrees; a target attitude that jumps by more
+// than 2 pi + 1 between samples cannot be a radian value wrapping, so it is degrees.
+void CheckUnits(const ObservationSample& s, const ObservationSample* previous,
+                const std::string& source, int line) {
+  constexpr double kMaxPosition = 100.0;  // [m]
+  auto position = [&](double v, const std::string& column) {
+    if (std::abs(v) > kMaxPosition) {
+      throw std::invalid_argument(fmt::format(
+          "{}:{}: {} = {} is beyond {} m: the positions look like millimetres; columns ending "
+          "in _m are metres",
+          source, line, column, v, kMaxPosition));
+    }
+  };
+  position(s.target.x(), "target_x_m");
+  position(s.target.y(), "target_y_m");
+  for (int k = 0; k < kArms; ++k) {
+    position(s.arms[k].tip.x(), fmt::format("tip_{}_x_m", k + 1));
+    position(s.arms[k].tip.y(), fmt::format("tip_{}_y_m", k + 1));
+    if (std::abs(s.arms[k].angle) > 2.0 * M_PI) {
+      throw std::invalid_argument(fmt::format(
+          "{}:{}: link_{}_angle_rad = {} is beyond 2 pi: the angles look like degrees; columns "
+          "ending in _rad are radians",
+          source, line, k + 1, s.arms[k].angle));
+    }
+  }
+  if (previous && std::abs(s.target.z() - previous->target.z()) > 2.0 * M_PI + 1.0) {
+    throw std::invalid_argument(fmt::format(
+        "{}:{}: target_attitude_rad jumps from {} to {}: the angles look like degrees; columns "
+        "ending in _rad are radians",
+        source, line, previous->target.z(), s.target.z()));
+  }
+}
+
 }  // namespace
 
 ObservationLog ParseObservationCsv(const std::string& text, const std::string& source) {
@@ -103,6 +138,7 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
       throw std::invalid_argument(
           fmt::format("{}:{}: time {} does not increase", source, line_number, s.t));
     }
+    CheckUnits(s, log.samples.empty() ? nullptr : &log.samples.back(), source, line_number);
     log.samples.push_back(s);
   }
   for (size_t i = 1; i < log.samples.size(); ++i) {

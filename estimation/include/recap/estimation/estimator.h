@@ -12,7 +12,7 @@
 //   windows = runs of samples where the observed gap r_t + r_e - |p_t - p_e| > -margin for
 //             either arm, padded by `window_padding`, merged, split at `max_window`;
 //             a run whose observed gap never turns positive is not an impact
-//   per window: unknown initial target state (6), guessed by a line fit to its first poses
+//   per window: unknown initial target state (6), guessed by a line fit to its free poses
 //   residuals: predicted minus observed pose at every sample of every window, in sigma
 //             units (window_model.h: target-only dynamics, tips interpolated from the log)
 //   solve: Levenberg-Marquardt, Schur elimination of the window states, mu >= 0
@@ -58,9 +58,9 @@ struct EstimationOptions {
   LossKind loss = LossKind::kHuber;
   double loss_scale = 3.0;       // sigma units of a pose residual's norm
   double window_margin = NAN;    // [m]; NAN: 2 mm + 3 sigma_position
-  double window_padding = 0.2;   // [s] each side of a run of near-contact samples
-  double max_window = 2.0;       // [s] longer windows are split (each gets its own state)
-  double max_step = 2e-3;        // [s] RK4 step bound
+  double window_padding = 1.0;   // [s] each side: free flight that pins v and omega down
+  double max_window = 3.0;       // [s] longer windows are split (each gets its own state)
+  double max_step = 5e-3;        // [s] RK4 step bound
   int max_iterations = 100;
 };
 

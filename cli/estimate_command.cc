@@ -1,0 +1,105 @@
+// `recap estimate LOG [--estimate mass,inertia,friction,...] [--out DIR]`
+#include <fmt/core.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "commands.h"
+#include "recap/estimation/estimate_io.h"
+#include "recap/estimation/estimator.h"
+#include "recap/estimation/observations.h"
+#include "recap/planner/output.h"
+
+namespace recap::cli {
+namespace {
+
+struct EstimateOptions {
+  std::string log;
+  std::string estimate = "mass,inertia,friction";
+  std::string loss = "huber";
+  std::string out;
+  bool force = false;
+  bool quiet = false;
+  estimation::EstimationOptions fit;
+  double tip_radius = NAN;
+};
+
+void RunEstimate(EstimateOptions opts) {
+  estimation::ObservationLog log;
+  try {
+    opts.fit.estimate = estimation::ParseParameterList(opts.estimate);
+    opts.fit.loss = estimation::ParseLoss(opts.loss);
+    log = estimation::ReadObservationLog(opts.log);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  if (std::isfinite(opts.tip_radius)) opts.fit.tip_radius = {opts.tip_radius, opts.tip_radius};
+  const std::filesystem::path out =
+      opts.out.empty() ? std::filesystem::path(opts.log).parent_path() / "estimate"
+                       : std::filesystem::path(opts.out);
+  planner::ResultDirectory dir(out, opts.force);
+  // NotIdentifiable (no impact) and bad input are std::invalid_argument: exit status 2.
+  const estimation::EstimationResult r = estimation::Estimate(log, opts.fit);
+  const std::string table = estimation::EstimateMarkdown(r);
+  planner::WriteFileAtomically(dir.Path("estimate.json"),
+                               estimation::EstimateJson(r, log, opts.fit).dump(2) + "\n");
+  planner::WriteFileAtomically(dir.Path("estimate.csv"), estimation::EstimateCsv(r));
+  planner::WriteFileAtomically(dir.Path("estimate.md"), table);
+  dir.Commit();
+  if (opts.quiet) return;
+  fmt::print("{} impact windows, {} samples fitted; sigma {:.3g} m, {:.3g} rad ({})\n",
+             r.windows.size(), r.num_residuals / 3, r.sigma_position, r.sigma_angle,
+             r.sigma_source);
+  fmt::print("{}", table);
+  for (const std::string& note : r.notes) fmt::print("note: {}\n", note);
+  fmt::print("{} in {} iterations, {:.2f} s; results in {}/\n",
+             r.converged ? "converged" : "NOT converged", r.iterations, r.wall_time,
+             out.string());
+}
+
+}  // namespace
+
+void RegisterEstimate(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "estimate", "Fit target mass, inertia and friction to an observation log (Ceres)");
+  auto opts = std::make_shared<EstimateOptions>();
+  cmd->add_option("LOG", opts->log,
+                  "Observation log (CSV, docs/estimation.md); its sidecar .json is read too")
+      ->required();
+  cmd->add_option("--estimate", opts->estimate,
+                  "Parameters to fit: mass,inertia,friction,stiffness,damping")
+      ->capture_default_str();
+  cmd->add_option("--loss", opts->loss, "Robust loss per pose: huber, cauchy or none")
+      ->capture_default_str();
+  cmd->add_option("--loss-scale", opts->fit.loss_scale,
+                  "Loss threshold in noise sigmas of a pose residual")
+      ->capture_default_str();
+  cmd->add_option("--sigma-position", opts->fit.sigma_position,
+                  "Target position noise [m] (default: sidecar, else measured)");
+  cmd->add_option("--sigma-angle", opts->fit.sigma_angle,
+                  "Target attitude noise [rad] (default: sidecar, else measured)");
+  cmd->add_option("--target-radius", opts->fit.target_radius, "r_t [m] (default: sidecar)");
+  cmd->add_option("--tip-radius", opts->tip_radius, "r_e of both tips [m] (default: sidecar)");
+  cmd->add_option("--mass", opts->fit.fixed.mass, "m_t [kg] when not estimated");
+  cmd->add_option("--inertia", opts->fit.fixed.inertia, "I_t [kg m^2] when not estimated");
+  cmd->add_option("--friction", opts->fit.fixed.friction, "mu when not estimated");
+  cmd->add_option("--stiffness", opts->fit.fixed.stiffness, "K_n [N/m] when not estimated");
+  cmd->add_option("--damping", opts->fit.fixed.damping, "C_n [N s/m] when not estimated");
+  cmd->add_option("--regularization", opts->fit.fixed.regularization,
+                  "epsilon of the friction law [m/s] (default: sidecar, else 1e-4)");
+  cmd->add_option("--max-iterations", opts->fit.max_iterations)->capture_default_str();
+  cmd->add_option("--out", opts->out, "Result folder (default: <log folder>/estimate)");
+  cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
+  cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
+  cmd->footer(
+      "Writes estimate.json, estimate.csv and estimate.md. Exit status 2 for bad input or a\n"
+      "log without any impact (nothing can be identified); a parameter the log cannot\n"
+      "identify is reported by name as 'not identifiable' instead of a number.");
+  cmd->callback([opts] { RunEstimate(*opts); });
+}
+
+RECAP_COMMAND(30, RegisterEstimate);
+
+}  // namespace recap::cli

@@ -1,0 +1,111 @@
+// Fits to logs of the paper's simulation, whose truth is known (MODEL.md 7.1): m_t = 50 kg,
+// I_t = 3.0625 kg m^2, mu = 0.1 (and K_n = 900 N/m, C_n = 6 N s/m).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "paper_logs.h"
+#include "recap/estimation/estimate_io.h"
+#include "recap/estimation/estimator.h"
+
+namespace recap::estimation {
+namespace {
+
+using testing::kDeg;
+using testing::PaperLog;
+
+constexpr double kTruth[] = {50.0, 3.0625, 0.1};
+
+void Print(const char* what, const EstimationResult& r) {
+  std::cout << what << ": " << r.windows.size() << " windows, " << r.num_residuals / 3
+            << " poses, " << r.iterations << " iterations, " << r.wall_time << " s, sigma "
+            << r.sigma_position << " m " << r.sigma_angle << " rad (" << r.sigma_source
+            << "), reduced chi2 " << r.reduced_chi2 << "\n"
+            << EstimateMarkdown(r);
+  for (const auto& n : r.notes) std::cout << "note: " << n << "\n";
+}
+
+ObservationLog NoisyLog() { return PaperLog(1e-3, 0.5 * kDeg, 2026); }
+
+const EstimationResult& NoisyFit() {
+  static const EstimationResult r = [] {
+    EstimationResult fit = Estimate(NoisyLog(), EstimationOptions{});
+    Print("1 mm, 0.5 deg", fit);
+    return fit;
+  }();
+  return r;
+}
+
+TEST(Estimate, NoiseFreeLogRecoversMassInertiaAndFrictionWithinHalfAPercent) {
+  ASSERT_EQ(testing::PaperRun().outcome, planner::Outcome::kCaptured);
+  const EstimationResult r = Estimate(PaperLog(), EstimationOptions{});
+  Print("noise-free", r);
+  ASSERT_EQ(r.parameters.size(), 3u);
+  EXPECT_TRUE(r.converged) << r.solver_report;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(r.parameters[i].identifiable) << r.parameters[i].reason;
+    EXPECT_NEAR(r.parameters[i].value, kTruth[i], 0.005 * kTruth[i]) << i;
+  }
+}
+
+// 1 mm and 0.5 deg at 100 Hz leave I_t and mu with sds near 20 % (the spin change per
+// impact is a few times the attitude noise's reach): each lands within 3 sd, m_t within
+// 10 %, I_t and mu within 15 % (measured: +8.9 % and +10.05 % with seed 2026).
+TEST(Estimate, NoisyLogRecoversEachParameterWithinThreeSd) {
+  const EstimationResult& r = NoisyFit();
+  ASSERT_EQ(r.parameters.size(), 3u);
+  EXPECT_EQ(r.sigma_source, "sidecar");
+  // The weights are the true sigmas, so the residuals should be noise: chi2/dof near 1.
+  EXPECT_NEAR(r.reduced_chi2, 1.0, 0.1);
+  for (int i = 0; i < 3; ++i) {
+    const ParameterEstimate& p = r.parameters[i];
+    ASSERT_TRUE(p.identifiable) << p.reason;
+    EXPECT_GT(p.sd, 0.0);
+    EXPECT_LT(std::abs(p.value - kTruth[i]), 3 * p.sd) << i;
+    EXPECT_LT(std::abs(p.value - kTruth[i]), (i == 0 ? 0.1 : 0.15) * kTruth[i]) << i;
+  }
+}
+
+TEST(Estimate, RobustLossIgnoresGrossMotionCaptureOutliers) {
+  // Six frames inside impact windows replaced by gross errors (5 cm, 10 deg: 50 and 20
+  // sigma), as a motion-capture system produces when it swaps markers.
+  ObservationLog log = NoisyLog();
+  const EstimationResult& clean = NoisyFit();
+  ASSERT_GE(clean.windows.size(), 6u);
+  for (int w = 0; w < 6; ++w) {
+    const double t = 0.5 * (clean.windows[w].start + clean.windows[w].end);
+    const size_t i = static_cast<size_t>(std::lround(t * 100.0));
+    log.samples[i].target += Eigen::Vector3d(w % 2 ? 0.05 : -0.05, 0.03, 10 * kDeg);
+  }
+  const EstimationResult robust = Estimate(log, EstimationOptions{});
+  Print("outliers, huber", robust);
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(robust.parameters[i].identifiable);
+    EXPECT_LT(std::abs(robust.parameters[i].value - clean.parameters[i].value),
+              clean.parameters[i].sd)
+        << i;
+  }
+}
+
+TEST(Estimate, MassInertiaStiffnessAndDampingTogetherAreNamedAsNotIdentifiable) {
+  // Scaling m_t, I_t, K_n and C_n by one factor leaves every acceleration unchanged: the
+  // log fixes only their ratios, and the estimator must say so instead of a number.
+  EstimationOptions o;
+  o.estimate = ParseParameterList("mass,inertia,friction,stiffness,damping");
+  o.initial.mass = 40;
+  const EstimationResult r = Estimate(PaperLog(1e-3, 0.5 * kDeg, 7), o);
+  Print("all five", r);
+  ASSERT_EQ(r.parameters.size(), 5u);
+  for (Parameter p : {Parameter::kMass, Parameter::kInertia, Parameter::kStiffness,
+                      Parameter::kDamping}) {
+    EXPECT_FALSE(r.parameters[static_cast<int>(p)].identifiable) << ParameterName(p);
+    EXPECT_TRUE(std::isnan(r.parameters[static_cast<int>(p)].value));
+  }
+  ASSERT_FALSE(r.notes.empty());
+  EXPECT_NE(r.notes[0].find("mass, inertia, stiffness and damping"), std::string::npos)
+      << r.notes[0];
+}
+
+}  // namespace
+}  // namespace recap::estimation
