@@ -1,0 +1,95 @@
+// The report's content before it is written: sections of paragraphs, figures, tables and
+// raw HTML (the player), and the context that writes figure and table files as they are
+// added. Internal to recap::reports.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "recap/reports/report.h"
+#include "recap/reports/table.h"
+
+namespace recap::reports::internal {
+
+struct Figure {
+  std::string name;     // figures/<name>.svg ...
+  std::string title;    // "Figure 9: time histories"
+  std::string caption;  // one paragraph
+  std::string svg;      // inline-ready SVG (prolog, namespaces stripped; ids prefixed)
+};
+
+struct Block {
+  enum class Kind { kParagraph, kFigure, kTable, kHtml };
+  Kind kind = Kind::kParagraph;
+  std::string text;      // paragraph text (plain; `code` spans allowed), or raw HTML
+  std::string markdown;  // for kHtml: what report.md shows instead
+  Figure figure;
+  std::optional<Table> table;
+
+  static Block Of(Kind kind, std::string text = "") {
+    Block b;
+    b.kind = kind;
+    b.text = std::move(text);
+    return b;
+  }
+  static Block OfTable(const Table& t) {
+    Block b = Of(Kind::kTable);
+    b.table = t;
+    return b;
+  }
+};
+
+struct Section {
+  std::string id, title;
+  std::vector<Block> blocks;
+  void Paragraph(std::string text) { blocks.push_back(Block::Of(Block::Kind::kParagraph, std::move(text))); }
+};
+
+// Writes figure and table files into the staging folder as they are added.
+class ReportContext {
+ public:
+  ReportContext(std::filesystem::path root, const ReportOptions& options, ReportSummary* summary);
+
+  // Writes figures/<name>.dat and .gp, runs gnuplot (SVG + PNG) and returns the figure with
+  // its SVG inlined. `plot` is gnuplot code that draws the figure (it may use multiplot); the
+  // script wraps it in a loop over the two terminals, with `datafile` set to the data.
+  Figure AddFigure(const std::string& name, const std::string& title, const std::string& caption,
+                   const std::string& data, const std::string& plot);
+  // Writes tables/<name>.csv, .md, .tex.
+  void AddTable(const Table& table);
+
+  const ReportOptions& options() const { return options_; }
+  const std::filesystem::path& root() const { return root_; }
+  std::vector<std::string>& notes() { return summary_->notes; }
+  // A unique prefix for names when the report has several inputs ("" for one).
+  std::string prefix;
+
+ private:
+  std::filesystem::path root_;
+  const ReportOptions& options_;
+  ReportSummary* summary_;
+  int figure_count_ = 0;
+};
+
+// Makes gnuplot's standalone SVG fit inside HTML: drops the XML prolog and namespace
+// declarations (an HTML parser puts <svg> in the SVG namespace by itself) and prefixes
+// every id so several figures can share one page.
+std::string InlineSvg(const std::string& svg, const std::string& id_prefix);
+
+// One section per input kind.
+Section SimulateSection(const std::filesystem::path& folder, ReportContext& ctx);
+Section TuneSection(const std::filesystem::path& folder, ReportContext& ctx);
+Section EstimateSection(const std::filesystem::path& folder, ReportContext& ctx);
+Section MonteCarloSection(const std::filesystem::path& folder, ReportContext& ctx);
+
+std::string RenderHtml(const std::string& title, const std::string& subtitle,
+                       const std::vector<Section>& sections);
+std::string RenderMarkdown(const std::string& title, const std::string& subtitle,
+                           const std::vector<Section>& sections);
+
+// "%.6g"-style number for data files (gnuplot reads it; shortest round trip).
+std::string Num(double v);
+
+}  // namespace recap::reports::internal

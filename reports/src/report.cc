@@ -1,0 +1,230 @@
+#include "recap/reports/report.h"
+
+#include <fmt/core.h>
+
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+#include "document.h"
+#include "recap/dynamics/kinematics.h"
+#include "recap/planner/output.h"
+#include "recap/planner/run_io.h"
+#include "recap/reports/csv.h"
+
+namespace recap::reports {
+
+namespace fs = std::filesystem;
+
+const char* ToString(ResultKind kind) {
+  switch (kind) {
+    case ResultKind::kSimulate: return "simulate";
+    case ResultKind::kTune: return "tune";
+    case ResultKind::kEstimate: return "estimate";
+    case ResultKind::kMonteCarlo: return "montecarlo";
+    case ResultKind::kUnknown: break;
+  }
+  return "unknown";
+}
+
+ResultKind DetectResultKind(const fs::path& folder) {
+  auto has = [&](const char* name) { return fs::is_regular_file(folder / name); };
+  // montecarlo also writes a summary.json: runs.csv decides first.
+  if (has("runs.csv")) return ResultKind::kMonteCarlo;
+  if (has("tune.json")) return ResultKind::kTune;
+  if (has("estimate.json")) return ResultKind::kEstimate;
+  if (has("timeseries.csv") && has("summary.json")) return ResultKind::kSimulate;
+  return ResultKind::kUnknown;
+}
+
+std::string ReportOptions::Validate() const {
+  if (inputs.empty()) return "no result folder given";
+  if (out.empty()) return "no output folder given";
+  if (animation_frames < 2 || animation_frames > 5000) {
+    return fmt::format("animation frames {} outside [2, 5000]", animation_frames);
+  }
+  for (double t : snapshot_times) {
+    if (!std::isfinite(t) || t < 0) return fmt::format("snapshot time {} is not >= 0", t);
+  }
+  if (snapshot_times.size() > 12) return "at most 12 snapshot times";
+  if (!(gnuplot.timeout_s > 0)) return "gnuplot timeout must be > 0";
+  return "";
+}
+
+ChaserDrawing DrawChaser(const dynamics::Robot& robot, const Eigen::VectorXd& q) {
+  dynamics::RobotData<double> data(robot);
+  const Eigen::VectorXd qd = Eigen::VectorXd::Zero(robot.Dof());
+  dynamics::ForwardKinematics(robot, q, qd, data);
+  ChaserDrawing d;
+  const double c = std::cos(q(2)), s = std::sin(q(2));
+  const double w = robot.base.size.x() / 2, h = robot.base.size.y() / 2;
+  const std::array<Eigen::Vector2d, 4> local = {Eigen::Vector2d(-w, -h), Eigen::Vector2d(w, -h),
+                                                Eigen::Vector2d(w, h), Eigen::Vector2d(-w, h)};
+  for (int i = 0; i < 4; ++i) {
+    d.base_corners[i] = data.base_position + Eigen::Vector2d(c * local[i].x() - s * local[i].y(),
+                                                             s * local[i].x() + c * local[i].y());
+  }
+  for (int k = 0; k < dynamics::kNumArms; ++k) {
+    for (int j = 0; j <= robot.NumLinks(k); ++j) d.arm_points[k].push_back(data.joint_position[k][j]);
+  }
+  return d;
+}
+
+namespace internal {
+
+std::string Num(double v) { return std::isfinite(v) ? planner::FormatNumber(v) : "NaN"; }
+
+ReportContext::ReportContext(fs::path root, const ReportOptions& options, ReportSummary* summary)
+    : root_(std::move(root)), options_(options), summary_(summary) {
+  fs::create_directories(root_ / "figures");
+  fs::create_directories(root_ / "tables");
+}
+
+Figure ReportContext::AddFigure(const std::string& name, const std::string& title,
+                                const std::string& caption, const std::string& data,
+                                const std::string& plot) {
+  const std::string full = prefix + name;
+  const fs::path dir = root_ / "figures";
+  std::string script = fmt::format(
+      "# recap report: {}\n"
+      "# Restyle it and rerun here: gnuplot {}.gp (writes {}.svg and {}.png from {}.dat).\n"
+      "datafile = '{}.dat'\n"
+      "do for [format in \"svg png\"] {{\n"
+      "  reset\n"
+      "  if (format eq \"svg\") {{\n"
+      "    set terminal svg size 800,600 dynamic font 'sans,12' background 'white'\n"
+      "  }} else {{\n"
+      "    set terminal pngcairo size 800,600 font 'sans,12' background 'white'\n"
+      "  }}\n"
+      "  set output '{}.'.format\n"
+      "{}\n"
+      "  unset output\n"
+      "}}\n",
+      title, full, full, full, full, full, full, plot);
+  planner::WriteFileAtomically(dir / (full + ".dat"), data);
+  planner::WriteFileAtomically(dir / (full + ".gp"), script);
+  RunGnuplot(full + ".gp", dir, options_.gnuplot);
+  Figure f;
+  f.name = full;
+  f.title = title;
+  f.caption = caption;
+  f.svg = InlineSvg(ReadTextFile(dir / (full + ".svg")), fmt::format("f{}_", ++figure_count_));
+  summary_->figures.push_back(full);
+  return f;
+}
+
+void ReportContext::AddTable(const Table& table) {
+  const fs::path dir = root_ / "tables";
+  const std::string base = table.name();
+  planner::WriteFileAtomically(dir / (base + ".csv"), table.ToCsv());
+  planner::WriteFileAtomically(dir / (base + ".md"), table.ToMarkdown());
+  planner::WriteFileAtomically(dir / (base + ".tex"), table.ToLatex());
+  summary_->tables.push_back(base);
+}
+
+std::string InlineSvg(const std::string& svg, const std::string& id_prefix) {
+  std::string s = svg;
+  auto erase_between = [&](const std::string& open, const std::string& close) {
+    for (size_t a; (a = s.find(open)) != std::string::npos;) {
+      const size_t b = s.find(close, a);
+      if (b == std::string::npos) break;
+      s.erase(a, b + close.size() - a);
+    }
+  };
+  erase_between("<?xml", "?>");
+  erase_between("<!DOCTYPE", ">");
+  for (const char* attr : {"xmlns:xlink=", "xmlns="}) {
+    for (size_t a; (a = s.find(attr)) != std::string::npos;) {
+      const size_t q = a + std::char_traits<char>::length(attr);
+      const char quote = s[q];
+      const size_t end = s.find(quote, q + 1);
+      s.erase(a, end + 1 - a);
+    }
+  }
+  auto replace_all = [&](const std::string& from, const std::string& to) {
+    for (size_t a = 0; (a = s.find(from, a)) != std::string::npos; a += to.size()) {
+      s.replace(a, from.size(), to);
+    }
+  };
+  replace_all("id='", "id='" + id_prefix);
+  replace_all("id=\"", "id=\"" + id_prefix);
+  replace_all("href='#", "href='#" + id_prefix);
+  replace_all("href=\"#", "href=\"#" + id_prefix);
+  replace_all("url(#", "url(#" + id_prefix);
+  const size_t start = s.find("<svg");
+  return start == std::string::npos ? s : s.substr(start);
+}
+
+}  // namespace internal
+
+ReportSummary WriteReport(const ReportOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  if (const std::string e = options.Validate(); !e.empty()) throw std::invalid_argument(e);
+  std::vector<ResultKind> kinds;
+  for (const fs::path& in : options.inputs) {
+    if (!fs::is_directory(in)) {
+      throw std::invalid_argument(fmt::format("{}: not a result folder", in.string()));
+    }
+    const ResultKind kind = DetectResultKind(in);
+    if (kind == ResultKind::kUnknown) {
+      throw std::invalid_argument(fmt::format(
+          "{}: not a recap result folder (expected timeseries.csv + summary.json from simulate, "
+          "tune.json, estimate.json or runs.csv from montecarlo)",
+          in.string()));
+    }
+    kinds.push_back(kind);
+  }
+  if (!GnuplotAvailable(options.gnuplot.program)) {
+    // Fail before any work, with the same message RunGnuplot gives.
+    RunGnuplot("none.gp", ".", options.gnuplot);
+  }
+
+  planner::ResultDirectory out(options.out, options.force);
+  ReportSummary summary;
+  summary.directory = options.out;
+  internal::ReportContext ctx(out.Path(""), options, &summary);
+  std::vector<internal::Section> sections;
+  std::set<std::string> used;
+  for (size_t i = 0; i < options.inputs.size(); ++i) {
+    const fs::path& in = options.inputs[i];
+    if (options.inputs.size() > 1) {
+      std::string slug = fs::absolute(in).lexically_normal().filename().string();
+      if (slug.empty()) slug = fs::absolute(in).lexically_normal().parent_path().filename().string();
+      for (char& c : slug) {
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '-';
+      }
+      std::string unique = slug;
+      for (int n = 2; used.count(unique); ++n) unique = fmt::format("{}-{}", slug, n);
+      used.insert(unique);
+      ctx.prefix = unique + "-";
+    }
+    switch (kinds[i]) {
+      case ResultKind::kSimulate: sections.push_back(internal::SimulateSection(in, ctx)); break;
+      case ResultKind::kTune: sections.push_back(internal::TuneSection(in, ctx)); break;
+      case ResultKind::kEstimate: sections.push_back(internal::EstimateSection(in, ctx)); break;
+      case ResultKind::kMonteCarlo: sections.push_back(internal::MonteCarloSection(in, ctx)); break;
+      case ResultKind::kUnknown: break;
+    }
+  }
+  std::string title = options.title;
+  if (title.empty()) {
+    title = "recap report";
+    for (size_t i = 0; i < sections.size(); ++i) title += (i ? ", " : ": ") + sections[i].title;
+  }
+  std::string subtitle = "Generated by recap " + std::string(planner::RecapVersion()) + " from ";
+  for (size_t i = 0; i < options.inputs.size(); ++i) {
+    subtitle += (i ? ", " : "") + std::string("`") + options.inputs[i].string() + "`";
+  }
+  subtitle += ".";
+  planner::WriteFileAtomically(out.Path("report.html"),
+                               internal::RenderHtml(title, subtitle, sections));
+  planner::WriteFileAtomically(out.Path("report.md"),
+                               internal::RenderMarkdown(title, subtitle, sections));
+  out.Commit();
+  summary.wall_time =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+}  // namespace recap::reports

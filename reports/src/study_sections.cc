@@ -1,0 +1,386 @@
+// The sections of `recap tune`, `recap estimate` and `recap montecarlo` folders. Each reads
+// the files it finds (the formats are those of cli/tune_command.cc, estimation/estimate_io.h
+// and studies/runner.h, summary.h) and shows what they hold; a missing file is a note.
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "document.h"
+#include "recap/reports/csv.h"
+
+namespace recap::reports::internal {
+namespace {
+
+namespace fs = std::filesystem;
+
+double JNum(const nlohmann::json& j, const std::string& key) {
+  if (!j.is_object() || !j.contains(key) || !j[key].is_number()) return NAN;
+  return j[key].get<double>();
+}
+
+nlohmann::json ReadJson(const fs::path& p) { return nlohmann::json::parse(ReadTextFile(p)); }
+
+void AddTableBlock(Section& sec, ReportContext& ctx, const Table& t) {
+  ctx.AddTable(t);
+  sec.blocks.push_back(Block::OfTable(t));
+}
+
+void AddFigureBlock(Section& sec, Figure f) {
+  Block b = Block::Of(Block::Kind::kFigure);
+  b.figure = std::move(f);
+  sec.blocks.push_back(std::move(b));
+}
+
+// The tuning parameter columns of history.csv / landscape.csv: those between "index" and
+// "objective".
+std::vector<std::string> ParameterColumns(const CsvTable& t) {
+  std::vector<std::string> out;
+  const int a = t.Column("index"), b = t.Column("objective");
+  if (a < 0 || b < 0) return out;
+  for (int c = a + 1; c < b; ++c) out.push_back(t.header[c]);
+  return out;
+}
+
+std::string AxisLabel(const std::string& column) {
+  if (column == "theta_h_deg") return "θ_h [deg]";
+  if (column == "theta_p_deg") return "θ_p [deg]";
+  if (column == "k_h") return "k_h [-]";
+  if (column == "approach_speed_m_s") return "approach speed [m/s]";
+  return column;
+}
+
+Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
+  std::string data = "# index objective_s best_so_far_s capture_time_s\n";
+  double best = INFINITY;
+  const int ci = h.Column("index"), co = h.Column("objective"), ct = h.Column("capture_time");
+  for (size_t r = 0; r < h.rows.size(); ++r) {
+    const double obj = h.Number(r, co);
+    if (std::isfinite(obj)) best = std::min(best, obj);
+    data += fmt::format("{} {} {} {}\n", Num(h.Number(r, ci)), Num(obj), Num(best),
+                        Num(h.Number(r, ct)));
+  }
+  const std::string plot =
+      "  set grid\n  set key top right\n  set xlabel 'evaluation'\n"
+      "  set ylabel 'objective [s] (t_c when captured)'\n"
+      "  set title 'Tuning: convergence'\n"
+      "  plot datafile using 1:2 with points pt 7 ps 0.6 lc rgb '#9db4d9' title 'evaluation', \\\n"
+      "       datafile using 1:3 with steps lw 2 lc rgb '#c44e52' title 'best so far'";
+  return ctx.AddFigure("tune-convergence", "Tuning: convergence history",
+                       "The objective of every evaluation in the order the optimiser made them "
+                       "(history.csv) and the best so far. A captured run's objective is its "
+                       "capture time t_c; failures rank above t_max.",
+                       data, plot);
+}
+
+Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string& ax,
+                       const std::string& ay) {
+  const int cx = l.Column(ax), cy = l.Column(ay), co = l.Column("objective"),
+            ct = l.Column("capture_time");
+  // Rows grouped by the first axis, blank lines between groups: the layout of a gnuplot grid.
+  std::map<double, std::vector<size_t>> groups;
+  for (size_t r = 0; r < l.rows.size(); ++r) groups[l.Number(r, cx)].push_back(r);
+  std::string data = "# " + ax + " " + ay + " objective_s capture_time_s\n";
+  size_t best = 0;
+  for (size_t r = 0; r < l.rows.size(); ++r) {
+    if (l.Number(r, co) < l.Number(best, co)) best = r;
+  }
+  for (auto& [x, rows] : groups) {
+    std::sort(rows.begin(), rows.end(),
+              [&](size_t a, size_t b) { return l.Number(a, cy) < l.Number(b, cy); });
+    for (size_t r : rows) {
+      data += fmt::format("{} {} {} {}\n", Num(x), Num(l.Number(r, cy)), Num(l.Number(r, co)),
+                          Num(l.Number(r, ct)));
+    }
+    data += "\n";
+  }
+  data += fmt::format("\n# best\n{} {} {}\n", Num(l.Number(best, cx)), Num(l.Number(best, cy)),
+                      Num(l.Number(best, co)));
+  const std::string plot = fmt::format(
+      "  set view map\n  set pm3d map corners2color c1\n  set palette rgb 33,13,10\n"
+      "  set xlabel '{}'\n  set ylabel '{}'\n  set cblabel 'objective [s]'\n"
+      "  set title 'Tuning landscape (best point marked)'\n  set tics out\n"
+      "  splot datafile index 0 using 1:2:3 with pm3d notitle, \\\n"
+      "        datafile index 1 using 1:2:3 with points pt 6 ps 2 lw 2 lc rgb 'white' "
+      "title 'best'",
+      AxisLabel(ax), AxisLabel(ay));
+  return ctx.AddFigure(
+      "tune-landscape", "Tuning: objective landscape",
+      fmt::format("The tuning objective (t_c when captured) over the grid of {} and {} "
+                  "(landscape.csv), as a heat map; the circle marks the best grid point.",
+                  AxisLabel(ax), AxisLabel(ay)),
+      data, plot);
+}
+
+Table EvaluationTable(const nlohmann::json& tune, const std::string& name) {
+  Table t(name, "Tuning: the scenario's own parameters (before) and the tuned ones (after)");
+  t.AddColumn("quantity");
+  std::vector<std::pair<std::string, const nlohmann::json*>> cols;
+  if (tune.contains("nominal")) cols.push_back({"before", &tune["nominal"]});
+  if (tune.contains("best")) cols.push_back({"after", &tune["best"]});
+  for (const auto& c : cols) t.AddColumn(c.first);
+  std::vector<std::string> params;
+  for (const auto& c : cols) {
+    if (c.second->contains("parameters") && (*c.second)["parameters"].is_object()) {
+      for (auto it = (*c.second)["parameters"].begin(); it != (*c.second)["parameters"].end(); ++it) {
+        if (std::find(params.begin(), params.end(), it.key()) == params.end()) params.push_back(it.key());
+      }
+    }
+  }
+  for (const std::string& p : params) {
+    std::vector<Cell> row = {Cell::Text(p)};
+    for (const auto& c : cols) row.push_back(Cell::Number(JNum((*c.second)["parameters"], p), 4));
+    t.AddRow(row);
+  }
+  const std::pair<const char*, int> metrics[] = {{"capture_time", 3},
+                                                 {"objective", 3},
+                                                 {"peak_contact_force", 3},
+                                                 {"peak_joint_torque", 3},
+                                                 {"peak_base_attitude_deg", 3}};
+  for (const auto& [key, decimals] : metrics) {
+    std::vector<Cell> row = {Cell::Text(key)};
+    for (const auto& c : cols) row.push_back(Cell::Number(JNum(*c.second, key), decimals));
+    t.AddRow(row);
+  }
+  std::vector<Cell> row = {Cell::Text("outcome")};
+  for (const auto& c : cols) row.push_back(Cell::Text(c.second->value("outcome", "-")));
+  t.AddRow(row);
+  return t;
+}
+
+}  // namespace
+
+Section TuneSection(const fs::path& folder, ReportContext& ctx) {
+  const nlohmann::json tune = ReadJson(folder / "tune.json");
+  Section sec;
+  sec.id = ctx.prefix + "tuning";
+  sec.title = "Tuning " + folder.filename().string();
+  std::string lead = fmt::format("`recap tune` result ({} mode", tune.value("mode", "optimize"));
+  if (tune.contains("algorithm")) lead += ", algorithm " + tune["algorithm"].get<std::string>();
+  if (tune.contains("evaluations")) lead += fmt::format(", {} evaluations", tune["evaluations"].dump());
+  if (tune.contains("points")) lead += fmt::format(", {} grid points", tune["points"].dump());
+  if (tune.contains("status")) lead += ", status " + tune["status"].get<std::string>();
+  if (std::isfinite(JNum(tune, "wall_time"))) lead += fmt::format(", {:.1f} s", JNum(tune, "wall_time"));
+  sec.Paragraph(lead + ").");
+  AddTableBlock(sec, ctx, EvaluationTable(tune, ctx.prefix + "tune-before-after"));
+  if (fs::is_regular_file(folder / "history.csv")) {
+    const CsvTable h = ReadCsvFile(folder / "history.csv");
+    if (h.Has("objective") && !h.rows.empty()) AddFigureBlock(sec, ConvergenceFigure(ctx, h));
+  }
+  if (fs::is_regular_file(folder / "landscape.csv")) {
+    const CsvTable l = ReadCsvFile(folder / "landscape.csv");
+    std::vector<std::string> p = ParameterColumns(l);
+    // θ_h x k_h when both were gridded, else the first two axes.
+    if (std::find(p.begin(), p.end(), "theta_h_deg") != p.end() &&
+        std::find(p.begin(), p.end(), "k_h") != p.end()) {
+      p = {"theta_h_deg", "k_h"};
+    }
+    if (p.size() >= 2 && l.rows.size() >= 4) {
+      AddFigureBlock(sec, LandscapeFigure(ctx, l, p[0], p[1]));
+    } else {
+      sec.Paragraph("landscape.csv has fewer than two gridded parameters: no heat map.");
+    }
+  }
+  return sec;
+}
+
+Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
+  const nlohmann::json est = ReadJson(folder / "estimate.json");
+  Section sec;
+  sec.id = ctx.prefix + "estimation";
+  sec.title = "Estimation " + folder.filename().string();
+  std::string lead = "`recap estimate` result";
+  if (est.contains("fit")) {
+    const auto& f = est["fit"];
+    lead += fmt::format(": {} residuals, reduced chi-square {}, {}",
+                        f.contains("residuals") ? f["residuals"].dump() : "?",
+                        Num(JNum(f, "reduced_chi2")),
+                        f.value("converged", false) ? "converged" : "not converged");
+  }
+  sec.Paragraph(lead + ".");
+  Table t(ctx.prefix + "estimates", "Estimates with standard deviations against the truth");
+  t.AddColumn("parameter");
+  t.AddColumn("unit");
+  t.AddColumn("estimate");
+  t.AddColumn("sd");
+  t.AddColumn("truth");
+  t.AddColumn("error", "%");
+  std::string data = "# k estimate/truth sd/truth  (parameters with a truth, in table order)\n";
+  std::string names;
+  int k = 0;
+  if (est.contains("parameters") && est["parameters"].is_object()) {
+    for (auto it = est["parameters"].begin(); it != est["parameters"].end(); ++it) {
+      const auto& p = it.value();
+      const double v = JNum(p, "value"), sd = JNum(p, "sd"), truth = JNum(p, "truth");
+      t.AddRow({Cell::Text(it.key()), Cell::Text(p.value("unit", "")), Cell::Number(v, 5),
+                Cell::Number(sd, 5), Cell::Number(truth, 5),
+                Cell::Number(JNum(p, "error_percent"), 3)});
+      if (std::isfinite(v) && std::isfinite(truth) && truth != 0) {
+        data += fmt::format("{} {} {}\n", k, Num(v / truth), Num(std::isfinite(sd) ? sd / truth : 0));
+        names += fmt::format("{}'{}' {}", k ? ", " : "", it.key(), k);
+        ++k;
+      }
+    }
+  }
+  AddTableBlock(sec, ctx, t);
+  if (k > 0) {
+    const std::string plot = fmt::format(
+        "  set grid ytics\n  set xtics ({})\n  set xrange [-0.5:{}]\n"
+        "  set ylabel 'estimate / truth'\n  set title 'Estimates ± 1 sd, relative to the truth'\n"
+        "  set arrow 1 from graph 0, first 1 to graph 1, first 1 nohead lc rgb '#55a868' lw 2\n"
+        "  plot datafile using 1:2:3 with yerrorbars pt 7 lc rgb '#4c72b0' title 'estimate ± sd'",
+        names, k - 0.5);
+    AddFigureBlock(sec, ctx.AddFigure("estimate-vs-truth", "Estimation: estimates against truth",
+                                      "Each identified parameter divided by its true value, "
+                                      "with its standard deviation (estimate.json); the green "
+                                      "line is the truth.",
+                                      data, plot));
+  }
+  // Residuals, when the folder has them: a table with a time column and residual columns.
+  if (fs::is_regular_file(folder / "residuals.csv")) {
+    const CsvTable r = ReadCsvFile(folder / "residuals.csv");
+    if (r.header.size() >= 2 && !r.rows.empty()) {
+      std::string d = "#";
+      for (const auto& h : r.header) d += " " + h;
+      d += "\n";
+      for (size_t i = 0; i < r.rows.size(); ++i) {
+        for (size_t c = 0; c < r.header.size(); ++c) {
+          if (c) d += ' ';
+          d += Num(r.Number(i, c));
+        }
+        d += "\n";
+      }
+      std::string plot = "  set grid\n  set xlabel '" + r.header[0] +
+                         "'\n  set ylabel 'residual'\n  set title 'Residuals'\n  plot ";
+      for (size_t c = 1; c < r.header.size(); ++c) {
+        plot += fmt::format("{}datafile using 1:{} with points pt 7 ps 0.4 title '{}'",
+                            c > 1 ? ", " : "", c + 1, r.header[c]);
+      }
+      AddFigureBlock(sec, ctx.AddFigure("estimate-residuals", "Estimation: residuals",
+                                        "The fit's residuals (residuals.csv).", d, plot));
+    }
+  } else {
+    sec.Paragraph("The folder has no residuals.csv: only the residual count and reduced "
+                  "chi-square of estimate.json are shown.");
+    ctx.notes().push_back(folder.string() + ": no residuals.csv, no residual plot");
+  }
+  return sec;
+}
+
+Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
+  const CsvTable runs = ReadCsvFile(folder / "runs.csv");
+  nlohmann::json s;
+  if (fs::is_regular_file(folder / "summary.json")) s = ReadJson(folder / "summary.json");
+  Section sec;
+  sec.id = ctx.prefix + "montecarlo";
+  sec.title = "Monte-Carlo " + folder.filename().string();
+  const int co = runs.Column("outcome"), ct = runs.Column("capture_time_s");
+  std::map<std::string, int> outcomes = {{"CAPTURED", 0}, {"ESCAPED", 0}, {"TIMEOUT", 0},
+                                         {"FAULT", 0}, {"INVALID", 0}};
+  std::vector<double> tc;
+  for (size_t r = 0; r < runs.rows.size(); ++r) {
+    const std::string& o = runs.Text(r, co);
+    ++outcomes[o];
+    if (o == "CAPTURED" && std::isfinite(runs.Number(r, ct))) tc.push_back(runs.Number(r, ct));
+  }
+  const int n = static_cast<int>(runs.rows.size());
+  sec.Paragraph(fmt::format("`recap montecarlo` result: {} finished runs in runs.csv, {} captured.",
+                            n, outcomes["CAPTURED"]));
+
+  Table success(ctx.prefix + "mc-success", "Outcomes of the runs (failure modes)");
+  success.AddColumn("outcome");
+  success.AddColumn("runs");
+  success.AddColumn("share", "%");
+  for (const auto& [o, count] : outcomes) {
+    success.AddRow({Cell::Text(o), Cell::Int(count),
+                    Cell::Number(n > 0 ? 100.0 * count / n : NAN, 1)});
+  }
+  if (s.contains("success") && s["success"].contains("wilson_95")) {
+    const auto& w = s["success"]["wilson_95"];
+    sec.Paragraph(fmt::format("Success rate {:.1f}% (Wilson 95% interval {:.1f}% to {:.1f}%, "
+                              "summary.json).",
+                              100 * JNum(s["success"], "rate"), 100 * w[0].get<double>(),
+                              100 * w[1].get<double>()));
+  }
+  AddTableBlock(sec, ctx, success);
+
+  if (s.contains("capture_time_s")) {
+    Table t(ctx.prefix + "mc-capture-time", "Capture time over the captured runs (summary.json)");
+    for (const char* c : {"mean", "min", "median", "p90", "p99", "max"}) t.AddColumn(c, "s");
+    std::vector<Cell> row;
+    for (const char* c : {"mean", "min", "median", "p90", "p99", "max"}) {
+      row.push_back(Cell::Number(JNum(s["capture_time_s"], c), 3));
+    }
+    t.AddRow(row);
+    AddTableBlock(sec, ctx, t);
+  }
+
+  if (tc.size() >= 2) {
+    std::sort(tc.begin(), tc.end());
+    const double lo = tc.front(), hi = tc.back();
+    const int bins = std::clamp(static_cast<int>(std::sqrt(tc.size())), 5, 40);
+    const double w = hi > lo ? (hi - lo) / bins : 1.0;
+    std::vector<int> counts(bins, 0);
+    for (double v : tc) counts[std::min(bins - 1, static_cast<int>((v - lo) / w))]++;
+    std::string data = "# histogram: bin_centre_s count\n";
+    for (int b = 0; b < bins; ++b) data += fmt::format("{} {}\n", Num(lo + (b + 0.5) * w), counts[b]);
+    data += "\n\n# empirical CDF over all runs: t_c_s fraction_captured_by_t_c\n";
+    for (size_t i = 0; i < tc.size(); ++i) {
+      data += fmt::format("{} {}\n", Num(tc[i]), Num(static_cast<double>(i + 1) / n));
+    }
+    const std::string plot = fmt::format(
+        "  set multiplot layout 1,2 title 'Capture time over the captured runs'\n  set grid\n"
+        "  set style fill solid 0.6 border\n  set boxwidth {} absolute\n"
+        "  set xlabel 't_c [s]'\n  set ylabel 'runs'\n  set title 'histogram'\n"
+        "  plot datafile index 0 using 1:2 with boxes lc rgb '#4c72b0' notitle\n"
+        "  set ylabel 'fraction of all runs'\n  set yrange [0:1]\n  set title 'CDF'\n"
+        "  plot datafile index 1 using 1:2 with steps lw 2 lc rgb '#c44e52' notitle\n"
+        "  unset multiplot",
+        Num(w * 0.9));
+    AddFigureBlock(sec, ctx.AddFigure("mc-capture-time", "Monte-Carlo: capture time",
+                                      "Histogram of t_c over the captured runs and its "
+                                      "empirical CDF as a fraction of all runs (runs.csv).",
+                                      data, plot));
+  }
+
+  if (s.contains("correlations") && s["correlations"].is_array() && !s["correlations"].empty()) {
+    Table t(ctx.prefix + "mc-sensitivity",
+            "Sensitivity: Spearman correlation of each sampled key with t_c and with success");
+    t.AddColumn("key");
+    t.AddColumn("distribution");
+    t.AddColumn("rho with t_c");
+    t.AddColumn("rho with success");
+    std::string data = "# k rho_capture_time rho_success\n", tics;
+    int k = 0;
+    for (const auto& c : s["correlations"]) {
+      const double a = JNum(c, "with_capture_time"), b = JNum(c, "with_success");
+      t.AddRow({Cell::Text(c.value("key", "?")), Cell::Text(c.value("distribution", "")),
+                Cell::Number(a, 3), Cell::Number(b, 3)});
+      data += fmt::format("{} {} {}\n", k, std::isfinite(a) ? Num(a) : "0",
+                          std::isfinite(b) ? Num(b) : "0");
+      tics += fmt::format("{}'{}' {}", k ? ", " : "", c.value("key", "?"), k);
+      ++k;
+    }
+    AddTableBlock(sec, ctx, t);
+    const std::string plot = fmt::format(
+        "  set style fill solid 0.7 border\n  set yrange [-1:1]\n  set grid ytics\n"
+        "  set xrange [-0.6:{}]\n"
+        "  set xtics ({}) rotate by -30\n  set ylabel 'Spearman rho'\n"
+        "  set title 'Sensitivity of capture time and success to each sampled key'\n"
+        "  set boxwidth 0.35\n"
+        "  plot datafile using ($1-0.18):2 with boxes lc rgb '#4c72b0' title 'with t_c', \\\n"
+        "       datafile using ($1+0.18):3 with boxes lc rgb '#c44e52' title 'with success'",
+        Num(k - 0.4), tics);
+    AddFigureBlock(sec, ctx.AddFigure("mc-sensitivity", "Monte-Carlo: sensitivity",
+                                      "Spearman's rank correlation of each sampled key with "
+                                      "t_c (captured runs) and with success (all runs), from "
+                                      "summary.json.",
+                                      data, plot));
+  }
+  return sec;
+}
+
+}  // namespace recap::reports::internal
