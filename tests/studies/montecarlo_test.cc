@@ -88,7 +88,7 @@ int Wait(pid_t pid) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-Outcome Run(std::vector<std::string> args, const fs::path& dir) {
+Outcome RunProgram(std::vector<std::string> args, const fs::path& dir) {
   const fs::path logs = dir / "logs";
   fs::create_directories(logs);
   Outcome o;
@@ -100,7 +100,7 @@ Outcome Run(std::vector<std::string> args, const fs::path& dir) {
 
 Outcome Recap(std::vector<std::string> args, const fs::path& dir) {
   args.insert(args.begin(), RECAP_EXECUTABLE);
-  return Run(args, dir);
+  return RunProgram(args, dir);
 }
 
 // A short study around the paper's simulation: a few samples, some captured by t_max = 50 s
@@ -201,7 +201,7 @@ TEST(MonteCarlo, MpiRunEqualsTheThreadedRun) {
   const Outcome threaded = Recap({"montecarlo", study.string(), "--threads", "2", "--out",
                                   (dir / "threads").string()}, dir);
   ASSERT_EQ(threaded.status, 0) << threaded.err;
-  const Outcome mpi = Run({mpiexec, "-np", "2", "--oversubscribe", RECAP_EXECUTABLE, "montecarlo",
+  const Outcome mpi = RunProgram({mpiexec, "-np", "2", "--oversubscribe", RECAP_EXECUTABLE, "montecarlo",
                            "--mpi", study.string(), "--out", (dir / "mpi").string()},
                           dir);
   ASSERT_EQ(mpi.status, 0) << mpi.out << mpi.err;
