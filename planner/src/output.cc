@@ -4,6 +4,8 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <stdio.h>  // renameat2, RENAME_EXCHANGE (glibc >= 2.28)
+
 #include <cerrno>
 #include <charconv>
 #include <cstring>
@@ -78,9 +80,10 @@ ResultDirectory::ResultDirectory(fs::path final_path, bool force)
   if (final_.filename().empty()) final_ = final_.parent_path();  // "dir/" -> "dir"
   std::error_code ec;
   if (fs::exists(final_, ec) && !force_) {
-    throw std::runtime_error(fmt::format(
-        "output folder '{}' already exists: choose another --out or pass --force to replace it",
-        final_.string()));
+    // A usage error (exit status 2, cli/commands.h), not an internal one.
+    throw std::invalid_argument(fmt::format(
+        "output folder '{}' already exists{}: choose another --out or pass --force to replace it",
+        final_.string(), fs::is_directory(final_, ec) ? "" : " (as a file)"));
   }
   const fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
   fs::create_directories(parent, ec);
@@ -105,8 +108,17 @@ void ResultDirectory::Commit() {
     if (!force_) {
       throw std::runtime_error(fmt::format("output folder '{}' appeared while writing", final_.string()));
     }
-    // Move the old result aside first: a kill between the two renames leaves it intact
-    // under the .replaced name, never a half-written folder under the final name.
+    // Swap the two folders in one step where the file system can: the final name always
+    // holds a complete result, and a kill before the clean-up leaves the old one under the
+    // staging name.
+    if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, final_.c_str(), RENAME_EXCHANGE) == 0) {
+      committed_ = true;
+      SyncDirectory(final_.has_parent_path() ? final_.parent_path() : fs::path("."));
+      fs::remove_all(staging_, ec);
+      return;
+    }
+    // Otherwise move the old result aside first: a kill between the two renames leaves it
+    // intact under the .replaced name, never a half-written folder under the final name.
     old = final_.parent_path() /
           fmt::format(".{}.replaced-{}", final_.filename().string(), UniqueSuffix());
     if (::rename(final_.c_str(), old.c_str()) != 0) Fail("move aside", final_, errno);

@@ -23,7 +23,8 @@ std::string FormatNumber(double value);
 
 class ResultDirectory {
  public:
-  // Throws std::runtime_error if `final_path` exists and !force, or cannot be created.
+  // Throws std::invalid_argument (a usage error) if `final_path` exists and !force,
+  // std::runtime_error if it cannot be created.
   ResultDirectory(std::filesystem::path final_path, bool force);
   ~ResultDirectory();  // removes the staging folder unless committed
   ResultDirectory(const ResultDirectory&) = delete;
