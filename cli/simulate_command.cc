@@ -11,6 +11,7 @@
 #include "commands.h"
 #include "recap/planner/observation_log.h"
 #include "recap/planner/output.h"
+#include "recap/reports/report.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
@@ -28,6 +29,7 @@ struct SimulateOptions {
   std::string study;   // --study: replay one sample of a Monte-Carlo study (docs/montecarlo.md)
   int64_t sample = -1;  // --sample
   planner::ObservationOptions observe{.rate_hz = 0.0};  // --observe: observations.csv
+  bool report = false;  // --report: also write DIR/report (recap report)
 };
 
 void RunSimulate(const SimulateOptions& opts) {
@@ -80,6 +82,14 @@ void RunSimulate(const SimulateOptions& opts) {
     fmt::print("{}: {}", scenario.name, planner::HumanSummary(result));
     fmt::print("results in {}/\n", out.string());
   }
+  if (opts.report) {
+    reports::ReportOptions ro;
+    ro.inputs = {out};
+    ro.out = out / "report";
+    ro.force = true;  // the result folder was just written: its report is ours to replace
+    const reports::ReportSummary summary = reports::WriteReport(ro);
+    if (!opts.quiet) fmt::print("report in {}/report.html\n", summary.directory.string());
+  }
 }
 
 }  // namespace
@@ -98,6 +108,8 @@ void RegisterSimulate(CLI::App& app) {
   cmd->add_option("--out", opts->out, "Result folder (default: results/<scenario name>)");
   cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
   cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
+  cmd->add_flag("--report", opts->report,
+                "Also write the report (report.html, figures, tables) into DIR/report");
   auto* observe = cmd->add_option("--observe", opts->observe.rate_hz,
                                   "Also write observations.csv/.json sampled at RATE_HZ "
                                   "(docs/estimation.md; sets run.output_rate)")
