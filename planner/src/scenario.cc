@@ -37,38 +37,8 @@ std::string InFileTerms(const std::string& message) {
   return message;
 }
 
-// The target's start (scenario.h, InitialState): on the line through the two tip centres,
-// target_offset from their midpoint towards arm 2, target_lateral along z x (line).
-struct StartGeometry {
-  std::array<Eigen::Vector2d, dynamics::kNumArms> tips;
-  Eigen::Vector2d target;
-  double tip_distance = 0.0;
-};
-
-StartGeometry ComputeStartGeometry(const Scenario& s) {
-  const dynamics::Robot& robot = s.model.robot;
-  dynamics::VecN<double> q = dynamics::VecN<double>::Zero(robot.Dof());
-  q.head<2>() = s.initial.base_position;
-  q(2) = s.initial.base_angle;
-  for (int k = 0; k < dynamics::kNumArms; ++k)
-    for (int j = 0; j < robot.NumLinks(k); ++j)
-      q(robot.JointOffset(k) + j) = s.initial.joint_angles[k][j];
-  dynamics::RobotData<double> data(robot);
-  dynamics::ForwardKinematics(robot, q, dynamics::VecN<double>::Zero(robot.Dof()), data);
-
-  StartGeometry g;
-  g.tips = data.tip_position;
-  const Eigen::Vector2d along = g.tips[1] - g.tips[0];
-  g.tip_distance = along.norm();
-  const Eigen::Vector2d u =
-      g.tip_distance > 0 ? Eigen::Vector2d(along / g.tip_distance) : Eigen::Vector2d::UnitX();
-  g.target = 0.5 * (g.tips[0] + g.tips[1]) + s.initial.target_offset * u +
-             s.initial.target_lateral * dynamics::Perp(u);
-  return g;
-}
-
 std::string GeometryProblem(const Scenario& s) {
-  const StartGeometry g = ComputeStartGeometry(s);
+  const StartGeometry g = InitialGeometry(s);
   if (!(g.tip_distance > 1e-9)) {
     return "initial geometry: the two tips start at the same point, so the line the target "
            "starts on is undefined; change chaser.arm1_joints_deg or chaser.arm2_joints_deg";
@@ -96,6 +66,29 @@ std::string GeometryProblem(const Scenario& s) {
 }
 
 }  // namespace
+
+StartGeometry InitialGeometry(const Scenario& s) {
+  const dynamics::Robot& robot = s.model.robot;
+  dynamics::VecN<double> q = dynamics::VecN<double>::Zero(robot.Dof());
+  q.head<2>() = s.initial.base_position;
+  q(2) = s.initial.base_angle;
+  for (int k = 0; k < dynamics::kNumArms; ++k)
+    for (int j = 0; j < robot.NumLinks(k); ++j)
+      q(robot.JointOffset(k) + j) = s.initial.joint_angles[k][j];
+  dynamics::RobotData<double> data(robot);
+  dynamics::ForwardKinematics(robot, q, dynamics::VecN<double>::Zero(robot.Dof()), data);
+
+  StartGeometry g;
+  g.tips = data.tip_position;
+  const Eigen::Vector2d along = g.tips[1] - g.tips[0];
+  g.tip_distance = along.norm();
+  const Eigen::Vector2d u =
+      g.tip_distance > 0 ? Eigen::Vector2d(along / g.tip_distance) : Eigen::Vector2d::UnitX();
+  g.target = 0.5 * (g.tips[0] + g.tips[1]) + s.initial.target_offset * u +
+             s.initial.target_lateral * dynamics::Perp(u);
+  return g;
+}
+
 
 std::string Scenario::Validate() const {
   // Every key's own range first: these messages name the file key and its allowed range.

@@ -45,13 +45,6 @@ Vec InitialChaserCoordinates(const Scenario& s) {
   return q;
 }
 
-std::array<Eigen::Vector2d, kNumArms> InitialTips(const Scenario& s) {
-  const dynamics::Robot& robot = s.model.robot;
-  dynamics::RobotData<double> d(robot);
-  dynamics::ForwardKinematics(robot, InitialChaserCoordinates(s), Vec::Zero(robot.Dof()), d);
-  return d.tip_position;
-}
-
 // Event functions of the capture ODE, in this order.
 enum EventIndex : int {
   kForceContact0 = 0,  // delta_k = 0: force law on (rising) / off (falling)
@@ -700,7 +693,7 @@ RunResult Run::Execute() {
 }  // namespace
 
 Eigen::Vector2d ApproachDirection(const Scenario& s) {
-  const auto tips = InitialTips(s);
+  const auto tips = InitialGeometry(s).tips;
   return (tips[1] - tips[0]).normalized();
 }
 
@@ -710,11 +703,7 @@ Eigen::VectorXd InitialState(const Scenario& s) {
   Vec x = Vec::Zero(L.size);
   const Vec q = InitialChaserCoordinates(s);
   x.segment(L.q, L.dof) = q;
-  const auto tips = InitialTips(s);
-  const Eigen::Vector2d along = (tips[1] - tips[0]).normalized();
-  const Eigen::Vector2d across(-along.y(), along.x());
-  x.segment<2>(L.target_position) = 0.5 * (tips[0] + tips[1]) + s.initial.target_offset * along +
-                                    s.initial.target_lateral * across;
+  x.segment<2>(L.target_position) = InitialGeometry(s).target;
   x(L.target_angle) = s.initial.target_angle;
   x.segment<2>(L.target_velocity) = s.initial.target_velocity;
   x(L.target_rate) = s.initial.target_spin;

@@ -85,6 +85,16 @@ struct Scenario {
   std::string Validate() const;
 };
 
+// Where the run starts: the tip centres with the initial joint angles, and the target's
+// centre on the line through them, target_offset from their midpoint towards arm 2 and
+// target_lateral along z x (that line).
+struct StartGeometry {
+  std::array<Eigen::Vector2d, dynamics::kNumArms> tips;
+  Eigen::Vector2d target;
+  double tip_distance = 0.0;
+};
+StartGeometry InitialGeometry(const Scenario& s);
+
 // MODEL.md 7.1 and 7.2, the same values as scenarios/paper-*.toml.
 Scenario PaperSimulationScenario();
 Scenario PaperExperimentScenario();
