@@ -78,8 +78,11 @@ SUNLinearSolver MakeEigenDenseSolver(int size, SUNContext context) {
   s->ops->solve = Solve;
   s->ops->lastflag = LastFlag;
   s->ops->free = Free;
-  s->content = new (std::nothrow) Content(size);
-  if (s->content == nullptr) {
+  // Plain new (not nothrow) so that a program that replaces operator new/delete, as the
+  // allocation tests do, allocates and frees the content with the same pair.
+  try {
+    s->content = new Content(size);
+  } catch (const std::bad_alloc&) {
     SUNLinSolFreeEmpty(s);
     return nullptr;
   }
