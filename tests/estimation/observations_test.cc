@@ -83,11 +83,12 @@ TEST(ObservationLog, MalformedLogsNameTheProblem) {
 }
 
 TEST(Estimate, ALogWithoutImpactIsRejectedNamingWhatCannotBeIdentified) {
-  // The approach only: the log ends a second before the first contact.
+  // The approach only: the log ends 0.2 s before the first contact (which comes at about
+  // 1 s, so a whole second earlier would leave no sample at all).
   ObservationLog log = PaperLog(1e-3, 0.5 * kDeg, 3);
   const double first_onset = PaperRun().impact_log.at(0).onset;
-  while (log.samples.back().t > first_onset - 1.0) log.samples.pop_back();
-  ASSERT_GT(log.samples.size(), 100u);
+  while (!log.samples.empty() && log.samples.back().t > first_onset - 0.2) log.samples.pop_back();
+  ASSERT_GT(log.samples.size(), 50u);
   try {
     Estimate(log, EstimationOptions{});
     FAIL() << "a log without impact was fitted";
