@@ -47,6 +47,7 @@ void RunEstimate(EstimateOptions opts) {
                                estimation::EstimateJson(r, log, opts.fit).dump(2) + "\n");
   planner::WriteFileAtomically(dir.Path("estimate.csv"), estimation::EstimateCsv(r));
   planner::WriteFileAtomically(dir.Path("estimate.md"), table);
+  planner::WriteFileAtomically(dir.Path("residuals.csv"), estimation::ResidualsCsv(r));
   dir.Commit();
   if (opts.quiet) return;
   fmt::print("{} impact windows, {} samples fitted; sigma {:.3g} m, {:.3g} rad ({})\n",
@@ -89,14 +90,28 @@ void RegisterEstimate(CLI::App& app) {
   cmd->add_option("--damping", opts->fit.fixed.damping, "C_n [N s/m] when not estimated");
   cmd->add_option("--regularization", opts->fit.fixed.regularization,
                   "epsilon of the friction law [m/s] (default: sidecar, else 1e-4)");
-  cmd->add_option("--max-iterations", opts->fit.max_iterations)->capture_default_str();
+  cmd->add_option("--window-padding", opts->fit.window_padding,
+                  "Free flight kept before and after each impact [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--max-window", opts->fit.max_window,
+                  "Longer windows are split, each with its own initial state [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--max-step", opts->fit.max_step,
+                  "Largest step of the fitted model's RK4 integration [s]")
+      ->check(CLI::Range(1e-5, 0.1))
+      ->capture_default_str();
+  cmd->add_option("--max-iterations", opts->fit.max_iterations)
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cmd->add_option("--out", opts->out, "Result folder (default: <log folder>/estimate)");
   cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
   cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
   cmd->footer(
-      "Writes estimate.json, estimate.csv and estimate.md. Exit status 2 for bad input or a\n"
-      "log without any impact (nothing can be identified); a parameter the log cannot\n"
-      "identify is reported by name as 'not identifiable' instead of a number.");
+      "Writes estimate.json, estimate.csv, estimate.md and residuals.csv. Exit status 2 for\n"
+      "bad input or a log without any impact (nothing can be identified); a parameter the\n"
+      "log cannot identify is reported by name as 'not identifiable' instead of a number.");
   cmd->callback([opts] { RunEstimate(*opts); });
 }
 

@@ -64,6 +64,11 @@ nlohmann::json EstimateJson(const EstimationResult& r, const ObservationLog& log
   }
   held["regularization"] = r.held.regularization;
   j["held_fixed"] = held;
+  nlohmann::json start = nlohmann::json::object();
+  for (const ParameterEstimate& p : r.parameters) {
+    start[ParameterName(p.parameter)] = NumberOrNull(Get(r.start, p.parameter));
+  }
+  j["start"] = start;
   nlohmann::json windows = nlohmann::json::array();
   for (const ImpactWindow& w : r.windows) {
     windows.push_back({{"start_s", w.start}, {"end_s", w.end}, {"samples", w.samples},
@@ -115,6 +120,14 @@ std::string EstimateMarkdown(const EstimationResult& r) {
     const double err = ErrorPercent(p);
     out += fmt::format("| {} | {} | {} | {} | {} |\n", name, Cell(p.value), Cell(p.sd),
                        Cell(p.truth), std::isfinite(err) ? fmt::format("{:+.3f}", err) : "");
+  }
+  return out;
+}
+
+std::string ResidualsCsv(const EstimationResult& r) {
+  std::string out = "t_s,residual_x,residual_y,residual_theta\n";
+  for (const PoseResidual& p : r.residuals) {
+    out += fmt::format("{:.6f},{:.6g},{:.6g},{:.6g}\n", p.t, p.x, p.y, p.theta);
   }
   return out;
 }

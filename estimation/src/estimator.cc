@@ -53,6 +53,31 @@ double ObservedGap(const ObservationSample& s, double r_t, const std::array<doub
   return gap;
 }
 
+// Runs [first, last] of samples whose observed gap exceeds -margin and that reach contact
+// (gap > 0 somewhere): the impacts as the log shows them.
+std::vector<std::pair<int, int>> ContactRuns(const ObservationLog& log, double r_t,
+                                             const std::array<double, kArms>& r_e,
+                                             double margin) {
+  const auto& s = log.samples;
+  const int n = static_cast<int>(s.size());
+  std::vector<std::pair<int, int>> runs;
+  for (int i = 0; i < n;) {
+    if (!(ObservedGap(s[i], r_t, r_e) > -margin)) {
+      ++i;
+      continue;
+    }
+    int j = i;
+    double max_gap = -INFINITY;
+    while (j < n && ObservedGap(s[j], r_t, r_e) > -margin) {
+      max_gap = std::max(max_gap, ObservedGap(s[j], r_t, r_e));
+      ++j;
+    }
+    if (max_gap > 0.0) runs.emplace_back(i, j - 1);
+    i = j;
+  }
+  return runs;
+}
+
 // Line fit x(t) = a + b (t - t0) to the first `count` poses of a window (at least 3): the
 // poses before its first near-contact sample, where the target is free; the padding makes
 // them many enough to average the motion-capture noise out of the velocity.
@@ -79,44 +104,46 @@ std::array<double, 6> GuessState(const WindowData& w, int count) {
   return x;
 }
 
+// Poses first..last of the log, for a line fit.
+WindowData PosesOf(const ObservationLog& log, int first, int last) {
+  WindowData w;
+  w.first = first;
+  w.last = last;
+  for (int i = first; i <= last; ++i) {
+    w.times.push_back(log.samples[i].t);
+    w.observed.push_back(log.samples[i].target);
+  }
+  return w;
+}
+
 // Starting mass from the impulse-momentum balance m (v_after - v_before) = sum F dt over the
-// windows with free flight on both sides, with F = K delta n from the observed gap (damping
-// and friction left out: a start within tens of percent is all Levenberg-Marquardt needs,
-// while a start far off can end in a local minimum where a light target rides on the tip).
-double GuessMass(const ObservationLog& log, const std::vector<WindowData>& windows,
-                 const std::vector<std::array<double, 6>>& before, const WindowConstants& c,
-                 double stiffness, double margin) {
+// impacts with at least 10 free poses on both sides (up to 1 s, up to the neighbouring
+// impact), with F = K delta n from the observed gap (damping and friction left out: a start
+// within tens of percent is all Levenberg-Marquardt needs, while a start far off, such as a
+// fixed 10 kg, can end in a local minimum where a light target rides on the tip).
+double GuessMass(const ObservationLog& log, const WindowConstants& c, double stiffness,
+                 double margin) {
+  const auto runs = ContactRuns(log, c.target_radius, c.tip_radius, margin);
+  const auto& s = log.samples;
+  const int n = static_cast<int>(s.size());
   double num = 0.0, den = 0.0;
-  for (size_t w = 0; w < windows.size(); ++w) {
-    const WindowData& wd = windows[w];
-    int free_after = 0;  // free poses at the end
-    while (wd.last - free_after >= wd.first &&
-           ObservedGap(log.samples[wd.last - free_after], c.target_radius, c.tip_radius) <=
-               -margin) {
-      ++free_after;
-    }
-    int free_before = 0;
-    while (wd.first + free_before <= wd.last &&
-           ObservedGap(log.samples[wd.first + free_before], c.target_radius, c.tip_radius) <=
-               -margin) {
-      ++free_before;
-    }
-    if (free_after < 10 || free_before < 10 || free_before + free_after >= wd.last - wd.first) {
-      continue;
-    }
-    WindowData tail;
-    for (int i = wd.last - free_after + 1; i <= wd.last; ++i) {
-      tail.times.push_back(log.samples[i].t);
-      tail.observed.push_back(log.samples[i].target);
-    }
-    const std::array<double, 6> after = GuessState(tail, free_after);
-    const Eigen::Vector2d dv(after[3] - before[w][3], after[4] - before[w][4]);
+  for (size_t r = 0; r < runs.size(); ++r) {
+    const auto [first, last] = runs[r];
+    int begin = r > 0 ? runs[r - 1].second + 1 : 0;
+    while (begin < first && s[begin].t < s[first].t - 1.0) ++begin;
+    int end = r + 1 < runs.size() ? runs[r + 1].first - 1 : n - 1;
+    while (end > last && s[end].t > s[last].t + 1.0) --end;
+    const int free_before = first - begin, free_after = end - last;
+    if (free_before < 10 || free_after < 10) continue;
+    const std::array<double, 6> before = GuessState(PosesOf(log, begin, first - 1), free_before);
+    const std::array<double, 6> after = GuessState(PosesOf(log, last + 1, end), free_after);
+    // Velocities at the run's start and end: the fits are about each segment's first pose.
+    const Eigen::Vector2d dv(after[3] - before[3], after[4] - before[4]);
     Eigen::Vector2d impulse = Eigen::Vector2d::Zero();
-    for (int i = wd.first + 1; i <= wd.last; ++i) {
-      const ObservationSample& s = log.samples[i];
-      const double dt = s.t - log.samples[i - 1].t;
+    for (int i = first; i <= last + 1; ++i) {
+      const double dt = s[i].t - s[i - 1].t;
       for (int k = 0; k < kArms; ++k) {
-        const Eigen::Vector2d d = s.target.head<2>() - s.arms[k].tip;
+        const Eigen::Vector2d d = s[i].target.head<2>() - s[i].arms[k].tip;
         const double delta = c.target_radius + c.tip_radius[k] - d.norm();
         if (delta > 0.0) impulse += stiffness * delta * dt * d.normalized();
       }
@@ -125,6 +152,26 @@ double GuessMass(const ObservationLog& log, const std::vector<WindowData>& windo
     den += dv.squaredNorm();
   }
   return num > 0.0 && den > 0.0 ? num / den : NAN;
+}
+
+// The log with each target pose coordinate replaced by the median of the 5 samples around
+// it: for the starting guesses and the impact windows only, so that a gross motion-capture
+// outlier (a swapped marker) can neither fake a contact nor spoil a line fit or the
+// impulse-momentum mass guess. The fit itself sees the raw poses through the robust loss.
+ObservationLog MedianFiltered(const ObservationLog& log) {
+  ObservationLog out = log;
+  const int n = static_cast<int>(log.samples.size());
+  for (int i = 0; i < n; ++i) {
+    const int a = std::max(0, std::min(i - 2, n - 5)), b = std::min(n, a + 5);
+    for (int c = 0; c < 3; ++c) {
+      std::array<double, 5> v{};
+      int m = 0;
+      for (int j = a; j < b; ++j) v[m++] = log.samples[j].target(c);
+      std::nth_element(v.begin(), v.begin() + m / 2, v.begin() + m);
+      out.samples[i].target(c) = v[m / 2];
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -169,29 +216,14 @@ std::vector<std::pair<int, int>> FindImpactWindows(const ObservationLog& log, do
                                                    const std::array<double, kArms>& r_e,
                                                    const EstimationOptions& o, double margin) {
   const auto& s = log.samples;
-  const int n = static_cast<int>(s.size());
-  // Runs of near-contact samples that reach contact.
   std::vector<std::pair<double, double>> spans;
-  for (int i = 0; i < n;) {
-    if (!(ObservedGap(s[i], r_t, r_e) > -margin)) {
-      ++i;
-      continue;
+  for (const auto& [i, j] : ContactRuns(log, r_t, r_e, margin)) {
+    const double a = s[i].t - o.window_padding, b = s[j].t + o.window_padding;
+    if (!spans.empty() && a <= spans.back().second) {
+      spans.back().second = b;
+    } else {
+      spans.emplace_back(a, b);
     }
-    int j = i;
-    double max_gap = -INFINITY;
-    while (j < n && ObservedGap(s[j], r_t, r_e) > -margin) {
-      max_gap = std::max(max_gap, ObservedGap(s[j], r_t, r_e));
-      ++j;
-    }
-    if (max_gap > 0.0) {
-      const double a = s[i].t - o.window_padding, b = s[j - 1].t + o.window_padding;
-      if (!spans.empty() && a <= spans.back().second) {
-        spans.back().second = b;
-      } else {
-        spans.emplace_back(a, b);
-      }
-    }
-    i = j;
   }
   std::vector<std::pair<int, int>> windows;
   for (const auto& [a, b] : spans) {
@@ -279,7 +311,8 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   const double margin = std::isfinite(options.window_margin)
                             ? options.window_margin
                             : 2e-3 + 3.0 * (measure_sigmas ? 0.0 : c.sigma_position);
-  const auto spans = FindImpactWindows(log, c.target_radius, c.tip_radius, options, margin);
+  const ObservationLog filtered = MedianFiltered(log);
+  const auto spans = FindImpactWindows(filtered, c.target_radius, c.tip_radius, options, margin);
   if (spans.empty()) {
     throw NotIdentifiable(fmt::format(
         "no impact in the log: the target never touches a tip (observed gap r_t + r_e - "
@@ -296,7 +329,8 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     iw.samples = l - f + 1;
     iw.max_gap = -INFINITY;
     for (int i = f; i <= l; ++i) {
-      iw.max_gap = std::max(iw.max_gap, ObservedGap(log.samples[i], c.target_radius, c.tip_radius));
+      iw.max_gap =
+          std::max(iw.max_gap, ObservedGap(filtered.samples[i], c.target_radius, c.tip_radius));
     }
     result.windows.push_back(iw);
   }
@@ -305,11 +339,15 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   for (const WindowData& w : windows) {
     int free_count = 0;
     while (w.first + free_count <= w.last &&
-           ObservedGap(log.samples[w.first + free_count], c.target_radius, c.tip_radius) <=
-               -margin) {
+           ObservedGap(filtered.samples[w.first + free_count], c.target_radius,
+                       c.tip_radius) <= -margin) {
       ++free_count;
     }
-    states.push_back(GuessState(w, free_count));
+    WindowData smooth = w;
+    for (size_t j = 0; j < smooth.observed.size(); ++j) {
+      smooth.observed[j] = filtered.samples[w.first + j].target;
+    }
+    states.push_back(GuessState(smooth, free_count));
   }
 
   // Unknowns: log m, log I, mu, log K, log C.
@@ -322,13 +360,14 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
                                                                   : 10.0;
   start.mass = std::isfinite(options.initial.mass) ? options.initial.mass : 10.0;
   if (!std::isfinite(options.initial.mass) && is_estimated(Parameter::kMass)) {
-    const double guess = GuessMass(log, windows, states, c, start.stiffness, margin);
+    const double guess = GuessMass(filtered, c, start.stiffness, margin);
     if (std::isfinite(guess)) start.mass = guess;
   }
   start.inertia = std::isfinite(options.initial.inertia)
                       ? options.initial.inertia
                       : 0.5 * start.mass * c.target_radius * c.target_radius;
   start.friction = std::isfinite(options.initial.friction) ? options.initial.friction : 0.3;
+  result.start = start;
   std::array<double, kNumParameters> theta{};
   for (int i = 0; i < kNumParameters; ++i) {
     const Parameter p = static_cast<Parameter>(i);
@@ -397,6 +436,21 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
       c.sigma_angle = std::max(1e-9, c.sigma_angle * std::sqrt(scale * sa / n));
     }
   }
+  // Per-pose residuals at the solution, without the robust loss (which would hide outliers).
+  {
+    WindowConstants plain = c;
+    plain.loss = LossKind::kNone;
+    for (size_t w = 0; w < windows.size(); ++w) {
+      const WindowResidual residual{&windows[w], plain};
+      std::vector<double> r(residual.NumResiduals());
+      residual(states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3], &theta[4],
+               r.data());
+      for (size_t j = 0; j < windows[w].times.size(); ++j) {
+        result.residuals.push_back(
+            {windows[w].times[j], static_cast<int>(w), r[3 * j], r[3 * j + 1], r[3 * j + 2]});
+      }
+    }
+  }
   result.final_cost = summary.final_cost;
   result.converged = summary.termination_type == ceres::CONVERGENCE;
   result.solver_report = summary.BriefReport();
@@ -420,7 +474,7 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
                           &theta[static_cast<int>(options.estimate[b])]);
     }
   }
-  const bool have_covariance = covariance.Compute(blocks, problem.get());
+  bool have_covariance = covariance.Compute(blocks, problem.get());
   std::vector<Parameter> degenerate;
   if (have_covariance) {
     for (int a = 0; a < ne; ++a) {
@@ -454,8 +508,15 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     const double top = eig.eigenvalues().maxCoeff();
     for (int v = 0; v < eig.eigenvalues().size(); ++v) {
       if (eig.eigenvalues()(v) > 1e-10 * top) continue;
+      // A null direction that involves the parameters at all (in the scaled coordinates),
+      // read back in the parameters' own coordinates (log m, log I, mu, log K, log C: all
+      // relative), where the joint scaling of m, I, K and C is (1, 1, 0, 1, 1).
+      const Eigen::VectorXd u = eig.eigenvectors().col(v);
+      if (u.head(ne).norm() < 0.1) continue;  // only window states (no parameter)
+      const Eigen::VectorXd direction = (u.array() * scale.array()).head(ne).matrix();
+      const double largest = direction.cwiseAbs().maxCoeff();
       for (int a = 0; a < ne; ++a) {
-        if (std::abs(eig.eigenvectors()(a, v)) > 0.1 &&
+        if (std::abs(direction(a)) > 0.1 * largest &&
             std::find(degenerate.begin(), degenerate.end(), options.estimate[a]) ==
                 degenerate.end()) {
           degenerate.push_back(options.estimate[a]);
@@ -469,6 +530,23 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
         "inertia, stiffness and damping together leaves the motion unchanged; friction needs "
         "slip)",
         JoinNames(degenerate)));
+    // The others are still determined (they lie off the null space): their sds come from the
+    // pseudo-inverse of J^T J, whose null space holds the degenerate combination.
+    ceres::Covariance::Options po = co;
+    po.null_space_rank = -1;
+    po.min_reciprocal_condition_number = 1e-14;
+    ceres::Covariance pseudo(po);
+    if (degenerate.size() < options.estimate.size() && pseudo.Compute(blocks, problem.get())) {
+      for (int a = 0; a < ne; ++a) {
+        for (int b = 0; b < ne; ++b) {
+          double v = NAN;
+          pseudo.GetCovarianceBlock(&theta[static_cast<int>(options.estimate[a])],
+                                    &theta[static_cast<int>(options.estimate[b])], &v);
+          cov(a, b) = v;
+        }
+      }
+      have_covariance = true;
+    }
   }
 
   for (int a = 0; a < ne; ++a) {

@@ -49,9 +49,11 @@ TEST(Estimate, NoiseFreeLogRecoversMassInertiaAndFrictionWithinHalfAPercent) {
   }
 }
 
-// 1 mm and 0.5 deg at 100 Hz leave I_t and mu with sds near 20 % (the spin change per
-// impact is a few times the attitude noise's reach): each lands within 3 sd, m_t within
-// 10 %, I_t and mu within 15 % (measured: +8.9 % and +10.05 % with seed 2026).
+// 1 mm and 0.5 deg at 100 Hz leave I_t and mu with sds near 19 % (the spin change per
+// impact is a few times the attitude noise's reach): over 8 noise seeds their errors had an
+// RMS of 22 % and 20 %, as the sds say, so a 10 % bound on one log would hold by luck only.
+// Each lands within 3 sd, m_t (sd 2.4 %) within 10 %, I_t and mu within 15 % (seed 2026:
+// -1.1 %, -2.0 %, +11.4 %).
 TEST(Estimate, NoisyLogRecoversEachParameterWithinThreeSd) {
   const EstimationResult& r = NoisyFit();
   ASSERT_EQ(r.parameters.size(), 3u);
@@ -67,7 +69,7 @@ TEST(Estimate, NoisyLogRecoversEachParameterWithinThreeSd) {
   }
 }
 
-TEST(Estimate, DISABLED_RobustLossIgnoresGrossMotionCaptureOutliers) {
+TEST(Estimate, RobustLossIgnoresGrossMotionCaptureOutliers) {
   // Six frames inside impact windows replaced by gross errors (5 cm, 10 deg: 50 and 20
   // sigma), as a motion-capture system produces when it swaps markers.
   ObservationLog log = NoisyLog();
@@ -88,7 +90,7 @@ TEST(Estimate, DISABLED_RobustLossIgnoresGrossMotionCaptureOutliers) {
   }
 }
 
-TEST(Estimate, DISABLED_MassInertiaStiffnessAndDampingTogetherAreNamedAsNotIdentifiable) {
+TEST(Estimate, MassInertiaStiffnessAndDampingTogetherAreNamedAsNotIdentifiable) {
   // Scaling m_t, I_t, K_n and C_n by one factor leaves every acceleration unchanged: the
   // log fixes only their ratios, and the estimator must say so instead of a number.
   EstimationOptions o;
@@ -105,6 +107,42 @@ TEST(Estimate, DISABLED_MassInertiaStiffnessAndDampingTogetherAreNamedAsNotIdent
   ASSERT_FALSE(r.notes.empty());
   EXPECT_NE(r.notes[0].find("mass, inertia, stiffness and damping"), std::string::npos)
       << r.notes[0];
+  // Friction lies off that null direction: it keeps a value and an sd (pseudo-inverse).
+  const ParameterEstimate& mu = r.parameters[static_cast<int>(Parameter::kFriction)];
+  EXPECT_TRUE(mu.identifiable);
+  EXPECT_GT(mu.sd, 0.0);
+}
+
+// The weights are the true sigmas, so at the solution each channel's residuals (sigma
+// units, residuals.csv) should be unit-variance noise; the outliers of the robust test would
+// stand out in them.
+TEST(Estimate, NoisyFitResidualsAreUnitVarianceNoiseInEachChannel) {
+  const EstimationResult& r = NoisyFit();
+  ASSERT_EQ(static_cast<int>(r.residuals.size()), r.num_residuals / 3);
+  Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero(), sum = Eigen::Vector3d::Zero();
+  for (const PoseResidual& p : r.residuals) {
+    const Eigen::Vector3d v(p.x, p.y, p.theta);
+    sum += v;
+    sum_sq += v.cwiseProduct(v);
+  }
+  const double n = static_cast<double>(r.residuals.size());
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(sum(c) / n, 0.0, 0.1) << c;
+    EXPECT_NEAR(std::sqrt(sum_sq(c) / n), 1.0, 0.1) << c;
+  }
+}
+
+// Long free-flight padding merges all impacts into one span: the starting mass must still
+// come from the impulse-momentum balance around each impact, not a fixed 10 kg guess, which
+// slid into the light-target local minimum (m_t about 2 kg) before.
+TEST(Estimate, LongWindowPaddingStillStartsFromTheImpulseMomentumMass) {
+  EstimationOptions o;
+  o.window_padding = 3.0;
+  const EstimationResult r = Estimate(NoisyLog(), o);
+  Print("3 s padding", r);
+  EXPECT_NEAR(r.start.mass, kTruth[0], 0.2 * kTruth[0]);
+  ASSERT_TRUE(r.parameters[0].identifiable);
+  EXPECT_LT(std::abs(r.parameters[0].value - kTruth[0]), 3 * r.parameters[0].sd);
 }
 
 }  // namespace

@@ -85,11 +85,12 @@ TEST(WindowModel, HeadOnImpactOnAFixedTipFollowsTheDampedOscillator) {
 }
 
 // The residual jumps where a parameter change moves a contact onset across an RK4 stage
-// (the damping force starts at C delta_dot); the windows below have no stage that close to
-// an onset, so central differences of step 1e-6 see a smooth function.
+// (the damping force starts at C delta_dot, MODEL.md 4); the first four windows of the paper
+// log have no stage that close to an onset, so central differences of step 1e-6 see a smooth
+// function there (windows 4 and 5 do have one: their x0 entry jumps by ~50 sigma / 2h).
 class JetDerivatives : public ::testing::TestWithParam<int> {};
 
-TEST_P(JetDerivatives, DISABLED_AgreeWithCentralDifferences) {
+TEST_P(JetDerivatives, AgreeWithCentralDifferences) {
   const ObservationLog log = testing::PaperLog();
   const std::array<double, kArms> r_e{0.1, 0.1};
   EstimationOptions short_windows;  // short windows keep rounding and onset jumps small
@@ -147,7 +148,7 @@ TEST_P(JetDerivatives, DISABLED_AgreeWithCentralDifferences) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(PaperWindows, JetDerivatives, ::testing::Values(1, 3));
+INSTANTIATE_TEST_SUITE_P(PaperWindows, JetDerivatives, ::testing::Values(0, 1, 2, 3));
 
 }  // namespace
 }  // namespace recap::estimation

@@ -1,5 +1,5 @@
 // The files of `recap estimate`: estimate.json (everything), estimate.csv and estimate.md
-// (the table: parameter, value, sd, truth, error %). A parameter the log cannot identify
+// (the table: parameter, value, sd, truth, error %) and residuals.csv (every fitted pose). A parameter the log cannot identify
 // shows "not identifiable (reason)" instead of a number.
 #pragma once
 
@@ -14,5 +14,8 @@ nlohmann::json EstimateJson(const EstimationResult& result, const ObservationLog
                             const EstimationOptions& options);
 std::string EstimateCsv(const EstimationResult& result);
 std::string EstimateMarkdown(const EstimationResult& result);
+// residuals.csv: t_s, residual_x, residual_y, residual_theta (predicted minus observed, in
+// sigma units, before the robust loss); the windows' spans are in estimate.json.
+std::string ResidualsCsv(const EstimationResult& result);
 
 }  // namespace recap::estimation

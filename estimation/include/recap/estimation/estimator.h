@@ -79,11 +79,21 @@ struct ImpactWindow {
   double max_gap = 0.0;  // largest observed r_t + r_e - |p_t - p_e| [m]
 };
 
+// One fitted pose's residual, predicted minus observed, in units of the noise sigmas (before
+// the robust loss): near N(0, 1) per channel when the model and the sigmas are right.
+struct PoseResidual {
+  double t = 0.0;  // [s]
+  int window = 0;  // index into EstimationResult::windows
+  double x = 0.0, y = 0.0, theta = 0.0;
+};
+
 struct EstimationResult {
   std::vector<ParameterEstimate> parameters;  // the estimated ones, in Parameter order
   Eigen::MatrixXd correlation;                // same order; NAN rows when not identifiable
   std::vector<ImpactWindow> windows;
+  std::vector<PoseResidual> residuals;  // every fitted pose, at the solution
   PhysicalParams held;  // the values used for the parameters not estimated
+  PhysicalParams start;  // the starting guesses (mass: impulse-momentum balance of the log)
   double initial_cost = NAN, final_cost = NAN;
   int iterations = 0;
   bool converged = false;
