@@ -7,6 +7,7 @@
 #include <string>
 
 #include "commands.h"
+#include "validators.h"
 #include "recap/estimation/estimate_io.h"
 #include "recap/estimation/estimator.h"
 #include "recap/estimation/observations.h"
@@ -76,34 +77,45 @@ void RegisterEstimate(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--loss-scale", opts->fit.loss_scale,
                   "Loss threshold in noise sigmas of a pose residual")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(Positive());
   cmd->add_option("--sigma-position", opts->fit.sigma_position,
-                  "Target position noise [m] (default: sidecar, else measured)");
+                  "Target position noise [m] (default: sidecar, else measured)")
+      ->check(Positive());
   cmd->add_option("--sigma-angle", opts->fit.sigma_angle,
-                  "Target attitude noise [rad] (default: sidecar, else measured)");
-  cmd->add_option("--target-radius", opts->fit.target_radius, "r_t [m] (default: sidecar)");
-  cmd->add_option("--tip-radius", opts->tip_radius, "r_e of both tips [m] (default: sidecar)");
-  cmd->add_option("--mass", opts->fit.fixed.mass, "m_t [kg] when not estimated");
-  cmd->add_option("--inertia", opts->fit.fixed.inertia, "I_t [kg m^2] when not estimated");
-  cmd->add_option("--friction", opts->fit.fixed.friction, "mu when not estimated");
-  cmd->add_option("--stiffness", opts->fit.fixed.stiffness, "K_n [N/m] when not estimated");
-  cmd->add_option("--damping", opts->fit.fixed.damping, "C_n [N s/m] when not estimated");
+                  "Target attitude noise [rad] (default: sidecar, else measured)")
+      ->check(Positive());
+  cmd->add_option("--target-radius", opts->fit.target_radius, "r_t [m] (default: sidecar)")
+      ->check(Positive());
+  cmd->add_option("--tip-radius", opts->tip_radius, "r_e of both tips [m] (default: sidecar)")
+      ->check(Positive());
+  cmd->add_option("--mass", opts->fit.fixed.mass, "m_t [kg] when not estimated")
+      ->check(Positive());
+  cmd->add_option("--inertia", opts->fit.fixed.inertia, "I_t [kg m^2] when not estimated")
+      ->check(Positive());
+  cmd->add_option("--friction", opts->fit.fixed.friction, "mu when not estimated")
+      ->check(NonNegative());
+  cmd->add_option("--stiffness", opts->fit.fixed.stiffness, "K_n [N/m] when not estimated")
+      ->check(Positive());
+  cmd->add_option("--damping", opts->fit.fixed.damping, "C_n [N s/m] when not estimated")
+      ->check(NonNegative());
   cmd->add_option("--regularization", opts->fit.fixed.regularization,
-                  "epsilon of the friction law [m/s] (default: sidecar, else 1e-4)");
+                  "epsilon of the friction law [m/s] (default: sidecar, else 1e-4)")
+      ->check(Positive());
   cmd->add_option("--window-padding", opts->fit.window_padding,
                   "Free flight kept before and after each impact [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--max-window", opts->fit.max_window,
                   "Longer windows are split, each with its own initial state [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--max-step", opts->fit.max_step,
                   "Largest step of the fitted model's RK4 integration [s]")
       ->check(CLI::Range(1e-5, 0.1))
       ->capture_default_str();
   cmd->add_option("--max-iterations", opts->fit.max_iterations)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--out", opts->out, "Result folder (default: <log folder>/estimate)");
   cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");

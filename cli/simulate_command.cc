@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "validators.h"
 #include "recap/planner/observation_log.h"
 #include "recap/planner/output.h"
 #include "recap/reports/report.h"
@@ -114,15 +115,15 @@ void RegisterSimulate(CLI::App& app) {
                                   "Also write observations.csv/.json sampled at RATE_HZ "
                                   "(docs/estimation.md; sets run.output_rate)")
                       ->type_name("RATE_HZ")
-                      ->check(CLI::PositiveNumber);
+                      ->check(Positive());
   cmd->add_option("--noise-position", opts->observe.noise_position,
                   "Observed target position noise sigma [m]")
       ->needs(observe)
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   cmd->add_option("--noise-angle", opts->observe.noise_angle,
                   "Observed target attitude noise sigma [rad]")
       ->needs(observe)
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   cmd->add_option("--seed", opts->observe.seed, "Seed of the observation noise")->needs(observe);
   cmd->footer(
       "Exit status 0 whatever the outcome (CAPTURED, ESCAPED, TIMEOUT and FAULT are results,\n"

@@ -247,7 +247,50 @@ std::vector<std::pair<int, int>> FindImpactWindows(const ObservationLog& log, do
   return windows;
 }
 
+namespace {
+
+// Bad options are input errors (std::invalid_argument), named with the value and the range.
+void ValidateOptions(const EstimationOptions& o) {
+  auto require = [](bool ok, const char* name, double value, const char* allowed) {
+    if (!ok) {
+      throw std::invalid_argument(
+          fmt::format("estimation option {} = {} is out of range: allowed {}", name, value,
+                      allowed));
+    }
+  };
+  auto positive_or_unset = [&](double v, const char* name) {
+    require(std::isnan(v) || (std::isfinite(v) && v > 0.0), name, v, "> 0 (or unset)");
+  };
+  auto nonnegative_or_unset = [&](double v, const char* name) {
+    require(std::isnan(v) || (std::isfinite(v) && v >= 0.0), name, v, ">= 0 (or unset)");
+  };
+  require(std::isfinite(o.loss_scale) && o.loss_scale > 0.0, "loss_scale", o.loss_scale, "> 0");
+  positive_or_unset(o.sigma_position, "sigma_position");
+  positive_or_unset(o.sigma_angle, "sigma_angle");
+  positive_or_unset(o.target_radius, "target_radius");
+  positive_or_unset(o.tip_radius[0], "tip_radius[0]");
+  positive_or_unset(o.tip_radius[1], "tip_radius[1]");
+  nonnegative_or_unset(o.window_margin, "window_margin");
+  require(std::isfinite(o.window_padding) && o.window_padding > 0.0, "window_padding",
+          o.window_padding, "> 0");
+  require(o.max_window > 0.0, "max_window", o.max_window, "> 0");
+  require(std::isfinite(o.max_step) && o.max_step > 0.0, "max_step", o.max_step, "> 0");
+  require(o.max_iterations >= 1, "max_iterations", o.max_iterations, ">= 1");
+  for (const PhysicalParams* p : {&o.fixed, &o.initial}) {
+    const char* which = p == &o.fixed ? "fixed" : "initial";
+    positive_or_unset(p->mass, fmt::format("{}.mass", which).c_str());
+    positive_or_unset(p->inertia, fmt::format("{}.inertia", which).c_str());
+    nonnegative_or_unset(p->friction, fmt::format("{}.friction", which).c_str());
+    positive_or_unset(p->stiffness, fmt::format("{}.stiffness", which).c_str());
+    nonnegative_or_unset(p->damping, fmt::format("{}.damping", which).c_str());
+    positive_or_unset(p->regularization, fmt::format("{}.regularization", which).c_str());
+  }
+}
+
+}  // namespace
+
 EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& options) {
+  ValidateOptions(options);
   const auto wall_start = std::chrono::steady_clock::now();
   EstimationResult result;
   const ObservationMeta& meta = log.meta;

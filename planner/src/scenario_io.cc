@@ -1543,6 +1543,12 @@ void ScenarioDocument::Set(const std::string& assignment) {
   }
   const std::string key = Trim(assignment.substr(0, eq));
   const std::string text = Trim(assignment.substr(eq + 1));
+  if (key.empty()) {
+    throw InputError(fmt::format("--set {}: the key before '=' is empty; expected key=value, "
+                                 "e.g. --set target.offset=0.015",
+                                 assignment),
+                     source, 0, 0, "");
+  }
   const std::string via = fmt::format("--set {}={}", key, text);
   const KeyRef ref = ParseKeyRef(key);
   const KeySpec& spec = SpecOrThrow(ref, key, source, via);
