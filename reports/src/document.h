@@ -73,9 +73,10 @@ class ReportContext {
   int figure_count_ = 0;
 };
 
-// Makes gnuplot's standalone SVG fit inside HTML: drops the XML prolog and namespace
-// declarations (an HTML parser puts <svg> in the SVG namespace by itself) and prefixes
-// every id so several figures can share one page.
+// Makes gnuplot's standalone SVG fit inside the page: drops the XML prolog and DOCTYPE,
+// declares the SVG and XLink namespaces once on the root <svg> (the page is polyglot
+// HTML/XHTML: an XML parser needs them, an HTML parser accepts them) and prefixes every id
+// so several figures can share one page.
 std::string InlineSvg(const std::string& svg, const std::string& id_prefix);
 
 // One section per input kind.

@@ -111,9 +111,16 @@ constexpr const char* kJs = R"js(
 
 std::string RenderHtml(const std::string& title, const std::string& subtitle,
                        const std::vector<Section>& sections) {
-  std::string h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
-  h += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
-  h += "<title>" + EscapeHtml(title) + "</title>\n<style>" + kCss + "</style>\n</head>\n<body>\n";
+  // Polyglot markup: the page parses the same as HTML and as XML (XHTML), so an XML parser
+  // (xmllint in the tests) can check that it is well-formed. Void elements are self-closed,
+  // the style and script bodies sit in CDATA sections hidden from HTML by comments, and the
+  // inline SVG figures keep their namespace declarations.
+  std::string h =
+      "<!DOCTYPE html>\n<html xmlns=\"http://www.w3.org/1999/xhtml\" lang=\"en\" "
+      "xml:lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n";
+  h += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"/>\n";
+  h += "<title>" + EscapeHtml(title) + "</title>\n<style>/*<![CDATA[*/" + kCss +
+       "/*]]>*/</style>\n</head>\n<body>\n";
   h += "<header>\n<h1>" + EscapeHtml(title) + "</h1>\n<p>" + InlineHtml(subtitle) +
        " Figures: figures/ (SVG, PNG, gnuplot script and data each); tables: tables/ (CSV, "
        "Markdown, LaTeX).</p>\n</header>\n";
@@ -145,7 +152,7 @@ std::string RenderHtml(const std::string& title, const std::string& subtitle,
           const std::string n = EscapeHtml(f.name);
           h += "<figure id=\"figure-" + n + "\">\n<div class=\"svg\">\n" + f.svg +
                "\n</div>\n<figcaption><strong>" + EscapeHtml(f.title) + ".</strong> " +
-               InlineHtml(f.caption) + "<br><span class=\"files\">Files: " +
+               InlineHtml(f.caption) + "<br/><span class=\"files\">Files: " +
                "<a href=\"figures/" + n + ".svg\">SVG</a><a href=\"figures/" + n +
                ".png\">PNG</a><a href=\"figures/" + n + ".gp\">gnuplot script</a>" +
                "<a href=\"figures/" + n + ".dat\">data</a></span></figcaption>\n</figure>\n";
@@ -155,7 +162,7 @@ std::string RenderHtml(const std::string& title, const std::string& subtitle,
     }
     h += "</section>\n";
   }
-  h += "</main>\n<script>" + std::string(kJs) + "</script>\n</body>\n</html>\n";
+  h += "</main>\n<script>//<![CDATA[" + std::string(kJs) + "//]]></script>\n</body>\n</html>\n";
   return h;
 }
 

@@ -153,7 +153,12 @@ std::string InlineSvg(const std::string& svg, const std::string& id_prefix) {
   replace_all("href=\"#", "href=\"#" + id_prefix);
   replace_all("url(#", "url(#" + id_prefix);
   const size_t start = s.find("<svg");
-  return start == std::string::npos ? s : s.substr(start);
+  if (start == std::string::npos) return s;
+  // The namespace declarations, once, on the root: an HTML parser accepts them (it puts
+  // <svg> in the SVG namespace by itself) and an XML parser needs them for xlink:href.
+  return "<svg xmlns=\"http://www.w3.org/2000/svg\" "
+         "xmlns:xlink=\"http://www.w3.org/1999/xlink\"" +
+         s.substr(start + 4);
 }
 
 }  // namespace internal

@@ -270,7 +270,8 @@ std::string PlayerHtml(const std::string& id, const PoseReader& poses, const Csv
   // y is flipped by negating it (SVG's y points down), in the script as here.
   std::string h = fmt::format(
       "<div class=\"player\" id=\"{id}\" data-links=\"{n0},{n1}\" data-frame=\"0\">\n"
-      "<svg class=\"stage\" viewBox=\"{vx:.4f} {vy:.4f} {vw:.4f} {vh:.4f}\" role=\"img\" "
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"stage\" "
+      "viewBox=\"{vx:.4f} {vy:.4f} {vw:.4f} {vh:.4f}\" role=\"img\" "
       "aria-label=\"Animation of the capture\">\n"
       "<polyline class=\"trace\" points=\"{trace}\" fill=\"none\" stroke=\"#9db4d9\" "
       "stroke-width=\"0.006\"/>\n"
@@ -290,7 +291,7 @@ std::string PlayerHtml(const std::string& id, const PoseReader& poses, const Csv
       "<button type=\"button\" class=\"play\">Play</button>\n"
       "<button type=\"button\" class=\"step\">Next frame</button>\n"
       "<input type=\"range\" class=\"slider\" min=\"0\" max=\"{last}\" value=\"0\" "
-      "aria-label=\"Time\">\n"
+      "aria-label=\"Time\"/>\n"
       "<output class=\"label\">t = 0.00 s</output>\n"
       "</div>\n"
       "<script type=\"application/json\" class=\"frames\">{frames}</script>\n"

@@ -1,83 +1,173 @@
-// A report from a short paper-simulation run (t_max = 8 s) made through the library.
+// A report from a short paper-simulation run (t_max = 8 s) made through the library: every
+// file is there, the HTML is well-formed and self-contained, and the tables hold the numbers
+// of summary.json and events.csv.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
-#include <regex>
-#include <sstream>
+#include <nlohmann/json.hpp>
 
 #include "recap/planner/output.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
+#include "recap/reports/csv.h"
 #include "recap/reports/report.h"
+#include "report_checks.h"
 
 namespace fs = std::filesystem;
+using namespace recap::reports::testing;
 
 namespace {
 
-std::string Read(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+class ShortRunReport : public ::testing::Test {
+ protected:
+  // One run and one report per test process (CTest runs each test case in its own process,
+  // possibly two at a time, so the folder is per process).
+  static void SetUpTestSuite() {
+    dir_ = fs::path(RECAP_BINARY_DIR) / "tests" / "reports" /
+           ("short-run-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    auto doc = recap::planner::ScenarioDocument::FromFile(std::string(RECAP_SOURCE_DIR) +
+                                                          "/scenarios/paper-simulation.toml");
+    doc.Set("run.t_max=8");
+    const auto scenario = doc.Build();
+    const auto result = recap::planner::Simulate(scenario);
+    {
+      recap::planner::ResultDirectory out(dir_, true);
+      recap::planner::WriteFileAtomically(
+          out.Path("summary.json"), recap::planner::SummaryJson(result, doc.ToJson()).dump(2));
+      recap::planner::WriteFileAtomically(out.Path("timeseries.csv"),
+                                          recap::planner::TimeseriesCsv(result, scenario));
+      recap::planner::WriteFileAtomically(out.Path("events.csv"),
+                                          recap::planner::EventsCsv(result));
+      recap::planner::WriteFileAtomically(out.Path("scenario.toml"), doc.ToToml());
+      out.Commit();
+    }
+    recap::reports::ReportOptions o;
+    o.inputs = {dir_};
+    o.out = dir_ / "report";
+    o.force = true;
+    summary_ = new recap::reports::ReportSummary(recap::reports::WriteReport(o));
+  }
+  static void TearDownTestSuite() {
+    delete summary_;
+    summary_ = nullptr;
+    fs::remove_all(dir_);
+  }
+  static fs::path Out() { return dir_ / "report"; }
+  static nlohmann::json Json(const fs::path& p) { return nlohmann::json::parse(ReadFile(p)); }
+  static LatexTable Tex(const std::string& name) {
+    LatexTable t;
+    std::string error;
+    EXPECT_TRUE(ParseLatexTable(ReadFile(Out() / "tables" / (name + ".tex")), &t, &error))
+        << name << ": " << error;
+    return t;
+  }
 
-fs::path MakeShortRun() {
-  const fs::path dir = fs::path(RECAP_BINARY_DIR) / "tests" / "reports" / "short-run";
-  auto doc = recap::planner::ScenarioDocument::FromFile(std::string(RECAP_SOURCE_DIR) +
-                                                        "/scenarios/paper-simulation.toml");
-  doc.Set("run.t_max=8");
-  const auto scenario = doc.Build();
-  const auto result = recap::planner::Simulate(scenario);
-  recap::planner::ResultDirectory out(dir, true);
-  recap::planner::WriteFileAtomically(out.Path("summary.json"),
-                                      recap::planner::SummaryJson(result, doc.ToJson()).dump(2));
-  recap::planner::WriteFileAtomically(out.Path("timeseries.csv"),
-                                      recap::planner::TimeseriesCsv(result, scenario));
-  recap::planner::WriteFileAtomically(out.Path("events.csv"), recap::planner::EventsCsv(result));
-  recap::planner::WriteFileAtomically(out.Path("scenario.toml"), doc.ToToml());
-  out.Commit();
-  return dir;
-}
+  static fs::path dir_;
+  static recap::reports::ReportSummary* summary_;
+};
 
-TEST(Report, ShortRunReportHasEveryFileAndLoadsNothingExternal) {
-  const fs::path run = MakeShortRun();
-  recap::reports::ReportOptions o;
-  o.inputs = {run};
-  o.out = run / "report";
-  o.force = true;
-  const auto s = recap::reports::WriteReport(o);
-  for (const char* f : {"report.html", "report.md"}) EXPECT_TRUE(fs::exists(o.out / f)) << f;
+fs::path ShortRunReport::dir_;
+recap::reports::ReportSummary* ShortRunReport::summary_ = nullptr;
+
+TEST_F(ShortRunReport, HasEveryFileIsWellFormedAndLoadsNothingExternal) {
+  for (const char* f : {"report.html", "report.md"}) EXPECT_TRUE(fs::exists(Out() / f)) << f;
   for (const char* f : {"fig8-snapshots", "fig9-time-histories", "fig10-momentum"}) {
     for (const char* ext : {".svg", ".png", ".gp", ".dat"}) {
-      EXPECT_TRUE(fs::exists(o.out / "figures" / (std::string(f) + ext))) << f << ext;
+      EXPECT_TRUE(fs::exists(Out() / "figures" / (std::string(f) + ext))) << f << ext;
     }
   }
-  for (const char* ext : {".csv", ".md", ".tex"}) {
-    EXPECT_TRUE(fs::exists(o.out / "tables" / (std::string("summary") + ext)));
+  for (const char* t : {"summary", "impacts"}) {
+    for (const char* ext : {".csv", ".md", ".tex"}) {
+      EXPECT_TRUE(fs::exists(Out() / "tables" / (std::string(t) + ext))) << t << ext;
+    }
   }
-  const std::string html = Read(o.out / "report.html");
-  EXPECT_EQ(html.find("http:"), std::string::npos);
-  EXPECT_EQ(html.find("https:"), std::string::npos);
-  EXPECT_EQ(html.find(" src="), std::string::npos);
-  // Every file the HTML names exists.
-  const std::regex href("href=\"([^\"#][^\"]*)\"");
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), href); it != std::sregex_iterator();
-       ++it) {
-    EXPECT_TRUE(fs::exists(o.out / (*it)[1].str())) << (*it)[1].str();
+  EXPECT_EQ(summary_->figures, (std::vector<std::string>{"fig8-snapshots", "fig9-time-histories",
+                                                           "fig10-momentum"}));
+  EXPECT_EQ(summary_->tables, (std::vector<std::string>{"summary", "impacts"}));
+  // Well-formed (xmllint), nothing external, every linked file exists, every file linked.
+  for (const std::string& p : ReportFolderProblems(Out())) ADD_FAILURE() << p;
+  // The player is there, with its controls.
+  const std::string html = ReadFile(Out() / "report.html");
+  for (const char* s : {"class=\"player\"", "class=\"play\"", "class=\"step\"", "class=\"slider\""}) {
+    EXPECT_NE(html.find(s), std::string::npos) << s;
   }
-  // The LaTeX table has booktabs rules and balanced environments.
-  const std::string tex = Read(o.out / "tables" / "summary.tex");
-  for (const char* rule : {"\\toprule", "\\midrule", "\\bottomrule"}) {
-    EXPECT_NE(tex.find(rule), std::string::npos) << rule;
-  }
-  const auto count = [&](const std::string& what) {
-    size_t n = 0;
-    for (size_t p = 0; (p = tex.find(what, p)) != std::string::npos; ++p) ++n;
-    return n;
+}
+
+TEST_F(ShortRunReport, SummaryTableHoldsTheNumbersOfSummaryJson) {
+  const nlohmann::json s = Json(dir_ / "summary.json");
+  const LatexTable t = Tex("summary");
+  ASSERT_EQ(t.header.size(), 3u);
+  auto number = [&](const nlohmann::json& j, const std::string& key) {
+    EXPECT_TRUE(j.contains(key)) << "summary.json has no " << key;
+    return j.contains(key) && j[key].is_number() ? j[key].get<double>() : NAN;
   };
-  EXPECT_EQ(count("\\begin{"), count("\\end{"));
+  const std::vector<std::pair<std::string, double>> expected = {
+      {"capture time t_c", number(s, "capture_time_s")},
+      {"end time", number(s, "end_time_s")},
+      {"impacts, arm 1", number(s["impacts"], "arm_1")},
+      {"impacts, arm 2", number(s["impacts"], "arm_2")},
+      {"peak contact force", number(s, "peak_contact_force_N")},
+      {"peak joint torque", number(s, "peak_joint_torque_Nm")},
+      {"peak base attitude", number(s, "peak_base_attitude_deg")},
+      {"final target spin", number(s, "final_target_spin_deg_s")},
+      {"final relative speed", number(s, "final_relative_speed_m_s")},
+      {"momentum drift, linear", number(s["momentum_drift"], "linear")},
+      {"momentum drift, angular", number(s["momentum_drift"], "angular")},
+      {"energy dissipated", number(s, "energy_dissipated_J")},
+      {"wall time", number(s, "wall_time_s")},
+  };
+  EXPECT_EQ(t.rows.size(), expected.size() + 1);  // and the outcome
+  for (const auto& [label, value] : expected) {
+    const auto* row = t.Row(label);
+    ASSERT_NE(row, nullptr) << label;
+    EXPECT_EQ(CompareNumber(label, (*row)[1], value), "");
+  }
+  ASSERT_NE(t.Row("outcome"), nullptr);
+  EXPECT_EQ(UnescapeLatex((*t.Row("outcome"))[1]), s["outcome"].get<std::string>());
+  // The CSV keeps every number at full precision: it round-trips to the JSON exactly.
+  const auto csv = recap::reports::ReadCsvFile(Out() / "tables" / "summary.csv");
+  ASSERT_EQ(csv.rows.size(), t.rows.size());
+  for (size_t r = 0; r < csv.rows.size(); ++r) {
+    for (const auto& [label, value] : expected) {
+      if (csv.Text(r, 0) == label && std::isfinite(value)) {
+        EXPECT_EQ(csv.Number(r, 1), value) << label;
+      }
+    }
+  }
+}
+
+TEST_F(ShortRunReport, ImpactTableHoldsTheNumbersOfEventsCsv) {
+  const auto ev = recap::reports::ReadCsvFile(dir_ / "events.csv");
+  ASSERT_GE(ev.rows.size(), 2u) << "the 8 s run should have at least two impacts";
+  const LatexTable t = Tex("impacts");
+  ASSERT_EQ(t.rows.size(), ev.rows.size());
+  const std::vector<std::pair<std::string, std::string>> columns = {
+      {"impact", "impact"},
+      {"arm", "arm"},
+      {"onset [s]", "onset_s"},
+      {"release [s]", "release_s"},
+      {"duration [s]", "duration_s"},
+      {"peak force [N]", "peak_force_N"},
+      {"normal impulse [N s]", "normal_impulse_Ns"},
+      {"friction impulse [N s]", "friction_impulse_Ns"},
+      {"spin before [deg/s]", "spin_before_deg_s"},
+      {"spin after [deg/s]", "spin_after_deg_s"},
+      {"speed change [m/s]", "speed_change_m_s"},
+  };
+  EXPECT_EQ(t.header.size(), columns.size());
+  for (const auto& [header, csv_column] : columns) {
+    const int c = t.Column(header);
+    ASSERT_GE(c, 0) << header;
+    ASSERT_TRUE(ev.Has(csv_column)) << csv_column;
+    for (size_t r = 0; r < ev.rows.size(); ++r) {
+      EXPECT_EQ(CompareNumber(header + " row " + std::to_string(r + 1), t.rows[r][c],
+                              ev.Number(r, ev.Column(csv_column))),
+                "");
+    }
+  }
 }
 
 }  // namespace

@@ -1,0 +1,536 @@
+#include "report_checks.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
+
+namespace recap::reports::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool IsSpace(char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; }
+
+std::string Trim(const std::string& s) {
+  size_t a = 0, b = s.size();
+  while (a < b && IsSpace(s[a])) ++a;
+  while (b > a && IsSpace(s[b - 1])) --b;
+  return s.substr(a, b - a);
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// Text around position `p`, on one line, for messages.
+std::string Context(const std::string& s, size_t p) {
+  const size_t a = p > 40 ? p - 40 : 0;
+  std::string c = s.substr(a, 100);
+  for (char& ch : c) {
+    if (ch == '\n' || ch == '\r') ch = ' ';
+  }
+  return c;
+}
+
+// The quoted value that follows position `p` (just after `=`), or "" with *ok = false.
+std::string QuotedValue(const std::string& s, size_t p, bool* ok) {
+  while (p < s.size() && IsSpace(s[p])) ++p;
+  *ok = false;
+  if (p >= s.size() || (s[p] != '"' && s[p] != '\'')) return "";
+  const char q = s[p];
+  const size_t end = s.find(q, p + 1);
+  if (end == std::string::npos) return "";
+  *ok = true;
+  return s.substr(p + 1, end - p - 1);
+}
+
+bool HasScheme(const std::string& v) {
+  if (v.rfind("//", 0) == 0) return true;
+  if (v.empty() || !std::isalpha(static_cast<unsigned char>(v[0]))) return false;
+  for (char c : v) {
+    if (c == ':') return true;
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '+' && c != '-' && c != '.') {
+      return false;
+    }
+  }
+  return false;
+}
+
+// Every value of an attribute `name` (e.g. "href"), matched after whitespace or ':' (so
+// xlink:href counts as href).
+std::vector<std::string> AttributeValues(const std::string& s, const std::string& name) {
+  std::vector<std::string> out;
+  const std::string key = name + "=";
+  for (size_t p = 0; (p = s.find(key, p)) != std::string::npos; p += key.size()) {
+    if (p == 0 || !(IsSpace(s[p - 1]) || s[p - 1] == ':')) continue;
+    bool ok = false;
+    std::string v = QuotedValue(s, p + key.size(), &ok);
+    out.push_back(ok ? v : "<unquoted>");
+  }
+  return out;
+}
+
+// `html` without xmlns="..." and xmlns:prefix="..." declarations.
+std::string WithoutNamespaceDeclarations(const std::string& html) {
+  std::string s = html;
+  for (size_t p = 0; (p = s.find("xmlns", p)) != std::string::npos;) {
+    size_t q = p + 5;
+    if (q < s.size() && s[q] == ':') {
+      ++q;
+      while (q < s.size() && (std::isalnum(static_cast<unsigned char>(s[q])) || s[q] == '-')) ++q;
+    }
+    if (q >= s.size() || s[q] != '=') {
+      p = q;
+      continue;
+    }
+    size_t r = q + 1;
+    while (r < s.size() && IsSpace(s[r])) ++r;
+    const size_t end = r < s.size() && (s[r] == '"' || s[r] == '\'') ? s.find(s[r], r + 1)
+                                                                      : std::string::npos;
+    if (end == std::string::npos) {
+      p = q;
+      continue;
+    }
+    s.erase(p, end + 1 - p);
+  }
+  return s;
+}
+
+// Column count of a tabular spec such as "lrr", "|l|c|", "lp{3cm}r", "@{}lr@{}".
+int SpecColumns(const std::string& spec, std::string* error) {
+  int n = 0;
+  for (size_t i = 0; i < spec.size(); ++i) {
+    const char c = spec[i];
+    auto skip_group = [&] {
+      if (i + 1 < spec.size() && spec[i + 1] == '{') {
+        const size_t close = spec.find('}', i + 1);
+        i = close == std::string::npos ? spec.size() : close;
+      }
+    };
+    if (c == 'l' || c == 'c' || c == 'r') {
+      ++n;
+    } else if (c == 'p' || c == 'm' || c == 'b') {
+      ++n;
+      skip_group();
+    } else if (c == '@' || c == '!') {
+      skip_group();
+    } else if (c != '|' && !IsSpace(c)) {
+      *error = "unknown column type '" + std::string(1, c) + "' in tabular spec {" + spec + "}";
+      return -1;
+    }
+  }
+  return n;
+}
+
+// Splits a row (without its trailing \\) at unescaped '&'.
+std::vector<std::string> SplitCells(const std::string& row) {
+  std::vector<std::string> cells;
+  std::string cell;
+  for (size_t i = 0; i < row.size(); ++i) {
+    if (row[i] == '\\' && i + 1 < row.size()) {
+      cell += row[i];
+      cell += row[++i];
+    } else if (row[i] == '&') {
+      cells.push_back(Trim(cell));
+      cell.clear();
+    } else {
+      cell += row[i];
+    }
+  }
+  cells.push_back(Trim(cell));
+  return cells;
+}
+
+}  // namespace
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string RunCommand(const std::string& command, int* status) {
+  std::string out;
+  FILE* p = popen(command.c_str(), "r");
+  if (p == nullptr) {
+    if (status) *status = -1;
+    return out;
+  }
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int st = pclose(p);
+  if (status) *status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return out;
+}
+
+bool XmllintAvailable() {
+  int status = 0;
+  RunCommand("xmllint --version 2>&1", &status);
+  return status == 0;
+}
+
+std::string XmlProblems(const std::string& text) {
+  char name[] = "/tmp/recap-xmlcheck-XXXXXX";
+  const int fd = mkstemp(name);
+  if (fd < 0) return "cannot create a temporary file";
+  close(fd);
+  {
+    std::ofstream out(name, std::ios::binary);
+    out << text;
+  }
+  int status = 0;
+  const std::string output =
+      RunCommand(std::string("xmllint --noout --nonet '") + name + "' 2>&1", &status);
+  std::remove(name);
+  if (status == 0 && output.empty()) return "";
+  return "xmllint status " + std::to_string(status) + ": " + output.substr(0, 3000);
+}
+
+std::vector<std::string> ExternalReferences(const std::string& html) {
+  std::vector<std::string> found;
+  const std::string s = WithoutNamespaceDeclarations(html);
+  for (const std::string& v : AttributeValues(s, "src")) found.push_back("src=\"" + v + "\"");
+  for (const std::string& v : AttributeValues(s, "href")) {
+    if (v == "<unquoted>" || HasScheme(v)) found.push_back("href=\"" + v + "\"");
+  }
+  const std::string low = Lower(s);
+  for (const char* tag : {"<link", "<iframe", "<object", "<embed", "<img", "<audio", "<video",
+                          "<source", "<frame", "@import"}) {
+    for (size_t p = 0; (p = low.find(tag, p)) != std::string::npos; ++p) {
+      found.push_back(std::string(tag) + ": " + Context(s, p));
+    }
+  }
+  for (size_t p = 0; (p = low.find("url(", p)) != std::string::npos; ++p) {
+    size_t q = p + 4;
+    while (q < low.size() && (IsSpace(low[q]) || low[q] == '"' || low[q] == '\'')) ++q;
+    if (q >= low.size() || low[q] != '#') found.push_back("url(: " + Context(s, p));
+  }
+  for (const char* scheme : {"http:", "https:", "ftp:"}) {
+    for (size_t p = 0; (p = low.find(scheme, p)) != std::string::npos; ++p) {
+      found.push_back(std::string(scheme) + " " + Context(s, p));
+    }
+  }
+  return found;
+}
+
+std::vector<std::string> LinkedFiles(const std::string& html) {
+  std::vector<std::string> files;
+  for (const std::string& v : AttributeValues(html, "href")) {
+    if (!v.empty() && v[0] != '#' && v != "<unquoted>" && !HasScheme(v)) files.push_back(v);
+  }
+  return files;
+}
+
+std::vector<std::string> ReportFolderProblems(const fs::path& dir) {
+  std::vector<std::string> problems;
+  const fs::path html_path = dir / "report.html";
+  if (!fs::is_regular_file(html_path)) return {"no " + html_path.string()};
+  const std::string html = ReadFile(html_path);
+  if (!XmllintAvailable()) {
+    problems.push_back("xmllint not found: install the Debian package libxml2-utils "
+                       "(scripts/install-deps does)");
+  } else if (const std::string x = XmlProblems(html); !x.empty()) {
+    problems.push_back("report.html is not well-formed: " + x);
+  }
+  for (const std::string& r : ExternalReferences(html)) {
+    problems.push_back("report.html references outside itself: " + r);
+  }
+  std::vector<std::string> linked = LinkedFiles(html);
+  for (const std::string& f : linked) {
+    if (!fs::is_regular_file(dir / f)) problems.push_back("report.html links a missing file " + f);
+  }
+  const auto is_linked = [&](const std::string& f) {
+    return std::find(linked.begin(), linked.end(), f) != linked.end();
+  };
+  const std::vector<std::pair<std::string, std::vector<std::string>>> kinds = {
+      {"figures", {".svg", ".png", ".gp", ".dat"}}, {"tables", {".csv", ".md", ".tex"}}};
+  for (const auto& [sub, exts] : kinds) {
+    if (!fs::is_directory(dir / sub)) {
+      problems.push_back("no " + sub + "/ folder");
+      continue;
+    }
+    for (const auto& e : fs::directory_iterator(dir / sub)) {
+      const std::string rel = sub + "/" + e.path().filename().string();
+      if (!is_linked(rel)) problems.push_back("report.html does not link " + rel);
+      const std::string ext = e.path().extension().string();
+      if (std::find(exts.begin(), exts.end(), ext) == exts.end()) {
+        problems.push_back("unexpected file " + rel);
+        continue;
+      }
+      for (const std::string& x : exts) {
+        fs::path sibling = e.path();
+        sibling.replace_extension(x);
+        if (!fs::is_regular_file(sibling)) {
+          problems.push_back(rel + " has no " + sibling.filename().string() + " beside it");
+        }
+      }
+      if (ext == ".tex") {
+        LatexTable t;
+        std::string error;
+        if (!ParseLatexTable(ReadFile(e.path()), &t, &error)) {
+          problems.push_back(rel + ": " + error);
+        }
+      }
+      if (ext == ".svg") {
+        // The figure is inline in the page too (not only linked).
+        const std::string name = e.path().stem().string();
+        if (html.find("<figure id=\"figure-" + name + "\">") == std::string::npos) {
+          problems.push_back("report.html has no inline figure " + name);
+        }
+      }
+    }
+  }
+  const std::string md = ReadFile(dir / "report.md");
+  if (md.empty()) problems.push_back("no report.md");
+  for (size_t p = 0; (p = md.find("](", p)) != std::string::npos; ++p) {
+    const size_t close = md.find(')', p);
+    const std::string f = md.substr(p + 2, close - p - 2);
+    if (!HasScheme(f) && !fs::is_regular_file(dir / f)) {
+      problems.push_back("report.md links a missing file " + f);
+    }
+  }
+  return problems;
+}
+
+const std::vector<std::string>* LatexTable::Row(const std::string& label) const {
+  for (const auto& r : rows) {
+    if (!r.empty() && UnescapeLatex(r[0]) == label) return &r;
+  }
+  return nullptr;
+}
+
+int LatexTable::Column(const std::string& header_text) const {
+  for (size_t c = 0; c < header.size(); ++c) {
+    if (UnescapeLatex(header[c]) == header_text) return static_cast<int>(c);
+  }
+  return -1;
+}
+
+bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* error) {
+  *table = LatexTable{};
+  // Drop comments (an unescaped % to the end of the line).
+  std::string src;
+  {
+    std::istringstream in(tex);
+    std::string line;
+    while (std::getline(in, line)) {
+      for (size_t i = 0; i < line.size(); ++i) {
+        if (line[i] == '\\' && i + 1 < line.size()) {
+          ++i;
+        } else if (line[i] == '%') {
+          line.erase(i);
+          break;
+        }
+      }
+      src += line + "\n";
+    }
+  }
+  // Braces balance (escaped ones aside).
+  int depth = 0;
+  for (size_t i = 0; i < src.size(); ++i) {
+    if (src[i] == '\\') {
+      ++i;
+    } else if (src[i] == '{') {
+      ++depth;
+    } else if (src[i] == '}' && --depth < 0) {
+      *error = "a '}' without its '{' near: " + Context(src, i);
+      return false;
+    }
+  }
+  if (depth != 0) {
+    *error = std::to_string(depth) + " unclosed '{'";
+    return false;
+  }
+  // Environments: a stack of \begin{X} closed by \end{X} in order.
+  std::vector<std::string> stack;
+  size_t tabular_begin = std::string::npos, tabular_end = std::string::npos;
+  int tabulars = 0;
+  for (size_t p = 0; p < src.size(); ++p) {
+    const bool begin = src.compare(p, 7, "\\begin{") == 0;
+    const bool end = src.compare(p, 5, "\\end{") == 0;
+    if (!begin && !end) continue;
+    const size_t open = p + (begin ? 7 : 5);
+    const size_t close = src.find('}', open);
+    const std::string env = src.substr(open, close - open);
+    if (begin) {
+      stack.push_back(env);
+      if (env == "tabular") {
+        ++tabulars;
+        const size_t spec_open = close + 1;
+        if (spec_open >= src.size() || src[spec_open] != '{') {
+          *error = "\\begin{tabular} without a column spec";
+          return false;
+        }
+        size_t spec_close = spec_open + 1;
+        for (int d = 1; spec_close < src.size(); ++spec_close) {
+          if (src[spec_close] == '{') ++d;
+          if (src[spec_close] == '}' && --d == 0) break;
+        }
+        table->spec = src.substr(spec_open + 1, spec_close - spec_open - 1);
+        tabular_begin = spec_close + 1;
+      }
+    } else {
+      if (stack.empty()) {
+        *error = "\\end{" + env + "} without \\begin";
+        return false;
+      }
+      if (stack.back() != env) {
+        *error = "\\end{" + env + "} closes \\begin{" + stack.back() + "}";
+        return false;
+      }
+      stack.pop_back();
+      if (env == "tabular") tabular_end = p;
+    }
+    p = close;
+  }
+  if (!stack.empty()) {
+    *error = "\\begin{" + stack.back() + "} is never closed";
+    return false;
+  }
+  if (tabulars != 1 || tabular_begin == std::string::npos || tabular_end == std::string::npos) {
+    *error = "expected exactly one tabular environment, found " + std::to_string(tabulars);
+    return false;
+  }
+  const int columns = SpecColumns(table->spec, error);
+  if (columns <= 0) {
+    if (error->empty()) *error = "empty tabular spec";
+    return false;
+  }
+  // The body: \toprule, header row(s), \midrule, rows, \bottomrule; one row a line.
+  enum { kStart, kHeader, kBody, kDone } state = kStart;
+  std::istringstream body(src.substr(tabular_begin, tabular_end - tabular_begin));
+  std::string line;
+  while (std::getline(body, line)) {
+    line = Trim(line);
+    if (line.empty()) continue;
+    if (line == "\\toprule") {
+      if (state != kStart) {
+        *error = "\\toprule not first";
+        return false;
+      }
+      state = kHeader;
+      continue;
+    }
+    if (line == "\\midrule") {
+      if (state != kHeader || table->header.empty()) {
+        *error = "\\midrule not after the header row";
+        return false;
+      }
+      state = kBody;
+      continue;
+    }
+    if (line == "\\bottomrule") {
+      if (state != kBody) {
+        *error = "\\bottomrule before \\midrule";
+        return false;
+      }
+      state = kDone;
+      continue;
+    }
+    if (state == kStart) {
+      *error = "a row before \\toprule: " + line;
+      return false;
+    }
+    if (state == kDone) {
+      *error = "a row after \\bottomrule: " + line;
+      return false;
+    }
+    if (line.size() < 2 || line.compare(line.size() - 2, 2, "\\\\") != 0) {
+      *error = "a row that does not end with \\\\: " + line;
+      return false;
+    }
+    std::vector<std::string> cells = SplitCells(line.substr(0, line.size() - 2));
+    if (static_cast<int>(cells.size()) != columns) {
+      *error = "a row of " + std::to_string(cells.size()) + " cells for the " +
+               std::to_string(columns) + " columns of {" + table->spec + "}: " + line;
+      return false;
+    }
+    if (state == kHeader) {
+      if (!table->header.empty()) {
+        *error = "more than one header row";
+        return false;
+      }
+      table->header = std::move(cells);
+    } else {
+      table->rows.push_back(std::move(cells));
+    }
+  }
+  if (state != kDone) {
+    *error = state == kStart ? "no \\toprule" : (state == kHeader ? "no \\midrule" : "no \\bottomrule");
+    return false;
+  }
+  return true;
+}
+
+std::string UnescapeLatex(const std::string& s) {
+  std::string out;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s.compare(i, 16, "\\textbackslash{}") == 0) {
+      out += '\\';
+      i += 15;
+    } else if ((s.compare(i, 4, "\\^{}") == 0) || (s.compare(i, 4, "\\~{}") == 0)) {
+      out += s[i + 1];
+      i += 3;
+    } else if (s[i] == '\\' && i + 1 < s.size() &&
+               std::string("_%&#${}").find(s[i + 1]) != std::string::npos) {
+      out += s[++i];
+    } else if (s[i] != '$') {
+      out += s[i];
+    }
+  }
+  return out;
+}
+
+double LatexNumber(const std::string& cell, double* tolerance) {
+  *tolerance = NAN;
+  std::string s = Trim(cell);
+  if (s.size() >= 2 && s.front() == '$' && s.back() == '$') s = s.substr(1, s.size() - 2);
+  int exponent = 0;
+  const size_t times = s.find("\\times10^{");
+  if (times != std::string::npos) {
+    const size_t close = s.find('}', times);
+    if (close == std::string::npos || close + 1 != s.size()) return NAN;
+    const std::string e = s.substr(times + 10, close - times - 10);
+    char* end = nullptr;
+    exponent = static_cast<int>(std::strtol(e.c_str(), &end, 10));
+    if (e.empty() || *end != '\0') return NAN;
+    s = s.substr(0, times);
+  }
+  if (s.empty()) return NAN;
+  char* end = nullptr;
+  const double m = std::strtod(s.c_str(), &end);
+  if (*end != '\0' || !std::isfinite(m)) return NAN;
+  const size_t dot = s.find('.');
+  const int decimals = dot == std::string::npos ? 0 : static_cast<int>(s.size() - dot - 1);
+  *tolerance = 0.5 * std::pow(10.0, exponent - decimals);
+  return m * std::pow(10.0, exponent);
+}
+
+std::string CompareNumber(const std::string& what, const std::string& cell, double value) {
+  double tol = 0;
+  const double printed = LatexNumber(cell, &tol);
+  if (Trim(cell) == "--") {
+    return std::isfinite(value) ? what + ": the table shows no value, the result file has " +
+                                      std::to_string(value)
+                                : "";
+  }
+  if (!std::isfinite(printed)) return what + ": '" + cell + "' is not a number";
+  if (!std::isfinite(value)) return what + ": the table shows " + cell + ", the result has none";
+  if (std::fabs(printed - value) <= tol * (1 + 1e-9) + 1e-12 * std::fabs(value)) return "";
+  std::ostringstream m;
+  m.precision(17);
+  m << what << ": the table shows " << cell << ", the result file has " << value
+    << " (allowed difference " << tol << ")";
+  return m.str();
+}
+
+}  // namespace recap::reports::testing
