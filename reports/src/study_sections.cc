@@ -10,6 +10,7 @@
 #include <set>
 
 #include "document.h"
+#include "recap/planner/tuning.h"
 #include "recap/reports/csv.h"
 
 namespace recap::reports::internal {
@@ -23,6 +24,17 @@ double JNum(const nlohmann::json& j, const std::string& key) {
 }
 
 nlohmann::json ReadJson(const fs::path& p) { return nlohmann::json::parse(ReadTextFile(p)); }
+
+// The folder's own name, also when it is given with a trailing slash ("results/tune/").
+std::string FolderName(const fs::path& folder) {
+  fs::path p = folder.lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  if (p.filename().empty() || p.filename() == "." || p.filename() == "..") {
+    p = fs::absolute(folder).lexically_normal();
+    if (p.filename().empty()) p = p.parent_path();
+  }
+  return p.filename().string();
+}
 
 void AddTableBlock(Section& sec, ReportContext& ctx, const Table& t) {
   ctx.AddTable(t);
@@ -64,7 +76,8 @@ Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
                         Num(h.Number(r, ct)));
   }
   const std::string plot =
-      "  set grid\n  set key top right\n  set xlabel 'evaluation'\n"
+      "  set grid\n  set key top right\n  set offsets 0.5, 0.5, 0, 0\n"
+      "  set xlabel 'evaluation'\n"
       "  set ylabel 'objective [s] (t_c when captured)'\n"
       "  set title 'Tuning: convergence'\n"
       "  plot datafile using 1:2 with points pt 7 ps 0.6 lc rgb '#9db4d9' title 'evaluation', \\\n"
@@ -76,11 +89,34 @@ Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
                        data, plot);
 }
 
+// The range of a grid axis and half its smallest step between distinct values.
+struct AxisExtent {
+  double lo = 0, hi = 1, half_step = 0.5;
+};
+AxisExtent Extent(const CsvTable& t, int column) {
+  std::set<double> values;
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    if (std::isfinite(t.Number(r, column))) values.insert(t.Number(r, column));
+  }
+  AxisExtent e;
+  if (values.empty()) return e;
+  e.lo = *values.begin();
+  e.hi = *values.rbegin();
+  double step = INFINITY;
+  for (auto it = values.begin(); std::next(it) != values.end(); ++it) {
+    step = std::min(step, *std::next(it) - *it);
+  }
+  if (!std::isfinite(step)) step = e.lo != 0 ? std::fabs(e.lo) * 0.1 : 1.0;  // one value
+  e.half_step = step / 2;
+  return e;
+}
+
 Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string& ax,
                        const std::string& ay) {
   const int cx = l.Column(ax), cy = l.Column(ay), co = l.Column("objective"),
             ct = l.Column("capture_time");
-  // Rows grouped by the first axis, blank lines between groups: the layout of a gnuplot grid.
+  // Rows grouped by the first axis, blank lines between groups (gnuplot's grid layout, for
+  // users who restyle the figure with pm3d).
   std::map<double, std::vector<size_t>> groups;
   for (size_t r = 0; r < l.rows.size(); ++r) groups[l.Number(r, cx)].push_back(r);
   std::string data = "# " + ax + " " + ay + " objective_s capture_time_s\n";
@@ -99,14 +135,21 @@ Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string&
   }
   data += fmt::format("\n# best\n{} {} {}\n", Num(l.Number(best, cx)), Num(l.Number(best, cy)),
                       Num(l.Number(best, co)));
+  // One rectangle per grid point, centred on it and as wide as the grid spacing (a pm3d
+  // surface would draw the cells between the points instead, one fewer each way, coloured by
+  // a corner). The spacing is the smallest step between distinct values of each axis.
+  const AxisExtent ex = Extent(l, cx), ey = Extent(l, cy);
   const std::string plot = fmt::format(
-      "  set view map\n  set pm3d map corners2color c1\n  set palette rgb 33,13,10\n"
+      "  set palette rgb 33,13,10\n  set style fill solid 1.0 noborder\n"
       "  set xlabel '{}'\n  set ylabel '{}'\n  set cblabel 'objective [s]'\n"
-      "  set title 'Tuning landscape (best point marked)'\n  set tics out\n"
-      "  splot datafile index 0 using 1:2:3 with pm3d notitle, \\\n"
-      "        datafile index 1 using 1:2:3 with points pt 6 ps 2 lw 2 lc rgb 'white' "
-      "title 'best'",
-      AxisLabel(ax), AxisLabel(ay));
+      "  set title 'Tuning landscape (best point marked)'\n  set tics out\n  set key below\n"
+      "  set xrange [{}:{}]\n  set yrange [{}:{}]\n"
+      "  plot datafile index 0 using 1:2:({}):({}):3 with boxxyerror fc palette notitle, \\\n"
+      "       datafile index 1 using 1:2 with points pt 6 ps 2.6 lw 3 lc rgb 'black' "
+      "title 'best grid point', \\\n"
+      "       datafile index 1 using 1:2 with points pt 6 ps 2.2 lw 1.5 lc rgb 'white' notitle",
+      AxisLabel(ax), AxisLabel(ay), Num(ex.lo - ex.half_step), Num(ex.hi + ex.half_step),
+      Num(ey.lo - ey.half_step), Num(ey.hi + ey.half_step), Num(ex.half_step), Num(ey.half_step));
   return ctx.AddFigure(
       "tune-landscape", "Tuning: objective landscape",
       fmt::format("The tuning objective (t_c when captured) over the grid of {} and {} "
@@ -115,37 +158,73 @@ Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string&
       data, plot);
 }
 
-Table EvaluationTable(const nlohmann::json& tune, const std::string& name) {
-  Table t(name, "Tuning: the scenario's own parameters (before) and the tuned ones (after)");
+// The unit of a tuning parameter as tune.json names it (theta_h, k_h, ...).
+std::string ParameterUnit(const std::string& name) {
+  try {
+    return planner::UnitOf(planner::ParseTuningParameter(name));
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+// Before (tune.json "nominal": the scenario's own parameters) and after ("best") for an
+// optimisation; only the best grid point for a landscape, which has no nominal run.
+Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool landscape) {
+  Table t(name, landscape ? "Tuning landscape: the best grid point (tune.json)"
+                          : "Tuning: the scenario's own parameters (before) and the tuned "
+                            "ones (after), from tune.json");
   t.AddColumn("quantity");
+  t.AddColumn("unit");
   std::vector<std::pair<std::string, const nlohmann::json*>> cols;
-  if (tune.contains("nominal")) cols.push_back({"before", &tune["nominal"]});
-  if (tune.contains("best")) cols.push_back({"after", &tune["best"]});
+  if (landscape) {
+    if (tune.contains("best")) cols.push_back({"best grid point", &tune["best"]});
+  } else {
+    if (tune.contains("nominal")) cols.push_back({"before", &tune["nominal"]});
+    if (tune.contains("best")) cols.push_back({"after", &tune["best"]});
+  }
   for (const auto& c : cols) t.AddColumn(c.first);
-  std::vector<std::string> params;
+  // Parameters in the order of the tuning's documentation, then any others.
+  std::vector<std::string> params = {"theta_p", "theta_h", "k_h", "approach_speed"};
+  std::vector<std::string> present;
   for (const auto& c : cols) {
-    if (c.second->contains("parameters") && (*c.second)["parameters"].is_object()) {
-      for (auto it = (*c.second)["parameters"].begin(); it != (*c.second)["parameters"].end(); ++it) {
-        if (std::find(params.begin(), params.end(), it.key()) == params.end()) params.push_back(it.key());
-      }
+    const nlohmann::json& p = c.second->value("parameters", nlohmann::json::object());
+    for (auto it = p.begin(); it != p.end(); ++it) {
+      if (std::find(params.begin(), params.end(), it.key()) == params.end())
+        params.push_back(it.key());
+      if (std::find(present.begin(), present.end(), it.key()) == present.end())
+        present.push_back(it.key());
     }
   }
   for (const std::string& p : params) {
-    std::vector<Cell> row = {Cell::Text(p)};
-    for (const auto& c : cols) row.push_back(Cell::Number(JNum((*c.second)["parameters"], p), 4));
+    if (std::find(present.begin(), present.end(), p) == present.end()) continue;
+    std::vector<Cell> row = {Cell::Text(p), Cell::Text(ParameterUnit(p))};
+    for (const auto& c : cols) {
+      row.push_back(
+          Cell::Number(JNum(c.second->value("parameters", nlohmann::json::object()), p), 4));
+    }
     t.AddRow(row);
   }
-  const std::pair<const char*, int> metrics[] = {{"capture_time", 3},
-                                                 {"objective", 3},
-                                                 {"peak_contact_force", 3},
-                                                 {"peak_joint_torque", 3},
-                                                 {"peak_base_attitude_deg", 3}};
-  for (const auto& [key, decimals] : metrics) {
-    std::vector<Cell> row = {Cell::Text(key)};
-    for (const auto& c : cols) row.push_back(Cell::Number(JNum(*c.second, key), decimals));
+  struct Metric {
+    const char* label;
+    const char* key;
+    const char* unit;
+    int decimals;
+  };
+  static const Metric kMetrics[] = {{"capture time t_c", "capture_time", "s", 3},
+                                    {"objective", "objective", "s", 3},
+                                    {"surrogate objective", "surrogate", "s", 3},
+                                    {"peak contact force", "peak_contact_force", "N", 3},
+                                    {"peak joint torque", "peak_joint_torque", "N m", 3},
+                                    {"peak base attitude", "peak_base_attitude_deg", "deg", 3}};
+  for (const Metric& m : kMetrics) {
+    bool any = false;
+    for (const auto& c : cols) any = any || c.second->contains(m.key);
+    if (!any) continue;  // the surrogate exists for Ipopt runs only
+    std::vector<Cell> row = {Cell::Text(m.label), Cell::Text(m.unit)};
+    for (const auto& c : cols) row.push_back(Cell::Number(JNum(*c.second, m.key), m.decimals));
     t.AddRow(row);
   }
-  std::vector<Cell> row = {Cell::Text("outcome")};
+  std::vector<Cell> row = {Cell::Text("outcome"), Cell::Text("")};
   for (const auto& c : cols) row.push_back(Cell::Text(c.second->value("outcome", "-")));
   t.AddRow(row);
   return t;
@@ -157,15 +236,20 @@ Section TuneSection(const fs::path& folder, ReportContext& ctx) {
   const nlohmann::json tune = ReadJson(folder / "tune.json");
   Section sec;
   sec.id = ctx.prefix + "tuning";
-  sec.title = "Tuning " + folder.filename().string();
+  sec.title = "Tuning " + FolderName(folder);
   std::string lead = fmt::format("`recap tune` result ({} mode", tune.value("mode", "optimize"));
   if (tune.contains("algorithm")) lead += ", algorithm " + tune["algorithm"].get<std::string>();
-  if (tune.contains("evaluations")) lead += fmt::format(", {} evaluations", tune["evaluations"].dump());
+  if (tune.contains("evaluations"))
+    lead += fmt::format(", {} evaluations", tune["evaluations"].dump());
   if (tune.contains("points")) lead += fmt::format(", {} grid points", tune["points"].dump());
   if (tune.contains("status")) lead += ", status " + tune["status"].get<std::string>();
-  if (std::isfinite(JNum(tune, "wall_time"))) lead += fmt::format(", {:.1f} s", JNum(tune, "wall_time"));
+  if (std::isfinite(JNum(tune, "wall_time")))
+    lead += fmt::format(", {:.1f} s", JNum(tune, "wall_time"));
   sec.Paragraph(lead + ").");
-  AddTableBlock(sec, ctx, EvaluationTable(tune, ctx.prefix + "tune-before-after"));
+  const bool landscape = tune.value("mode", "") == "landscape";
+  AddTableBlock(sec, ctx,
+                EvaluationTable(tune, ctx.prefix + (landscape ? "tune-best" : "tune-before-after"),
+                                landscape));
   if (fs::is_regular_file(folder / "history.csv")) {
     const CsvTable h = ReadCsvFile(folder / "history.csv");
     if (h.Has("objective") && !h.rows.empty()) AddFigureBlock(sec, ConvergenceFigure(ctx, h));
@@ -178,7 +262,37 @@ Section TuneSection(const fs::path& folder, ReportContext& ctx) {
         std::find(p.begin(), p.end(), "k_h") != p.end()) {
       p = {"theta_h_deg", "k_h"};
     }
-    if (p.size() >= 2 && l.rows.size() >= 4) {
+    const std::vector<std::string> all = ParameterColumns(l);
+    if (p.size() >= 2 && all.size() > 2) {
+      p.resize(2);
+      // More than two gridded parameters: the heat map is the slice through the best point.
+      CsvTable slice = l;
+      slice.rows.clear();
+      size_t best = 0;
+      const int co = l.Column("objective");
+      for (size_t r = 0; r < l.rows.size(); ++r) {
+        if (l.Number(r, co) < l.Number(best, co)) best = r;
+      }
+      std::string fixed;
+      for (const std::string& a : all) {
+        if (a == p[0] || a == p[1]) continue;
+        fixed += fmt::format("{}{} = {}", fixed.empty() ? "" : ", ", a,
+                             Num(l.Number(best, l.Column(a))));
+      }
+      for (size_t r = 0; r < l.rows.size(); ++r) {
+        bool same = true;
+        for (const std::string& a : all) {
+          if (a != p[0] && a != p[1])
+            same = same && l.Number(r, l.Column(a)) == l.Number(best, l.Column(a));
+        }
+        if (same) slice.rows.push_back(l.rows[r]);
+      }
+      sec.Paragraph(
+          fmt::format("landscape.csv grids {} parameters: the heat map shows the slice "
+                      "through its best point ({}).",
+                      all.size(), fixed));
+      if (slice.rows.size() >= 4) AddFigureBlock(sec, LandscapeFigure(ctx, slice, p[0], p[1]));
+    } else if (p.size() >= 2 && l.rows.size() >= 4) {
       AddFigureBlock(sec, LandscapeFigure(ctx, l, p[0], p[1]));
     } else {
       sec.Paragraph("landscape.csv has fewer than two gridded parameters: no heat map.");
@@ -191,14 +305,14 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
   const nlohmann::json est = ReadJson(folder / "estimate.json");
   Section sec;
   sec.id = ctx.prefix + "estimation";
-  sec.title = "Estimation " + folder.filename().string();
+  sec.title = "Estimation " + FolderName(folder);
   std::string lead = "`recap estimate` result";
   if (est.contains("fit")) {
     const auto& f = est["fit"];
-    lead += fmt::format(": {} residuals, reduced chi-square {}, {}",
-                        f.contains("residuals") ? f["residuals"].dump() : "?",
-                        Num(JNum(f, "reduced_chi2")),
-                        f.value("converged", false) ? "converged" : "not converged");
+    lead +=
+        fmt::format(": {} residuals, reduced chi-square {:.3f}, {}",
+                    f.contains("residuals") ? f["residuals"].dump() : "?", JNum(f, "reduced_chi2"),
+                    f.value("converged", false) ? "converged" : "not converged");
   }
   sec.Paragraph(lead + ".");
   Table t(ctx.prefix + "estimates", "Estimates with standard deviations against the truth");
@@ -212,15 +326,31 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
   std::string names;
   int k = 0;
   if (est.contains("parameters") && est["parameters"].is_object()) {
-    for (auto it = est["parameters"].begin(); it != est["parameters"].end(); ++it) {
-      const auto& p = it.value();
+    const nlohmann::json& params = est["parameters"];
+    // The estimator's order (estimate.json's correlation order: mass, inertia, friction, ...)
+    // rather than the JSON object's alphabetical one; then any parameter it does not list.
+    std::vector<std::string> order;
+    if (est.contains("correlation") && est["correlation"].contains("order")) {
+      for (const auto& n : est["correlation"]["order"]) {
+        if (n.is_string() && params.contains(n.get<std::string>())) order.push_back(n);
+      }
+    }
+    for (auto it = params.begin(); it != params.end(); ++it) {
+      if (std::find(order.begin(), order.end(), it.key()) == order.end()) order.push_back(it.key());
+    }
+    for (const std::string& name : order) {
+      const auto& p = params[name];
       const double v = JNum(p, "value"), sd = JNum(p, "sd"), truth = JNum(p, "truth");
-      t.AddRow({Cell::Text(it.key()), Cell::Text(p.value("unit", "")), Cell::Number(v, 5),
-                Cell::Number(sd, 5), Cell::Number(truth, 5),
-                Cell::Number(JNum(p, "error_percent"), 3)});
-      if (std::isfinite(v) && std::isfinite(truth) && truth != 0) {
-        data += fmt::format("{} {} {}\n", k, Num(v / truth), Num(std::isfinite(sd) ? sd / truth : 0));
-        names += fmt::format("{}'{}' {}", k ? ", " : "", it.key(), k);
+      const bool identifiable = p.value("identifiable", true);
+      t.AddRow({Cell::Text(name), Cell::Text(p.value("unit", "")),
+                identifiable ? Cell::Number(v, 5)
+                             : Cell::Text("not identifiable: " + p.value("reason", "")),
+                identifiable ? Cell::Number(sd, 5) : Cell::Missing(), Cell::Number(truth, 5),
+                identifiable ? Cell::Number(JNum(p, "error_percent"), 3) : Cell::Missing()});
+      if (identifiable && std::isfinite(v) && std::isfinite(truth) && truth != 0) {
+        data +=
+            fmt::format("{} {} {}\n", k, Num(v / truth), Num(std::isfinite(sd) ? sd / truth : 0));
+        names += fmt::format("{}'{}' {}", k ? ", " : "", name, k);
         ++k;
       }
     }
@@ -228,7 +358,7 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
   AddTableBlock(sec, ctx, t);
   if (k > 0) {
     const std::string plot = fmt::format(
-        "  set grid ytics\n  set xtics ({})\n  set xrange [-0.5:{}]\n"
+        "  set grid ytics\n  set xtics noenhanced ({})\n  set xrange [-0.5:{}]\n"
         "  set ylabel 'estimate / truth'\n  set title 'Estimates ± 1 sd, relative to the truth'\n"
         "  set arrow 1 from graph 0, first 1 to graph 1, first 1 nohead lc rgb '#55a868' lw 2\n"
         "  plot datafile using 1:2:3 with yerrorbars pt 7 lc rgb '#4c72b0' title 'estimate ± sd'",
@@ -253,18 +383,40 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
         }
         d += "\n";
       }
-      std::string plot = "  set grid\n  set xlabel '" + r.header[0] +
-                         "'\n  set ylabel 'residual'\n  set title 'Residuals'\n  plot ";
+      // residuals.csv (estimation/estimate_io.h): t_s, then residual_x, residual_y,
+      // residual_theta, predicted minus observed in noise sigmas. Other columns are plotted
+      // under their own names.
+      const bool sigma_units = r.header[0] == "t_s" && r.header.size() == 4 &&
+                               r.header[1] == "residual_x" && r.header[2] == "residual_y" &&
+                               r.header[3] == "residual_theta";
+      std::string plot = fmt::format(
+          "  set grid\n  set key top right\n  set xlabel {}\n  set ylabel {}\n"
+          "  set title 'Normalized residuals of the fit'\n  plot ",
+          r.header[0] == "t_s" ? "'t [s]'" : "'" + r.header[0] + "' noenhanced",
+          sigma_units ? "'residual [σ]'" : "'residual'");
+      static const char* kLabels[] = {"x", "y", "θ"};
+      static const char* kColours[] = {"#4c72b0", "#c44e52", "#55a868", "#8172b2"};
       for (size_t c = 1; c < r.header.size(); ++c) {
-        plot += fmt::format("{}datafile using 1:{} with points pt 7 ps 0.4 title '{}'",
-                            c > 1 ? ", " : "", c + 1, r.header[c]);
+        plot += fmt::format(
+            "{}datafile using 1:{} with points pt 7 ps 0.3 lc rgb '{}' title '{}' "
+            "noenhanced",
+            c > 1 ? ", \\\n       " : "", c + 1, kColours[(c - 1) % 4],
+            sigma_units ? kLabels[c - 1] : r.header[c]);
       }
-      AddFigureBlock(sec, ctx.AddFigure("estimate-residuals", "Estimation: residuals",
-                                        "The fit's residuals (residuals.csv).", d, plot));
+      AddFigureBlock(
+          sec,
+          ctx.AddFigure("estimate-residuals", "Estimation: residuals",
+                        sigma_units ? "Every fitted pose's residual, predicted minus observed, in "
+                                      "units of the noise sigma (x and y position, attitude θ), "
+                                      "before the robust loss (residuals.csv). A good fit leaves "
+                                      "most within ±3."
+                                    : "The fit's residuals (residuals.csv).",
+                        d, plot));
     }
   } else {
-    sec.Paragraph("The folder has no residuals.csv: only the residual count and reduced "
-                  "chi-square of estimate.json are shown.");
+    sec.Paragraph(
+        "The folder has no residuals.csv: only the residual count and reduced "
+        "chi-square of estimate.json are shown.");
     ctx.notes().push_back(folder.string() + ": no residuals.csv, no residual plot");
   }
   return sec;
@@ -276,10 +428,10 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
   if (fs::is_regular_file(folder / "summary.json")) s = ReadJson(folder / "summary.json");
   Section sec;
   sec.id = ctx.prefix + "montecarlo";
-  sec.title = "Monte-Carlo " + folder.filename().string();
+  sec.title = "Monte-Carlo " + FolderName(folder);
   const int co = runs.Column("outcome"), ct = runs.Column("capture_time_s");
-  std::map<std::string, int> outcomes = {{"CAPTURED", 0}, {"ESCAPED", 0}, {"TIMEOUT", 0},
-                                         {"FAULT", 0}, {"INVALID", 0}};
+  std::map<std::string, int> outcomes = {
+      {"CAPTURED", 0}, {"ESCAPED", 0}, {"TIMEOUT", 0}, {"FAULT", 0}, {"INVALID", 0}};
   std::vector<double> tc;
   for (size_t r = 0; r < runs.rows.size(); ++r) {
     const std::string& o = runs.Text(r, co);
@@ -295,15 +447,15 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
   success.AddColumn("runs");
   success.AddColumn("share", "%");
   for (const auto& [o, count] : outcomes) {
-    success.AddRow({Cell::Text(o), Cell::Int(count),
-                    Cell::Number(n > 0 ? 100.0 * count / n : NAN, 1)});
+    success.AddRow(
+        {Cell::Text(o), Cell::Int(count), Cell::Number(n > 0 ? 100.0 * count / n : NAN, 1)});
   }
   if (s.contains("success") && s["success"].contains("wilson_95")) {
     const auto& w = s["success"]["wilson_95"];
-    sec.Paragraph(fmt::format("Success rate {:.1f}% (Wilson 95% interval {:.1f}% to {:.1f}%, "
-                              "summary.json).",
-                              100 * JNum(s["success"], "rate"), 100 * w[0].get<double>(),
-                              100 * w[1].get<double>()));
+    sec.Paragraph(fmt::format(
+        "Success rate {:.1f}% (Wilson 95% interval {:.1f}% to {:.1f}%, "
+        "summary.json).",
+        100 * JNum(s["success"], "rate"), 100 * w[0].get<double>(), 100 * w[1].get<double>()));
   }
   AddTableBlock(sec, ctx, success);
 
@@ -326,8 +478,12 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
     std::vector<int> counts(bins, 0);
     for (double v : tc) counts[std::min(bins - 1, static_cast<int>((v - lo) / w))]++;
     std::string data = "# histogram: bin_centre_s count\n";
-    for (int b = 0; b < bins; ++b) data += fmt::format("{} {}\n", Num(lo + (b + 0.5) * w), counts[b]);
-    data += "\n\n# empirical CDF over all runs: t_c_s fraction_captured_by_t_c\n";
+    for (int b = 0; b < bins; ++b)
+      data += fmt::format("{} {}\n", Num(lo + (b + 0.5) * w), counts[b]);
+    data +=
+        "\n\n# empirical CDF over all runs: t_c_s fraction_captured_by_t_c (from 0 at the "
+        "first capture)\n";
+    data += fmt::format("{} 0\n", Num(tc.front()));
     for (size_t i = 0; i < tc.size(); ++i) {
       data += fmt::format("{} {}\n", Num(tc[i]), Num(static_cast<double>(i + 1) / n));
     }
@@ -344,6 +500,11 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
                                       "Histogram of t_c over the captured runs and its "
                                       "empirical CDF as a fraction of all runs (runs.csv).",
                                       data, plot));
+  }
+
+  if (tc.size() < 2) {
+    sec.Paragraph(fmt::format("{} captured run{}: no capture-time histogram or CDF.", tc.size(),
+                              tc.size() == 1 ? "" : "s"));
   }
 
   if (s.contains("correlations") && s["correlations"].is_array() && !s["correlations"].empty()) {
@@ -368,7 +529,7 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
     const std::string plot = fmt::format(
         "  set style fill solid 0.7 border\n  set yrange [-1:1]\n  set grid ytics\n"
         "  set xrange [-0.6:{}]\n"
-        "  set xtics ({}) rotate by -30\n  set ylabel 'Spearman rho'\n"
+        "  set xtics noenhanced rotate by -30 ({})\n  set ylabel 'Spearman rho'\n"
         "  set title 'Sensitivity of capture time and success to each sampled key'\n"
         "  set boxwidth 0.35\n"
         "  plot datafile using ($1-0.18):2 with boxes lc rgb '#4c72b0' title 'with t_c', \\\n"

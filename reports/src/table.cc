@@ -122,12 +122,20 @@ std::string Table::ToCsv() const {
   return out;
 }
 
+bool Table::NumericColumn(size_t column) const {
+  if (column == 0) return false;
+  for (const auto& row : rows_) {
+    if (row[column].kind == Cell::Kind::kText) return false;
+  }
+  return true;
+}
+
 std::string Table::ToMarkdown() const {
   std::string out = "| ";
   for (size_t c = 0; c < headers_.size(); ++c) out += (c ? " | " : "") + Header(c);
   out += " |\n|";
   for (size_t c = 0; c < headers_.size(); ++c) {
-    out += c == 0 ? " --- |" : " ---: |";
+    out += NumericColumn(c) ? " ---: |" : " --- |";
   }
   out += '\n';
   for (const auto& row : rows_) {
@@ -165,7 +173,7 @@ std::string LatexCell(const Cell& cell) {
 
 std::string Table::ToLatex() const {
   std::string spec;
-  for (size_t c = 0; c < headers_.size(); ++c) spec += c == 0 ? 'l' : 'r';
+  for (size_t c = 0; c < headers_.size(); ++c) spec += NumericColumn(c) ? 'r' : 'l';
   std::string out = "% recap report: table " + name_ + " (needs \\usepackage{booktabs})\n";
   out += "\\begin{table}[htbp]\n\\centering\n";
   out += "\\caption{" + EscapeLatex(caption_) + "}\n";

@@ -33,16 +33,16 @@ TEST_F(XmlCheck, RejectsBrokenMarkup) {
   const std::string head = "<!DOCTYPE html>\n<html><body>";
   const std::string tail = "</body></html>\n";
   for (const char* broken : {
-           "<p>unclosed",                                      // an element never closed
-           "<p><b>crossed</p></b>",                            // mismatched nesting
-           "<p>a & b</p>",                                     // a bare ampersand
-           "<p>a &nbsp; b</p>",                                // an entity XML does not know
-           "<meta charset=\"utf-8\">",                         // a void element left open
-           "<p>line<br>break</p>",                             //   likewise
-           "<p class=x>unquoted</p>",                          // an unquoted attribute
-           "<p id=\"a\" id=\"b\">twice</p>",                   // a repeated attribute
-           "<script>if (1 < 2) {}</script>",                   // script text without CDATA
-           "<svg><use xlink:href=\"#a\"/></svg>",              // an undeclared prefix
+           "<p>unclosed",                          // an element never closed
+           "<p><b>crossed</p></b>",                // mismatched nesting
+           "<p>a & b</p>",                         // a bare ampersand
+           "<p>a &nbsp; b</p>",                    // an entity XML does not know
+           "<meta charset=\"utf-8\">",             // a void element left open
+           "<p>line<br>break</p>",                 //   likewise
+           "<p class=x>unquoted</p>",              // an unquoted attribute
+           "<p id=\"a\" id=\"b\">twice</p>",       // a repeated attribute
+           "<script>if (1 < 2) {}</script>",       // script text without CDATA
+           "<svg><use xlink:href=\"#a\"/></svg>",  // an undeclared prefix
        }) {
     EXPECT_NE(XmlProblems(head + broken + tail), "") << broken;
   }
@@ -50,12 +50,12 @@ TEST_F(XmlCheck, RejectsBrokenMarkup) {
 }
 
 TEST(ExternalReferenceCheck, FlagsEveryWayToLoadSomething) {
-  EXPECT_TRUE(ExternalReferences(
-                  "<html xmlns=\"http://www.w3.org/1999/xhtml\"><a href=\"#x\">x</a>"
-                  "<a href=\"figures/a.svg\">a</a><svg xmlns=\"http://www.w3.org/2000/svg\" "
-                  "xmlns:xlink=\"http://www.w3.org/1999/xlink\"><use xlink:href=\"#p\"/>"
-                  "<rect fill=\"url(#g)\"/></svg></html>")
-                  .empty());
+  EXPECT_TRUE(
+      ExternalReferences("<html xmlns=\"http://www.w3.org/1999/xhtml\"><a href=\"#x\">x</a>"
+                         "<a href=\"figures/a.svg\">a</a><svg xmlns=\"http://www.w3.org/2000/svg\" "
+                         "xmlns:xlink=\"http://www.w3.org/1999/xlink\"><use xlink:href=\"#p\"/>"
+                         "<rect fill=\"url(#g)\"/></svg></html>")
+          .empty());
   for (const char* bad : {
            "<img src=\"figures/a.png\"/>",
            "<script src=\"x.js\"></script>",
@@ -72,8 +72,9 @@ TEST(ExternalReferenceCheck, FlagsEveryWayToLoadSomething) {
        }) {
     EXPECT_FALSE(ExternalReferences(std::string("<html>") + bad + "</html>").empty()) << bad;
   }
-  const auto files = LinkedFiles("<a href=\"#x\"></a><a href=\"tables/t.csv\"></a>"
-                                 "<a href=\"https://e.org/\"></a>");
+  const auto files = LinkedFiles(
+      "<a href=\"#x\"></a><a href=\"tables/t.csv\"></a>"
+      "<a href=\"https://e.org/\"></a>");
   ASSERT_EQ(files.size(), 1u);
   EXPECT_EQ(files[0], "tables/t.csv");
 }
@@ -99,12 +100,12 @@ TEST(LatexCheck, ReadsATableOfTheReport) {
   EXPECT_EQ(t.Column("value [m/s]"), 1);
   ASSERT_NE(t.Row("a_b"), nullptr);
   EXPECT_EQ(CompareNumber("value", (*t.Row("a_b"))[1], -1.23456), "");
-  EXPECT_EQ(CompareNumber("value", (*t.Row("a_b"))[1], -1.2347), "");   // also prints as -1.235
-  EXPECT_NE(CompareNumber("value", (*t.Row("a_b"))[1], -1.2356), "");   // would be -1.236
-  EXPECT_NE(CompareNumber("value", (*t.Row("a_b"))[1], 1.23456), "");    // sign
+  EXPECT_EQ(CompareNumber("value", (*t.Row("a_b"))[1], -1.2347), "");  // also prints as -1.235
+  EXPECT_NE(CompareNumber("value", (*t.Row("a_b"))[1], -1.2356), "");  // would be -1.236
+  EXPECT_NE(CompareNumber("value", (*t.Row("a_b"))[1], 1.23456), "");  // sign
   EXPECT_EQ(CompareNumber("tiny", (*t.Row("a_b"))[2], 2.5e-12), "");
   EXPECT_NE(CompareNumber("tiny", (*t.Row("a_b"))[2], 2.6e-12), "");
-  EXPECT_NE(CompareNumber("tiny", (*t.Row("a_b"))[2], 2.5e-11), "");    // exponent
+  EXPECT_NE(CompareNumber("tiny", (*t.Row("a_b"))[2], 2.5e-11), "");  // exponent
   EXPECT_EQ(CompareNumber("missing", (*t.Row("c"))[1], NAN), "");
   EXPECT_NE(CompareNumber("missing", (*t.Row("c"))[1], 3.0), "");
   EXPECT_NE(CompareNumber("present", (*t.Row("c"))[2], NAN), "");
@@ -124,8 +125,8 @@ TEST(LatexCheck, RejectsMalformedTables) {
   };
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"no \\end{tabular}", replaced("\\end{tabular}\n", "")},
-      {"crossed environments", replaced("\\end{tabular}\n\\end{table}",
-                                        "\\end{table}\n\\end{tabular}")},
+      {"crossed environments",
+       replaced("\\end{tabular}\n\\end{table}", "\\end{table}\n\\end{tabular}")},
       {"misspelt \\end", replaced("\\end{table}", "\\end{tabel}")},
       {"no \\toprule", replaced("\\toprule\n", "")},
       {"no \\midrule", replaced("\\midrule\n", "")},

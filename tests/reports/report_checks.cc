@@ -1,5 +1,6 @@
 #include "report_checks.h"
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -8,7 +9,6 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
-#include <sys/wait.h>
 
 namespace recap::reports::testing {
 namespace {
@@ -92,8 +92,8 @@ std::string WithoutNamespaceDeclarations(const std::string& html) {
     }
     size_t r = q + 1;
     while (r < s.size() && IsSpace(s[r])) ++r;
-    const size_t end = r < s.size() && (s[r] == '"' || s[r] == '\'') ? s.find(s[r], r + 1)
-                                                                      : std::string::npos;
+    const size_t end =
+        r < s.size() && (s[r] == '"' || s[r] == '\'') ? s.find(s[r], r + 1) : std::string::npos;
     if (end == std::string::npos) {
       p = q;
       continue;
@@ -236,8 +236,9 @@ std::vector<std::string> ReportFolderProblems(const fs::path& dir) {
   if (!fs::is_regular_file(html_path)) return {"no " + html_path.string()};
   const std::string html = ReadFile(html_path);
   if (!XmllintAvailable()) {
-    problems.push_back("xmllint not found: install the Debian package libxml2-utils "
-                       "(scripts/install-deps does)");
+    problems.push_back(
+        "xmllint not found: install the Debian package libxml2-utils "
+        "(scripts/install-deps does)");
   } else if (const std::string x = XmlProblems(html); !x.empty()) {
     problems.push_back("report.html is not well-formed: " + x);
   }
@@ -465,7 +466,8 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
     }
   }
   if (state != kDone) {
-    *error = state == kStart ? "no \\toprule" : (state == kHeader ? "no \\midrule" : "no \\bottomrule");
+    *error =
+        state == kStart ? "no \\toprule" : (state == kHeader ? "no \\midrule" : "no \\bottomrule");
     return false;
   }
   return true;
@@ -519,9 +521,9 @@ std::string CompareNumber(const std::string& what, const std::string& cell, doub
   double tol = 0;
   const double printed = LatexNumber(cell, &tol);
   if (Trim(cell) == "--") {
-    return std::isfinite(value) ? what + ": the table shows no value, the result file has " +
-                                      std::to_string(value)
-                                : "";
+    return std::isfinite(value)
+               ? what + ": the table shows no value, the result file has " + std::to_string(value)
+               : "";
   }
   if (!std::isfinite(printed)) return what + ": '" + cell + "' is not a number";
   if (!std::isfinite(value)) return what + ": the table shows " + cell + ", the result has none";

@@ -40,9 +40,9 @@ std::vector<std::string> ReportFolderProblems(const std::filesystem::path& dir);
 
 // A LaTeX table written by Table::ToLatex, split into cells.
 struct LatexTable {
-  std::string spec;                              // the tabular column spec, e.g. "lrr"
-  std::vector<std::string> header;               // header cells (LaTeX source)
-  std::vector<std::vector<std::string>> rows;    // body cells (LaTeX source)
+  std::string spec;                            // the tabular column spec, e.g. "lrr"
+  std::vector<std::string> header;             // header cells (LaTeX source)
+  std::vector<std::vector<std::string>> rows;  // body cells (LaTeX source)
   // The body row whose first cell, unescaped, is `label`; nullptr when none.
   const std::vector<std::string>* Row(const std::string& label) const;
   int Column(const std::string& header_text) const;  // by unescaped header; -1 when absent

@@ -1,6 +1,8 @@
 // A report from a short paper-simulation run (t_max = 8 s) made through the library: every
 // file is there, the HTML is well-formed and self-contained, and the tables hold the numbers
 // of summary.json and events.csv.
+#include "recap/reports/report.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -12,7 +14,6 @@
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
 #include "recap/reports/csv.h"
-#include "recap/reports/report.h"
 #include "report_checks.h"
 
 namespace fs = std::filesystem;
@@ -84,14 +85,15 @@ TEST_F(ShortRunReport, HasEveryFileIsWellFormedAndLoadsNothingExternal) {
       EXPECT_TRUE(fs::exists(Out() / "tables" / (std::string(t) + ext))) << t << ext;
     }
   }
-  EXPECT_EQ(summary_->figures, (std::vector<std::string>{"fig8-snapshots", "fig9-time-histories",
-                                                           "fig10-momentum"}));
+  EXPECT_EQ(summary_->figures,
+            (std::vector<std::string>{"fig8-snapshots", "fig9-time-histories", "fig10-momentum"}));
   EXPECT_EQ(summary_->tables, (std::vector<std::string>{"summary", "impacts"}));
   // Well-formed (xmllint), nothing external, every linked file exists, every file linked.
   for (const std::string& p : ReportFolderProblems(Out())) ADD_FAILURE() << p;
   // The player is there, with its controls.
   const std::string html = ReadFile(Out() / "report.html");
-  for (const char* s : {"class=\"player\"", "class=\"play\"", "class=\"step\"", "class=\"slider\""}) {
+  for (const char* s :
+       {"class=\"player\"", "class=\"play\"", "class=\"step\"", "class=\"slider\""}) {
     EXPECT_NE(html.find(s), std::string::npos) << s;
   }
 }

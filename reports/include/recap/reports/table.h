@@ -46,6 +46,8 @@ class Table {
   size_t NumColumns() const { return headers_.size(); }
   const Cell& At(size_t row, size_t column) const { return rows_[row][column]; }
   std::string Header(size_t column) const;  // "name [unit]"
+  // Right-aligned in Markdown and LaTeX: every cell a number or missing (never column 0).
+  bool NumericColumn(size_t column) const;
 
   std::string ToCsv() const;
   std::string ToMarkdown() const;
