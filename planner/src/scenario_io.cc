@@ -1652,6 +1652,12 @@ bool ScenarioDocument::IsNumericKey(const std::string& key) const {
   return v && static_cast<size_t>(ref.index) < std::get<std::vector<double>>(*v).size();
 }
 
+bool ScenarioDocument::IsIntegerKey(const std::string& key) const {
+  const KeyRef ref = ParseKeyRef(key);
+  const KeySpec* spec = ref.ok ? FindSpec(ref.base) : nullptr;
+  return spec && spec->kind == Kind::kInteger;
+}
+
 Scenario ScenarioDocument::Build() const {
   const std::vector<Value> values = ResolveAll(*impl_);
   Scenario s;

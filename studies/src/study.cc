@@ -35,13 +35,16 @@ const char* KindName(DistributionKind kind) {
       return "log-normal";
     case DistributionKind::kChoice:
       return "choice";
+    case DistributionKind::kUniformInteger:
+      return "uniform-integer";
   }
   return "";
 }
 
 constexpr const char* kAllowedDists =
     "\"uniform\" (min, max), \"normal\" (mean, sd), \"truncated-normal\" (mean, sd, min, max), "
-    "\"log-normal\" (median or mu, and sigma), \"choice\" (values, optional weights)";
+    "\"log-normal\" (median or mu, and sigma), \"choice\" (values, optional weights), "
+    "\"uniform-integer\" (min, max: integers, both included)";
 
 double StandardNormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
@@ -103,6 +106,9 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
   } else if (name == "log-normal") {
     d.kind = DistributionKind::kLogNormal;
     params = {"sigma", table.contains("median") ? "median" : "mu"};
+  } else if (name == "uniform-integer") {
+    d.kind = DistributionKind::kUniformInteger;
+    params = {"min", "max"};
   } else if (name == "choice") {
     d.kind = DistributionKind::kChoice;
     params = {"values"};
@@ -167,6 +173,21 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
     case DistributionKind::kUniform:
       d.a = number("min");
       d.b = number("max");
+      if (d.a > d.b) {
+        fail_at("max", fmt::format("needs min <= max, got min = {} and max = {}",
+                                   planner::FormatNumber(d.a), planner::FormatNumber(d.b)));
+      }
+      break;
+    case DistributionKind::kUniformInteger:
+      d.a = number("min");
+      d.b = number("max");
+      for (const char* param : {"min", "max"}) {
+        const double v = number(param);
+        if (v != std::floor(v) || std::abs(v) > 0x1p53) {
+          fail_at(param, fmt::format("{} = {} must be an integer (|value| <= 2^53)", param,
+                                     planner::FormatNumber(v)));
+        }
+      }
       if (d.a > d.b) {
         fail_at("max", fmt::format("needs min <= max, got min = {} and max = {}",
                                    planner::FormatNumber(d.a), planner::FormatNumber(d.b)));
@@ -243,6 +264,7 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
 std::vector<double> ExtremeValues(const Distribution& d) {
   switch (d.kind) {
     case DistributionKind::kUniform:
+    case DistributionKind::kUniformInteger:
       return {d.a, d.b};
     case DistributionKind::kNormal:
       return {d.a};
@@ -301,6 +323,9 @@ std::string Distribution::Describe() const {
       }
       return fmt::format("dist = \"choice\", values = [{}], weights = [{}]", v, w);
     }
+    case DistributionKind::kUniformInteger:
+      return fmt::format("dist = \"uniform-integer\", min = {}, max = {}", FormatNumber(a),
+                         FormatNumber(b));
   }
   return KindName(kind);
 }
@@ -328,6 +353,9 @@ double DrawValue(const Distribution& d, SampleGenerator& gen) {
   switch (d.kind) {
     case DistributionKind::kUniform:
       return d.a + (d.b - d.a) * gen.Uniform();
+    case DistributionKind::kUniformInteger:
+      // floor of a uniform on [a, b + 1): exact for spans below 2^53.
+      return std::min(d.b, d.a + std::floor((d.b - d.a + 1.0) * gen.Uniform()));
     case DistributionKind::kNormal:
       return d.a + d.b * gen.Normal();
     case DistributionKind::kTruncatedNormal: {
@@ -482,6 +510,20 @@ Study Study::FromString(const std::string& text, const std::string& source_name,
       problems.Fail(table, key, fmt::format("[distributions] {} is given twice", key));
     }
     Distribution d = ParseDistribution(key, *table, problems);
+    if (study.base_.IsIntegerKey(key)) {
+      const bool integral =
+          d.kind == DistributionKind::kUniformInteger ||
+          (d.kind == DistributionKind::kChoice &&
+           std::all_of(d.values.begin(), d.values.end(),
+                       [](double v) { return v == std::floor(v); }));
+      if (!integral) {
+        problems.Fail(table, key,
+                      fmt::format("[distributions] {} is an integer key: use dist = "
+                                  "\"uniform-integer\" (min, max) or \"choice\" with integer "
+                                  "values, not dist = \"{}\"",
+                                  key, KindName(d.kind)));
+      }
+    }
     for (double value : ExtremeValues(d)) {
       planner::ScenarioDocument copy = study.base_;
       try {

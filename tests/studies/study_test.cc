@@ -195,6 +195,36 @@ TEST(Sampling, DrawsFollowTheirDistributions) {
   EXPECT_EQ(k_h.size(), 3u);
 }
 
+// An integer key (the sensing noise's seed) takes integers: a uniform-integer hits every value
+// of [min, max] (both ends included) equally often, and a continuous dist is refused at load
+// instead of making every sample INVALID.
+TEST(Sampling, UniformIntegerDrawsEveryIntegerOfTheRangeEquallyOften) {
+  const Study study = Load("\"control.noise_seed\" = { dist = \"uniform-integer\", min = 3, max = 7 }\n",
+                           "samples = 25000\nseed = 11\n");
+  std::map<double, int> count;
+  for (int k = 0; k < 25000; ++k) ++count[study.Draw(k)[0]];
+  ASSERT_EQ(count.size(), 5u);
+  for (const auto& [value, n] : count) {
+    EXPECT_EQ(value, std::floor(value));
+    EXPECT_GE(value, 3.0);
+    EXPECT_LE(value, 7.0);
+    EXPECT_NEAR(n, 5000, 300) << value;  // binomial sd 63
+  }
+  // The drawn value reaches the scenario as that integer.
+  EXPECT_EQ(study.Resolve(0).Build().sensing.seed, static_cast<int64_t>(study.Draw(0)[0]));
+}
+
+TEST(StudyFile, RefusesAContinuousDistributionOnAnIntegerKey) {
+  EXPECT_THAT(LoadError("\"control.noise_seed\" = { dist = \"uniform\", min = 0, max = 9 }\n"),
+              AllOf(HasSubstr("test.study.toml:"), HasSubstr("control.noise_seed is an integer key"),
+                    HasSubstr("uniform-integer")));
+  EXPECT_THAT(LoadError("\"control.noise_seed\" = { dist = \"choice\", values = [1, 2.5] }\n"),
+              HasSubstr("integer key"));
+  EXPECT_THAT(LoadError("\"target.mass\" = { dist = \"uniform-integer\", min = 40.5, max = 60 }\n"),
+              HasSubstr("min = 40.5 must be an integer"));
+  EXPECT_EQ(LoadError("\"control.noise_seed\" = { dist = \"choice\", values = [1, 2, 5] }\n"), "");
+}
+
 TEST(RunsCsv, RowsRoundTripExactly) {
   RunRow row;
   row.sample = 12;

@@ -82,6 +82,8 @@ class ScenarioDocument {
   // InputError for a key that is not numeric or a required key that is not set.
   double GetNumber(const std::string& key) const;
   bool IsNumericKey(const std::string& key) const;
+  // A numeric key that takes integers only (control.noise_seed, integrator.max_order, ...).
+  bool IsIntegerKey(const std::string& key) const;
 
   // Every key checked (unknown keys with the nearest valid one suggested, types, ranges,
   // array lengths, missing required keys, non-finite numbers), then Scenario::Validate().

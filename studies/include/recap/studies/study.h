@@ -33,13 +33,20 @@
 
 namespace recap::studies {
 
-enum class DistributionKind { kUniform, kNormal, kTruncatedNormal, kLogNormal, kChoice };
+enum class DistributionKind {
+  kUniform,
+  kNormal,
+  kTruncatedNormal,
+  kLogNormal,
+  kChoice,
+  kUniformInteger,  // every integer in [a, b] equally likely (integer keys: control.noise_seed)
+};
 
 // One [distributions] entry, in file units.
 struct Distribution {
   std::string key;  // "target.mass" or "chaser.links.mass[2]"
   DistributionKind kind = DistributionKind::kUniform;
-  double a = 0.0, b = 0.0;  // uniform: min, max; (truncated) normal: mean, sd;
+  double a = 0.0, b = 0.0;  // uniform, uniform-integer: min, max; (truncated) normal: mean, sd;
                             // log-normal: mu, sigma of the underlying normal
   double min = 0.0, max = 0.0;  // truncated-normal bounds
   std::vector<double> values, weights;  // choice (weights sum to 1 after loading)
