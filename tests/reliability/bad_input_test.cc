@@ -63,6 +63,10 @@ std::vector<BadInput> Cases() {
       // --- scenario files: syntax
       {"UnclosedTableHeader", {{"a.toml", "[target\nmass = 1\n"}}, {"simulate", "a.toml"},
        "a.toml:1:"},
+      // A header whose first character cannot start a key: toml++ 3.3 asserts on it in builds
+      // with its assertions on; Debian's library reports it (tests/fuzz_corpus too).
+      {"TableHeaderWithoutKey", {{"a.toml", "[target]\nmass = 50.0\n[ #]\n"}},
+       {"simulate", "a.toml"}, "a.toml:3:3: TOML syntax error"},
       {"MissingValue", {{"a.toml", Paper("mass = 50.0", "mass =")}}, {"simulate", "a.toml"},
        "TOML syntax error"},
       {"DuplicateKey", {{"a.toml", Paper("mass = 50.0", "mass = 50.0\nmass = 51.0")}},
