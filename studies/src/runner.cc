@@ -63,6 +63,17 @@ std::vector<std::string> SplitFields(const std::string& line) {
   return fields;
 }
 
+// A message as one plain CSV field: commas become semicolons, double quotes single ones,
+// line breaks spaces (so that runs.csv needs no quoting and every row stays one line).
+std::string CsvSafe(std::string text) {
+  for (char& c : text) {
+    if (c == ',') c = ';';
+    if (c == '"') c = '\'';
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return text;
+}
+
 double ParseDouble(const std::string& field) {
   double value = 0;
   const auto r = std::from_chars(field.data(), field.data() + field.size(), value);
@@ -123,7 +134,7 @@ std::string CsvHeader(const Study& study) {
   for (const std::string& key : study.keys()) header += fmt::format(",{}", key);
   header += ",outcome";
   for (const std::string& column : MetricColumns()) header += fmt::format(",{}", column);
-  header += ",wall_time_s\n";
+  header += ",message,wall_time_s\n";
   return header;
 }
 
@@ -137,6 +148,7 @@ std::string FormatRow(const RunRow& row) {
   for (double v : row.values) field(planner::FormatNumber(v));
   field(row.outcome);
   for (double v : row.metrics) field(planner::FormatNumber(v));
+  field(CsvSafe(row.message));
   field(fmt::format("{:.6f}", row.wall_time));
   line += '\n';
   return line;
@@ -144,7 +156,7 @@ std::string FormatRow(const RunRow& row) {
 
 RunRow ParseRow(const std::string& line, size_t keys) {
   const std::vector<std::string> fields = SplitFields(line);
-  const size_t expected = 2 + keys + 1 + MetricColumns().size() + 1;
+  const size_t expected = 2 + keys + 1 + MetricColumns().size() + 2;
   if (fields.size() != expected) {
     throw std::runtime_error(
         fmt::format("has {} fields, the header {}", fields.size(), expected));
@@ -156,6 +168,7 @@ RunRow ParseRow(const std::string& line, size_t keys) {
   for (size_t k = 0; k < keys; ++k) row.values.push_back(ParseDouble(fields[i++]));
   row.outcome = fields[i++];
   for (size_t m = 0; m < MetricColumns().size(); ++m) row.metrics.push_back(ParseDouble(fields[i++]));
+  row.message = fields[i++];
   row.wall_time = ParseDouble(fields[i++]);
   return row;
 }
@@ -169,10 +182,11 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
   planner::Scenario scenario;
   try {
     scenario = study.Resolve(row.values).Build();
-  } catch (const std::exception&) {
+  } catch (const std::exception& e) {
     // planner::InputError: a drawn value outside its key's range or geometry that does not
     // fit. A result of the study (its distributions reach such values), not an error.
     row.outcome = kInvalidOutcome;
+    row.message = CsvSafe(e.what());
     row.metrics.assign(MetricColumns().size(), NAN);
     row.wall_time = SteadySeconds() - start;
     return row;
@@ -183,6 +197,7 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
   const planner::RunResult result = planner::Simulate(scenario, options);
   row.outcome = planner::ToString(result.outcome);
   row.metrics = Metrics(result);
+  if (result.outcome == planner::Outcome::kFault) row.message = CsvSafe(result.message);
   row.wall_time = SteadySeconds() - start;
   return row;
 }

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <string>
@@ -234,8 +235,13 @@ TEST(RunsCsv, RowsRoundTripExactly) {
   row.metrics.assign(MetricColumns().size(), 0.0);
   row.metrics[0] = 45.36212345678901;
   row.metrics[1] = NAN;
+  row.message = "generalised Jacobian singular, \"J_g\"\nbelow 1e-6";
   row.wall_time = 0.25;
   std::string line = FormatRow(row);
+  // One line, no quoting needed: the message's commas, quotes and newlines are replaced.
+  EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1);
+  EXPECT_EQ(std::count(line.begin(), line.end(), ','),
+            static_cast<long>(2 + 2 + 1 + MetricColumns().size() + 1));
   ASSERT_EQ(line.back(), '\n');
   line.pop_back();
   const RunRow back = ParseRow(line, 2);
@@ -245,6 +251,8 @@ TEST(RunsCsv, RowsRoundTripExactly) {
   EXPECT_EQ(back.outcome, "CAPTURED");
   EXPECT_EQ(back.metrics[0], row.metrics[0]);
   EXPECT_TRUE(std::isnan(back.metrics[1]));
+  EXPECT_EQ(back.message, "generalised Jacobian singular; 'J_g' below 1e-6");
+  EXPECT_EQ(back.wall_time, 0.25);
   EXPECT_THROW(ParseRow("1,2,3", 2), std::runtime_error);
 }
 
