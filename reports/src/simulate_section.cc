@@ -102,6 +102,18 @@ std::vector<double> SnapshotTimes(const std::vector<double>& requested, double e
   return times;
 }
 
+// A tick spacing that gives about three labelled ticks over `span` (1, 2 or 5 times a power
+// of ten): gnuplot's own choice ignores the panel's size, and in the small panels of a
+// multiplot its labels run into each other.
+double TickStep(double span) {
+  if (!(span > 0.0) || !std::isfinite(span)) return 1.0;
+  const double raw = span / 3.0, decade = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0}) {
+    if (m * decade >= raw * (1.0 - 1e-12)) return m * decade;
+  }
+  return 10.0 * decade;
+}
+
 Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::vector<double>& times,
                       double r_t, double r_e) {
   std::string data = "# Figure 8 data: per snapshot i (0-based) four gnuplot indices:\n"
@@ -125,7 +137,10 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
     }
     for (const auto& arm : p.chaser.arm_points) {
       data += "\n";
-      for (const auto& v : arm) data += Num(v.x()) + " " + Num(v.y()) + "\n";
+      for (const auto& v : arm) {
+        data += Num(v.x()) + " " + Num(v.y()) + "\n";
+        grow(v, 0);
+      }
     }
     data += "\n\n" + Num(p.target.x()) + " " + Num(p.target.y()) + " " + Num(r_t) + "\n\n\n";
     grow(p.target, r_t);
@@ -137,6 +152,7 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
                         Num(r_t * std::cos(p.target_angle)), Num(r_t * std::sin(p.target_angle)));
   }
   const double pad = 0.1;
+  const double x_tick = TickStep(x1 - x0 + 2 * pad), y_tick = TickStep(y1 - y0 + 2 * pad);
   const int n = static_cast<int>(times.size());
   const int cols = n <= 3 ? n : (n <= 4 ? 2 : 3);
   const int rows = (n + cols - 1) / cols;
@@ -146,6 +162,7 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
       "  set size ratio -1\n"
       "  set xrange [{x0}:{x1}]\n  set yrange [{y0}:{y1}]\n"
       "  set xlabel 'x [m]'\n  set ylabel 'y [m]'\n  set tics out nomirror\n"
+      "  set xtics {xt}\n  set ytics {yt}\n"
       "  set style fill transparent solid 0.35 border\n"
       "  do for [i=0:{nm1}] {{\n"
       "    set title T[i+1]\n"
@@ -157,7 +174,8 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
       "  }}\n"
       "  unset multiplot",
       fmt::arg("n", n), fmt::arg("titles", titles), fmt::arg("rows", rows),
-      fmt::arg("cols", cols), fmt::arg("x0", Num(x0 - pad)), fmt::arg("x1", Num(x1 + pad)),
+      fmt::arg("cols", cols), fmt::arg("xt", Num(x_tick)), fmt::arg("yt", Num(y_tick)),
+      fmt::arg("x0", Num(x0 - pad)), fmt::arg("x1", Num(x1 + pad)),
       fmt::arg("y0", Num(y0 - pad)), fmt::arg("y1", Num(y1 + pad)), fmt::arg("nm1", n - 1));
   return ctx.AddFigure(
       "fig8-snapshots", "Figure 8: snapshots of chaser and target",
@@ -201,7 +219,8 @@ Figure TimeFigure(ReportContext& ctx, const CsvTable& ts, const std::string& nam
     data += "\n";
   }
   std::string plot = fmt::format(
-      "  set multiplot layout {},{} title '{}'\n  set grid\n  set key top right\n"
+      "  set multiplot layout {},{} title '{}'\n  set grid\n"
+      "  set key outside right top vertical samplen 1.5\n"
       "  set xlabel 't [s]'\n",
       rows, cols, title.substr(title.find(':') + 2));
   // Vertical marks (impact onsets) as light arrows drawn in graph coordinates.
@@ -211,8 +230,20 @@ Figure TimeFigure(ReportContext& ctx, const CsvTable& ts, const std::string& nam
         Num(marks[i]), Num(marks[i]));
   }
   static const char* kColours[] = {"#4c72b0", "#c44e52", "#55a868", "#8172b2"};
+  double t_end = 0.0;
+  for (size_t r = 0; r < ts.rows.size(); ++r) t_end = std::max(t_end, ts.Number(r, idx[0]));
+  plot += fmt::format("  set xrange [0:{}]\n  set xtics {}\n", Num(t_end), Num(TickStep(t_end)));
   for (const Panel& p : panels) {
-    plot += fmt::format("  set title '{}'\n  set ylabel '{}'\n  plot ", p.title, p.ylabel);
+    double lo = INFINITY, hi = -INFINITY;
+    for (const Series& s : p.series) {
+      const int c = ts.Column(s.column);
+      for (size_t r = 0; r < ts.rows.size(); ++r) {
+        const double v = ts.Number(r, c);
+        if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+      }
+    }
+    plot += fmt::format("  set title '{}'\n  set ylabel '{}'\n  set ytics {}\n  plot ", p.title,
+                        p.ylabel, Num(TickStep(hi - lo)));
     for (size_t s = 0; s < p.series.size(); ++s) {
       const int col = static_cast<int>(
           std::find(columns.begin(), columns.end(), p.series[s].column) - columns.begin() + 1);
