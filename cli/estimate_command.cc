@@ -102,6 +102,14 @@ void RegisterEstimate(CLI::App& app) {
   cmd->add_option("--regularization", opts->fit.fixed.regularization,
                   "epsilon of the friction law [m/s] (default: sidecar, else 1e-4)")
       ->check(Positive());
+  cmd->add_option("--start-mass", opts->fit.initial.mass,
+                  "Starting m_t [kg] (default: impulse-momentum balance of the log)")
+      ->check(Positive());
+  cmd->add_option("--start-inertia", opts->fit.initial.inertia,
+                  "Starting I_t [kg m^2] (default: m_t r_t^2 / 2)")
+      ->check(Positive());
+  cmd->add_option("--start-friction", opts->fit.initial.friction, "Starting mu (default 0.3)")
+      ->check(NonNegative());
   cmd->add_option("--window-padding", opts->fit.window_padding,
                   "Free flight kept before and after each impact [s]")
       ->check(Positive())

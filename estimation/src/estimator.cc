@@ -378,6 +378,15 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     result.windows.push_back(iw);
   }
 
+  double deepest = -INFINITY;
+  for (const ImpactWindow& iw : result.windows) deepest = std::max(deepest, iw.max_gap);
+  if (!measure_sigmas && deepest < 3.0 * c.sigma_position) {
+    result.notes.push_back(fmt::format(
+        "the impacts are hardly visible in the poses: the deepest observed penetration, "
+        "{:.3g} mm, is below 3 position sigmas ({:.3g} mm), so the starting mass (from the "
+        "observed penetrations) and every estimate rest on little information",
+        1e3 * deepest, 3e3 * c.sigma_position));
+  }
   std::vector<std::array<double, 6>> states;
   for (const WindowData& w : windows) {
     int free_count = 0;
@@ -615,7 +624,22 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
       e.value = value;
       e.sd = sd;
     }
+    if (!result.converged && e.identifiable) {
+      // Where the solver stopped is not an estimate, and its covariance is not the
+      // uncertainty of one: give the value in words only.
+      e.identifiable = false;
+      e.reason = fmt::format("the fit did not converge (stopped at {:.4g})", value);
+      e.value = NAN;
+      e.sd = NAN;
+    }
     result.parameters.push_back(e);
+  }
+  if (!result.converged) {
+    result.notes.push_back(fmt::format(
+        "the fit did not converge in {} iterations ({}): no parameter is reported; rerun with "
+        "more --max-iterations or other starting values (--start-mass, --start-inertia, "
+        "--start-friction)",
+        result.iterations, ceres::TerminationTypeToString(summary.termination_type)));
   }
   result.correlation = Eigen::MatrixXd::Constant(ne, ne, NAN);
   for (int a = 0; a < ne; ++a) {

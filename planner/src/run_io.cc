@@ -178,8 +178,16 @@ std::string HumanSummary(const RunResult& r) {
   if (r.outcome == Outcome::kCaptured) s += fmt::format(" at t_c = {:.3f} s", r.capture_time);
   if (r.outcome == Outcome::kFault || r.outcome == Outcome::kEscaped) s += " (" + r.message + ")";
   s += fmt::format("\nend time: {:.3f} s\n", r.end_time);
+  // The whole sequence is in summary.json and events.csv; a chattering contact makes it
+  // thousands long, so the terminal gets its start.
+  std::string sequence = ImpactSequence(r);
+  constexpr size_t kShown = 24;
+  if (r.impact_log.size() > kShown) {
+    sequence = fmt::format("{},... ({} physical impacts in all)", sequence.substr(0, 2 * kShown - 1),
+                           r.impact_log.size());
+  }
   s += fmt::format("impacts: arm 1 {}, arm 2 {}; sequence {}\n", r.impacts[0], r.impacts[1],
-                   ImpactSequence(r));
+                   sequence);
   s += fmt::format("peak contact force {:.3g} N, peak joint torque {:.3g} N m, final spin {:.3g} deg/s\n",
                    r.peak_contact_force, r.peak_joint_torque, r.final_target_spin * kRadToDeg);
   s += fmt::format("momentum drift: linear {:.2e}, angular {:.2e}; energy dissipated {:.4g} J\n",

@@ -145,5 +145,23 @@ TEST(Estimate, LongWindowPaddingStillStartsFromTheImpulseMomentumMass) {
   EXPECT_LT(std::abs(r.parameters[0].value - kTruth[0]), 3 * r.parameters[0].sd);
 }
 
+// Where Levenberg-Marquardt stops early is not an estimate, and its covariance is not an
+// uncertainty: with one iteration per solve the fit cannot converge, and no number is given.
+TEST(Estimate, AFitThatDoesNotConvergeReportsNoNumber) {
+  EstimationOptions o;
+  o.max_iterations = 1;
+  const EstimationResult r = Estimate(NoisyLog(), o);
+  EXPECT_FALSE(r.converged);
+  ASSERT_EQ(r.parameters.size(), 3u);
+  for (const ParameterEstimate& p : r.parameters) {
+    EXPECT_FALSE(p.identifiable) << ParameterName(p.parameter);
+    EXPECT_TRUE(std::isnan(p.value));
+    EXPECT_NE(p.reason.find("did not converge"), std::string::npos) << p.reason;
+  }
+  bool noted = false;
+  for (const std::string& n : r.notes) noted |= n.find("--max-iterations") != std::string::npos;
+  EXPECT_TRUE(noted);
+}
+
 }  // namespace
 }  // namespace recap::estimation
