@@ -427,6 +427,18 @@ void Run::Finish(Outcome outcome, std::string message) {
   result_.outcome = outcome;
   result_.message = std::move(message);
   result_.end_time = integrator_ ? integrator_->Time() : 0.0;
+  // A contact still on at the end (the squeeze of a capture) has no release, but its
+  // impulses so far: the onset values were stored negated, so add the current ones.
+  if (x_.size() == ode_.FullSize()) {
+    const int qi = ode_.QuadratureIndex();
+    for (int k = 0; k < kNumArms; ++k) {
+      if (open_impact_[k] < 0) continue;
+      auto& rec = result_.impact_log[open_impact_[k]];
+      rec.normal_impulse += x_(qi + CaptureOde::kImpulse0 + 2 * k);
+      rec.friction_impulse += x_(qi + CaptureOde::kImpulse0 + 1 + 2 * k);
+      open_impact_[k] = -1;
+    }
+  }
 }
 
 void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {

@@ -43,6 +43,25 @@ TEST(PaperSimulation, ImpactsAlternateBetweenTheArmsAndEachDampsTheSpin) {
   }
 }
 
+// Every impact, also the two still pressing when the capture ends the run, pushes (f_n >= 0,
+// MODEL.md 4) within the friction cone (|f_t| <= mu f_n at every instant, so also for the
+// integrals), and no impulse exceeds its peak force times its duration. The open ones used
+// to keep the negated onset value of their quadrature (-2.35 N s).
+TEST(PaperSimulation, EveryImpulseIsCompressiveWithinTheFrictionConeAndItsPeak) {
+  const RunResult& r = PaperRun();
+  const double mu = PaperSimulationScenario().model.contact.friction;
+  int open = 0;
+  for (const ImpactRecord& e : r.impact_log) {
+    const double end = std::isfinite(e.release) ? e.release : r.end_time;
+    open += !std::isfinite(e.release);
+    EXPECT_GT(e.normal_impulse, 0.0) << "impact at " << e.onset;
+    EXPECT_LE(std::abs(e.friction_impulse), mu * e.normal_impulse * (1 + 1e-9) + 1e-12)
+        << "impact at " << e.onset;
+    EXPECT_LE(e.normal_impulse, e.peak_force * (end - e.onset) * 1.05) << "impact at " << e.onset;
+  }
+  EXPECT_EQ(open, 2);  // both arms squeeze the target at capture
+}
+
 TEST(PaperSimulation, MomentumIsConservedThroughEveryImpact) {
   const RunResult& r = PaperRun();
   EXPECT_LT(r.momentum_drift_linear, 1e-9);
