@@ -1,5 +1,7 @@
 #include "recap/planner/simulator.h"
 
+#include <fmt/core.h>
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
@@ -388,9 +390,10 @@ bool Run::CheckSingular() {
   const double sigma = SmallestSingularValue(s_.model.robot, ode_.data_.robot);
   result_.min_singular_value = std::min(result_.min_singular_value, sigma);
   if (sigma < s_.capture.singular_tol) {
-    Finish(Outcome::kFault, "generalised Jacobian singular: smallest singular value " +
-                                std::to_string(sigma) + " below " +
-                                std::to_string(s_.capture.singular_tol));
+    Finish(Outcome::kFault,
+           fmt::format("generalised Jacobian singular: smallest singular value {:.3g} below "
+                       "capture.singular_tol = {:.3g}",
+                       sigma, s_.capture.singular_tol));
     return true;
   }
   return false;
@@ -540,10 +543,10 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
     recent_contact_events_.pop_front();
   }
   if (static_cast<int>(recent_contact_events_.size()) > s_.capture.chatter_events) {
-    Finish(Outcome::kFault, "contact chattering: more than " +
-                                std::to_string(s_.capture.chatter_events) +
-                                " contact events within " +
-                                std::to_string(s_.capture.chatter_window) + " s");
+    Finish(Outcome::kFault,
+           fmt::format("contact chattering: more than {} contact events within {:.3g} s "
+                       "(capture.chatter_events, capture.chatter_window)",
+                       s_.capture.chatter_events, s_.capture.chatter_window));
     return true;
   }
   if (escaped) {
@@ -628,7 +631,7 @@ RunResult Run::Execute() {
     const double t = integrator_->Time();
     State();
     if (!x_.allFinite()) {
-      Finish(Outcome::kFault, "non-finite state at t = " + std::to_string(t));
+      Finish(Outcome::kFault, fmt::format("non-finite state at t = {:.6g} s", t));
       break;
     }
     if (r.status == integrators::AdvanceStatus::kEvent) {
