@@ -395,11 +395,7 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
                        c.tip_radius) <= -margin) {
       ++free_count;
     }
-    WindowData smooth = w;
-    for (size_t j = 0; j < smooth.observed.size(); ++j) {
-      smooth.observed[j] = filtered.samples[w.first + j].target;
-    }
-    states.push_back(GuessState(smooth, free_count));
+    states.push_back(GuessState(PosesOf(filtered, w.first, w.last), free_count));
   }
 
   // Unknowns: log m, log I, mu, log K, log C.
@@ -526,17 +522,20 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
                           &theta[static_cast<int>(options.estimate[b])]);
     }
   }
-  bool have_covariance = covariance.Compute(blocks, problem.get());
-  std::vector<Parameter> degenerate;
-  if (have_covariance) {
+  auto read_covariance = [&](const ceres::Covariance& from) {
     for (int a = 0; a < ne; ++a) {
       for (int b = 0; b < ne; ++b) {
         double v = NAN;
-        covariance.GetCovarianceBlock(&theta[static_cast<int>(options.estimate[a])],
-                                      &theta[static_cast<int>(options.estimate[b])], &v);
+        from.GetCovarianceBlock(&theta[static_cast<int>(options.estimate[a])],
+                                &theta[static_cast<int>(options.estimate[b])], &v);
         cov(a, b) = v;
       }
     }
+  };
+  bool have_covariance = covariance.Compute(blocks, problem.get());
+  std::vector<Parameter> degenerate;
+  if (have_covariance) {
+    read_covariance(covariance);
   } else {
     // Name the parameters in the Jacobian's null space (columns scaled to unit norm).
     ceres::CRSMatrix crs;
@@ -589,14 +588,7 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     po.min_reciprocal_condition_number = 1e-14;
     ceres::Covariance pseudo(po);
     if (degenerate.size() < options.estimate.size() && pseudo.Compute(blocks, problem.get())) {
-      for (int a = 0; a < ne; ++a) {
-        for (int b = 0; b < ne; ++b) {
-          double v = NAN;
-          pseudo.GetCovarianceBlock(&theta[static_cast<int>(options.estimate[a])],
-                                    &theta[static_cast<int>(options.estimate[b])], &v);
-          cov(a, b) = v;
-        }
-      }
+      read_covariance(pseudo);
       have_covariance = true;
     }
   }

@@ -186,7 +186,7 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
     // planner::InputError: a drawn value outside its key's range or geometry that does not
     // fit. A result of the study (its distributions reach such values), not an error.
     row.outcome = kInvalidOutcome;
-    row.message = CsvSafe(e.what());
+    row.message = e.what();
     row.metrics.assign(MetricColumns().size(), NAN);
     row.wall_time = SteadySeconds() - start;
     return row;
@@ -197,7 +197,7 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
   const planner::RunResult result = planner::Simulate(scenario, options);
   row.outcome = planner::ToString(result.outcome);
   row.metrics = Metrics(result);
-  if (result.outcome == planner::Outcome::kFault) row.message = CsvSafe(result.message);
+  if (result.outcome == planner::Outcome::kFault) row.message = result.message;
   row.wall_time = SteadySeconds() - start;
   return row;
 }

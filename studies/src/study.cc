@@ -181,8 +181,7 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
     case DistributionKind::kUniformInteger:
       d.a = number("min");
       d.b = number("max");
-      for (const char* param : {"min", "max"}) {
-        const double v = number(param);
+      for (const auto& [param, v] : {std::pair<const char*, double>{"min", d.a}, {"max", d.b}}) {
         if (v != std::floor(v) || std::abs(v) > 0x1p53) {
           fail_at(param, fmt::format("{} = {} must be an integer (|value| <= 2^53)", param,
                                      planner::FormatNumber(v)));

@@ -48,7 +48,8 @@ struct RunRow {
   std::vector<double> values;   // one per Study::keys(), file units
   std::string outcome;          // CAPTURED, ESCAPED, TIMEOUT, FAULT or INVALID
   std::vector<double> metrics;  // one per MetricColumns(); NaN when not defined
-  std::string message;          // why, for FAULT and INVALID (no commas, quotes or newlines)
+  std::string message;          // why, for FAULT and INVALID; runs.csv writes ',' as ';',
+                                // '"' as ', line breaks as spaces
   double wall_time = 0.0;       // [s], the one column that differs between runs
 };
 
