@@ -51,9 +51,12 @@ void RunEstimate(EstimateOptions opts) {
   planner::WriteFileAtomically(dir.Path("residuals.csv"), estimation::ResidualsCsv(r));
   dir.Commit();
   if (opts.quiet) return;
-  fmt::print("{} impact windows, {} samples fitted; sigma {:.3g} m, {:.3g} rad ({})\n",
-             r.windows.size(), r.num_residuals / 3, r.sigma_position, r.sigma_angle,
-             r.sigma_source);
+  int trajectories = 0;
+  for (const estimation::ImpactWindow& w : r.windows) trajectories += w.linked ? 0 : 1;
+  fmt::print("{} windows in {} continuous trajector{}, {} poses fitted; sigma {:.3g} m, "
+             "{:.3g} rad ({})\n",
+             r.windows.size(), trajectories, trajectories == 1 ? "y" : "ies",
+             r.residuals.size(), r.sigma_position, r.sigma_angle, r.sigma_source);
   fmt::print("{}", table);
   for (const std::string& note : r.notes) fmt::print("note: {}\n", note);
   fmt::print("{} in {} iterations, {:.2f} s; results in {}/\n",
@@ -111,11 +114,11 @@ void RegisterEstimate(CLI::App& app) {
   cmd->add_option("--start-friction", opts->fit.initial.friction, "Starting mu (default 0.3)")
       ->check(NonNegative());
   cmd->add_option("--window-padding", opts->fit.window_padding,
-                  "Free flight kept before and after each impact [s]")
-      ->check(Positive())
-      ->capture_default_str();
+                  "Free flight fitted before and after each impact [s] (default: all of it)")
+      ->check(Positive());
   cmd->add_option("--max-window", opts->fit.max_window,
-                  "Longer windows are split, each with its own initial state [s]")
+                  "Longer windows are split, each with its own initial state, linked by "
+                  "continuity [s]")
       ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--max-step", opts->fit.max_step,

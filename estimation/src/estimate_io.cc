@@ -72,7 +72,9 @@ nlohmann::json EstimateJson(const EstimationResult& r, const ObservationLog& log
   nlohmann::json windows = nlohmann::json::array();
   for (const ImpactWindow& w : r.windows) {
     windows.push_back({{"start_s", w.start}, {"end_s", w.end}, {"samples", w.samples},
-                       {"max_observed_gap_m", w.max_gap}});
+                       {"max_observed_gap_m", w.max_gap}, {"linked_to_next", w.linked},
+                       {"continuity_defect_sigma", w.linked ? nlohmann::json(w.defect)
+                                                            : nlohmann::json(nullptr)}});
   }
   j["windows"] = windows;
   j["fit"] = {{"initial_cost", r.initial_cost},

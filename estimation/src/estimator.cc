@@ -212,37 +212,67 @@ LossKind ParseLoss(const std::string& name) {
       fmt::format("unknown loss '{}' (allowed: huber, cauchy, none)", name));
 }
 
-std::vector<std::pair<int, int>> FindImpactWindows(const ObservationLog& log, double r_t,
-                                                   const std::array<double, kArms>& r_e,
-                                                   const EstimationOptions& o, double margin) {
+std::vector<WindowSpan> FindImpactWindows(const ObservationLog& log, double r_t,
+                                          const std::array<double, kArms>& r_e,
+                                          const EstimationOptions& o, double margin) {
   const auto& s = log.samples;
-  std::vector<std::pair<double, double>> spans;
-  for (const auto& [i, j] : ContactRuns(log, r_t, r_e, margin)) {
-    const double a = s[i].t - o.window_padding, b = s[j].t + o.window_padding;
-    if (!spans.empty() && a <= spans.back().second) {
-      spans.back().second = b;
-    } else {
-      spans.emplace_back(a, b);
-    }
-  }
-  std::vector<std::pair<int, int>> windows;
-  for (const auto& [a, b] : spans) {
-    int first = static_cast<int>(
-        std::lower_bound(s.begin(), s.end(), a, [](const auto& x, double t) { return x.t < t; }) -
+  const int n = static_cast<int>(s.size());
+  const auto runs = ContactRuns(log, r_t, r_e, margin);
+  auto first_at_or_after = [&](double t) {
+    return static_cast<int>(
+        std::lower_bound(s.begin(), s.end(), t, [](const auto& x, double v) { return x.t < v; }) -
         s.begin());
-    int last = static_cast<int>(
-                   std::upper_bound(s.begin(), s.end(), b,
-                                    [](double t, const auto& x) { return t < x.t; }) -
-                   s.begin()) -
-               1;
-    // Split long windows into near-equal pieces, each with its own initial state.
-    const double length = s[last].t - s[first].t;
-    const int pieces = std::max(1, static_cast<int>(std::ceil(length / o.max_window - 1e-9)));
-    const int count = last - first + 1;
-    for (int p = 0; p < pieces; ++p) {
-      const int f = first + p * count / pieces, l = first + (p + 1) * count / pieces - 1;
-      if (l - f + 1 >= 8) windows.emplace_back(f, l);
+  };
+  auto last_at_or_before = [&](double t) {
+    return static_cast<int>(
+               std::upper_bound(s.begin(), s.end(), t,
+                                [](double v, const auto& x) { return v < x.t; }) -
+               s.begin()) -
+           1;
+  };
+  std::vector<WindowSpan> windows;
+  // Each merged span: the samples [first, last] and the impacts inside it.
+  size_t r = 0;
+  while (r < runs.size()) {
+    const int first = std::max(0, first_at_or_after(s[runs[r].first].t - o.window_padding));
+    size_t end_run = r;
+    int last = std::min(n - 1, last_at_or_before(s[runs[r].second].t + o.window_padding));
+    while (end_run + 1 < runs.size() &&
+           s[runs[end_run + 1].first].t - o.window_padding <= s[last].t) {
+      ++end_run;
+      last = std::min(n - 1, last_at_or_before(s[runs[end_run].second].t + o.window_padding));
     }
+    // Cut half-way between consecutive impacts, then split pieces longer than max_window
+    // into near-equal ones; all are linked, so the cuts cost no information.
+    std::vector<int> cuts{first};
+    for (size_t k = r; k < end_run; ++k) cuts.push_back((runs[k].second + runs[k + 1].first) / 2 + 1);
+    cuts.push_back(last + 1);
+    std::vector<WindowSpan> span;
+    for (size_t c = 0; c + 1 < cuts.size(); ++c) {
+      const int a = cuts[c], b = cuts[c + 1] - 1;
+      if (b < a) continue;
+      const double length = s[b].t - s[a].t;
+      const int pieces = std::max(1, static_cast<int>(std::ceil(length / o.max_window - 1e-9)));
+      const int count = b - a + 1;
+      for (int p = 0; p < pieces; ++p) {
+        const int f = a + p * count / pieces, l = a + (p + 1) * count / pieces - 1;
+        // A piece too short to stand alone joins the one before it.
+        if (!span.empty() && l - f + 1 < 8) {
+          span.back().last = l;
+        } else if (l >= f) {
+          span.push_back({f, l, true});
+        }
+      }
+    }
+    if (span.size() > 1 && span[0].last - span[0].first + 1 < 8) {
+      span[1].first = span[0].first;
+      span.erase(span.begin());
+    }
+    if (!span.empty() && span.front().last - span.front().first + 1 >= 8) {
+      span.back().linked = false;
+      windows.insert(windows.end(), span.begin(), span.end());
+    }
+    r = end_run + 1;
   }
   return windows;
 }
@@ -271,8 +301,8 @@ void ValidateOptions(const EstimationOptions& o) {
   positive_or_unset(o.tip_radius[0], "tip_radius[0]");
   positive_or_unset(o.tip_radius[1], "tip_radius[1]");
   nonnegative_or_unset(o.window_margin, "window_margin");
-  require(std::isfinite(o.window_padding) && o.window_padding > 0.0, "window_padding",
-          o.window_padding, "> 0");
+  require(o.window_padding > 0.0, "window_padding",
+          o.window_padding, "> 0 (infinite: all the free flight)");
   require(o.max_window > 0.0, "max_window", o.max_window, "> 0");
   require(std::isfinite(o.max_step) && o.max_step > 0.0, "max_step", o.max_step, "> 0");
   require(o.max_iterations >= 1, "max_iterations", o.max_iterations, ">= 1");
@@ -364,14 +394,16 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   }
   const std::array<TipTrack, kArms> tracks{TipTrack(log, 0), TipTrack(log, 1)};
   std::vector<WindowData> windows;
-  for (const auto& [f, l] : spans) {
-    windows.push_back(MakeWindowData(log, tracks, f, l, options.max_step));
+  for (const WindowSpan& span : spans) {
+    windows.push_back(MakeWindowData(log, tracks, span.first, span.last, options.max_step,
+                                     span.linked ? span.last + 1 : -1));
     ImpactWindow iw;
-    iw.start = log.samples[f].t;
-    iw.end = log.samples[l].t;
-    iw.samples = l - f + 1;
+    iw.start = log.samples[span.first].t;
+    iw.end = log.samples[span.last].t;
+    iw.samples = span.last - span.first + 1;
+    iw.linked = span.linked;
     iw.max_gap = -INFINITY;
-    for (int i = f; i <= l; ++i) {
+    for (int i = span.first; i <= span.last; ++i) {
       iw.max_gap =
           std::max(iw.max_gap, ObservedGap(filtered.samples[i], c.target_radius, c.tip_radius));
     }
@@ -387,6 +419,10 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
         "observed penetrations) and every estimate rest on little information",
         1e3 * deepest, 3e3 * c.sigma_position));
   }
+  // Window states: a line fit to the free poses a window starts with, or to its first 0.5 s
+  // when it starts in contact or just before one (a split squeeze): from 3 noisy poses the
+  // velocity would be off by centimetres per second and the fit would end in a wrong
+  // minimum.
   std::vector<std::array<double, 6>> states;
   for (const WindowData& w : windows) {
     int free_count = 0;
@@ -395,7 +431,12 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
                        c.tip_radius) <= -margin) {
       ++free_count;
     }
-    states.push_back(GuessState(PosesOf(filtered, w.first, w.last), free_count));
+    int count = free_count;
+    if (count < 10) {
+      count = 0;
+      while (w.first + count <= w.last && w.times[count] - w.times[0] < 0.5) ++count;
+    }
+    states.push_back(GuessState(PosesOf(filtered, w.first, w.last), count));
   }
 
   // Unknowns: log m, log I, mu, log K, log C.
@@ -423,81 +464,126 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     theta[i] = IsLogParameter(p) ? std::log(std::max(v, 1e-300)) : v;
   }
 
+  // The pose residuals of every window (sigma units, without the robust loss).
+  auto pose_residuals = [&](const WindowConstants& wc) {
+    WindowConstants plain = wc;
+    plain.loss = LossKind::kNone;
+    std::vector<PoseResidual> out;
+    for (size_t w = 0; w < windows.size(); ++w) {
+      WindowResidual residual{&windows[w], plain};
+      residual.continuity = false;
+      std::vector<double> r(residual.NumResiduals());
+      residual(states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3], &theta[4],
+               r.data());
+      for (size_t j = 0; j < windows[w].times.size(); ++j) {
+        out.push_back(
+            {windows[w].times[j], static_cast<int>(w), r[3 * j], r[3 * j + 1], r[3 * j + 2]});
+      }
+    }
+    return out;
+  };
+  // One residual block per window; linked: with the continuity defect to the next window's
+  // state (LinkedWindowCost), else the poses alone.
+  auto build = [&](const WindowConstants& wc, bool linked) {
+    auto problem = std::make_unique<ceres::Problem>();
+    for (int i = 0; i < kNumParameters; ++i) problem->AddParameterBlock(&theta[i], 1);
+    for (size_t w = 0; w < windows.size(); ++w) {
+      WindowResidual residual{&windows[w], wc};
+      if (linked && spans[w].linked) {
+        problem->AddResidualBlock(new LinkedWindowCost(residual), nullptr,
+                                  {states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3],
+                                   &theta[4], states[w + 1].data()});
+      } else {
+        residual.continuity = false;
+        auto* functor = new WindowResidual(residual);
+        problem->AddResidualBlock(
+            new ceres::AutoDiffCostFunction<WindowResidual, ceres::DYNAMIC, 6, 1, 1, 1, 1, 1>(
+                functor, functor->NumResiduals()),
+            nullptr, states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3], &theta[4]);
+      }
+    }
+    for (int i = 0; i < kNumParameters; ++i) {
+      if (!is_estimated(static_cast<Parameter>(i))) problem->SetParameterBlockConstant(&theta[i]);
+    }
+    if (is_estimated(Parameter::kFriction)) problem->SetParameterLowerBound(&theta[2], 0, 0.0);
+    return problem;
+  };
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.max_num_iterations = options.max_iterations;
+  so.function_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-12;
+  so.gradient_tolerance = 1e-14;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+
   // With unknown sigmas the first pass (no robust loss) measures them, the second fits
-  // with them: the weights between position and attitude, the loss scale and the
-  // covariance all need the right sigmas.
+  // with them: the weights between position and attitude, the loss scale, the continuity
+  // tolerance and the covariance all need the right sigmas.
   const int passes = measure_sigmas ? 2 : 1;
-  ceres::Problem::Options problem_options;
   std::unique_ptr<ceres::Problem> problem;
   ceres::Solver::Summary summary;
   for (int pass = 0; pass < passes; ++pass) {
     WindowConstants pc = c;
     pc.loss = (measure_sigmas && pass == 0) ? LossKind::kNone : options.loss;
     pc.loss_scale = options.loss_scale;
-    problem = std::make_unique<ceres::Problem>(problem_options);
-    for (int i = 0; i < kNumParameters; ++i) problem->AddParameterBlock(&theta[i], 1);
-    for (size_t w = 0; w < windows.size(); ++w) {
-      auto* functor = new WindowResidual{&windows[w], pc};
-      auto* cost = new ceres::AutoDiffCostFunction<WindowResidual, ceres::DYNAMIC, 6, 1, 1, 1, 1, 1>(
-          functor, functor->NumResiduals());
-      problem->AddResidualBlock(cost, nullptr, states[w].data(), &theta[0], &theta[1], &theta[2],
-                                &theta[3], &theta[4]);
-    }
-    for (int i = 0; i < kNumParameters; ++i) {
-      if (!is_estimated(static_cast<Parameter>(i))) problem->SetParameterBlockConstant(&theta[i]);
-    }
-    if (is_estimated(Parameter::kFriction)) problem->SetParameterLowerBound(&theta[2], 0, 0.0);
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_SCHUR;
-    so.max_num_iterations = options.max_iterations;
-    so.function_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-12;
-    so.gradient_tolerance = 1e-14;
-    so.num_threads = 1;
-    so.logging_type = ceres::SILENT;
     if (pass == 0) {
-      // The window states first, with the parameters at their start: from states guessed
-      // off noisy poses, a joint first step tends to trade mass for state errors and slide
-      // into the light-target local minimum.
-      for (Parameter p : options.estimate) problem->SetParameterBlockConstant(&theta[static_cast<int>(p)]);
+      // The window states first, each window on its own, with the parameters at their
+      // start: from states guessed off noisy poses, a joint first step tends to trade mass
+      // for state errors and slide into the light-target local minimum.
+      problem = build(pc, false);
+      for (Parameter p : options.estimate) {
+        problem->SetParameterBlockConstant(&theta[static_cast<int>(p)]);
+      }
       ceres::Solve(so, problem.get(), &summary);
       result.iterations += static_cast<int>(summary.iterations.size()) - 1;
-      for (Parameter p : options.estimate) problem->SetParameterBlockVariable(&theta[static_cast<int>(p)]);
+      // Then everything, the windows still unlinked: each window's state is free to follow
+      // its own poses while the parameters find their basin; linked from the start
+      // parameters (mu 0.3), the one long trajectory can settle in a wrong minimum (on the
+      // noise-free paper log: I_t +63 %, mu +63 %, with the right mu / I_t).
+      for (Parameter p : options.estimate) {
+        problem->SetParameterBlockVariable(&theta[static_cast<int>(p)]);
+      }
+      ceres::Solve(so, problem.get(), &summary);
+      result.iterations += static_cast<int>(summary.iterations.size()) - 1;
     }
+    problem = build(pc, true);
     ceres::Solve(so, problem.get(), &summary);
     if (pass == 0) result.initial_cost = summary.initial_cost;
     result.iterations += static_cast<int>(summary.iterations.size()) - 1;
     if (measure_sigmas && pass == 0) {
-      // Measure the noise per channel from the unweighted fit's residuals.
-      std::vector<double> r;
-      problem->Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &r, nullptr, nullptr);
+      // Measure the noise per channel from the unweighted fit's pose residuals.
       double sp = 0, sa = 0;
-      const size_t n = r.size() / 3;
-      for (size_t i = 0; i < n; ++i) {
-        sp += r[3 * i] * r[3 * i] + r[3 * i + 1] * r[3 * i + 1];
-        sa += r[3 * i + 2] * r[3 * i + 2];
+      const std::vector<PoseResidual> r = pose_residuals(pc);
+      const double n = static_cast<double>(r.size());
+      for (const PoseResidual& e : r) {
+        sp += e.x * e.x + e.y * e.y;
+        sa += e.theta * e.theta;
       }
-      const double dof = std::max<double>(1.0, 3.0 * n - 6.0 * windows.size() -
-                                                   options.estimate.size());
-      const double scale = 3.0 * n / dof;  // share the fitted parameters' dof out evenly
+      // Share the fitted unknowns' dof out evenly: 6 per continuous trajectory (a span).
+      int trajectories = 0;
+      for (const WindowSpan& span : spans) trajectories += span.linked ? 0 : 1;
+      const double dof =
+          std::max(1.0, 3.0 * n - 6.0 * trajectories - static_cast<double>(options.estimate.size()));
+      const double scale = 3.0 * n / dof;
       c.sigma_position = std::max(1e-9, c.sigma_position * std::sqrt(scale * sp / (2.0 * n)));
       c.sigma_angle = std::max(1e-9, c.sigma_angle * std::sqrt(scale * sa / n));
     }
   }
-  // Per-pose residuals at the solution, without the robust loss (which would hide outliers).
-  {
-    WindowConstants plain = c;
-    plain.loss = LossKind::kNone;
-    for (size_t w = 0; w < windows.size(); ++w) {
-      const WindowResidual residual{&windows[w], plain};
-      std::vector<double> r(residual.NumResiduals());
-      residual(states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3], &theta[4],
-               r.data());
-      for (size_t j = 0; j < windows[w].times.size(); ++j) {
-        result.residuals.push_back(
-            {windows[w].times[j], static_cast<int>(w), r[3 * j], r[3 * j + 1], r[3 * j + 2]});
-      }
+  result.residuals = pose_residuals(c);
+  // The continuity defects at the solution, in sigma units (a check that the windows join).
+  for (size_t w = 0; w < windows.size(); ++w) {
+    if (!spans[w].linked) continue;
+    const WindowResidual residual{&windows[w], c};
+    std::vector<double> r(residual.NumResiduals());
+    std::vector<const double*> blocks{states[w].data(), &theta[0], &theta[1], &theta[2],
+                                      &theta[3], &theta[4], states[w + 1].data()};
+    LinkedWindowCost(residual).Evaluate(blocks.data(), r.data(), nullptr);
+    double largest = 0.0;
+    for (int i = 0; i < 6; ++i) {
+      largest = std::max(largest, std::abs(r[r.size() - 6 + i]) * kContinuityTolerance);
     }
+    result.windows[w].defect = largest;
   }
   result.final_cost = summary.final_cost;
   result.converged = summary.termination_type == ceres::CONVERGENCE;

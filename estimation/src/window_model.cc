@@ -1,6 +1,7 @@
 #include "recap/estimation/window_model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace recap::estimation {
@@ -59,12 +60,24 @@ TipState TipTrack::At(double t) const {
 }
 
 WindowData MakeWindowData(const ObservationLog& log, const std::array<TipTrack, kArms>& tracks,
-                          int first, int last, double max_step) {
+                          int first, int last, double max_step, int link) {
   WindowData w;
   w.first = first;
   w.last = last;
+  w.max_step = max_step;
   auto tips_at = [&](double t) {
     return std::array<TipState, kArms>{tracks[0].At(t), tracks[1].At(t)};
+  };
+  // RK4 steps over [t0, t1], no longer than max_step; their stage tips appended.
+  auto add_steps = [&](double t0, double t1) {
+    const double dt = t1 - t0;
+    const int n = std::max(1, static_cast<int>(std::ceil(dt / max_step - 1e-9)));
+    const double h = dt / n;
+    for (int k = 0; k < n; ++k) {
+      w.tips.push_back(tips_at(t0 + (k + 0.5) * h));
+      w.tips.push_back(tips_at(k + 1 == n ? t1 : t0 + (k + 1) * h));
+    }
+    return n;
   };
   for (int i = first; i <= last; ++i) {
     const ObservationSample& s = log.samples[i];
@@ -72,18 +85,57 @@ WindowData MakeWindowData(const ObservationLog& log, const std::array<TipTrack, 
     w.observed.push_back(s.target);
     if (i == first) {
       w.tips.push_back(tips_at(s.t));
-      continue;
-    }
-    const double t0 = log.samples[i - 1].t, dt = s.t - t0;
-    const int n = std::max(1, static_cast<int>(std::ceil(dt / max_step - 1e-9)));
-    w.substeps.push_back(n);
-    const double h = dt / n;
-    for (int k = 0; k < n; ++k) {
-      w.tips.push_back(tips_at(t0 + (k + 0.5) * h));
-      w.tips.push_back(tips_at(k + 1 == n ? s.t : t0 + (k + 1) * h));
+    } else {
+      w.substeps.push_back(add_steps(log.samples[i - 1].t, s.t));
     }
   }
+  if (link >= 0) {
+    if (link != last + 1 || link >= static_cast<int>(log.samples.size())) {
+      throw std::invalid_argument("a window links only to the sample right after its last");
+    }
+    w.link_time = log.samples[link].t;
+    w.link_substeps = add_steps(log.samples[last].t, w.link_time);
+  }
   return w;
+}
+
+LinkedWindowCost::LinkedWindowCost(const WindowResidual& residual)
+    : residual_(residual),
+      window_(new WindowResidual(residual), residual.NumResiduals()),
+      weight_(residual.ContinuityWeights()) {
+  if (!residual.EmitsEndState()) {
+    throw std::invalid_argument("LinkedWindowCost needs a window made with a link");
+  }
+  for (int size : {6, 1, 1, 1, 1, 1, 6}) mutable_parameter_block_sizes()->push_back(size);
+  set_num_residuals(residual.NumResiduals());
+}
+
+bool LinkedWindowCost::Evaluate(double const* const* parameters, double* residuals,
+                                double** jacobians) const {
+  double* window_jacobians[6] = {nullptr};
+  if (jacobians != nullptr) {
+    for (int b = 0; b < 6; ++b) window_jacobians[b] = jacobians[b];
+  }
+  if (!window_.Evaluate(parameters, residuals, jacobians ? window_jacobians : nullptr)) {
+    return false;
+  }
+  const double* next = parameters[6];
+  double* tail = residuals + 3 * residual_.NumSamples();
+  for (int i = 0; i < 6; ++i) {
+    double target = next[i];
+    if (i == 2) {  // attitudes modulo 2 pi, as the pose residuals compare them
+      target += 2.0 * M_PI * std::round((tail[i] / weight_(i) - next[i]) / (2.0 * M_PI));
+    }
+    tail[i] -= weight_(i) * target;
+  }
+  if (jacobians != nullptr && jacobians[6] != nullptr) {
+    const int rows = num_residuals();
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>> d_next(jacobians[6],
+                                                                                 rows, 6);
+    d_next.setZero();
+    d_next.bottomRows<6>().diagonal() = -weight_;
+  }
+  return true;
 }
 
 }  // namespace recap::estimation

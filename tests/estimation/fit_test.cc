@@ -18,7 +18,7 @@ using testing::PaperLog;
 constexpr double kTruth[] = {50.0, 3.0625, 0.1};
 
 void Print(const char* what, const EstimationResult& r) {
-  std::cout << what << ": " << r.windows.size() << " windows, " << r.num_residuals / 3
+  std::cout << what << ": " << r.windows.size() << " windows, " << r.residuals.size()
             << " poses, " << r.iterations << " iterations, " << r.wall_time << " s, sigma "
             << r.sigma_position << " m " << r.sigma_angle << " rad (" << r.sigma_source
             << "), reduced chi2 " << r.reduced_chi2 << "\n"
@@ -49,36 +49,77 @@ TEST(Estimate, NoiseFreeLogRecoversMassInertiaAndFrictionWithinHalfAPercent) {
   }
 }
 
-// 1 mm and 0.5 deg at 100 Hz leave I_t and mu with sds near 19 % (the spin change per
-// impact is a few times the attitude noise's reach): over 8 noise seeds their errors had an
-// RMS of 22 % and 20 %, as the sds say, so a 10 % bound on one log would hold by luck only.
-// Each lands within 3 sd, m_t (sd 2.4 %) within 10 %, I_t and mu within 15 % (seed 2026:
-// -1.1 %, -2.0 %, +11.4 %).
-TEST(Estimate, NoisyLogRecoversEachParameterWithinThreeSd) {
+// 1 mm and 0.5 deg at 100 Hz: the whole log is fitted as one continuous trajectory, so the
+// free flight between impacts (up to 11 s) pins each impact's velocity change down; the sds
+// come out near 0.5 % (m_t) and 3 % (I_t, mu). Seed 2026: -0.4 %, -5.2 %, -5.2 %.
+TEST(Estimate, NoisyLogRecoversEachParameterWithinThreeSdAndTenPercent) {
   const EstimationResult& r = NoisyFit();
   ASSERT_EQ(r.parameters.size(), 3u);
   EXPECT_EQ(r.sigma_source, "sidecar");
   // The weights are the true sigmas, so the residuals should be noise: chi2/dof near 1.
-  EXPECT_NEAR(r.reduced_chi2, 1.0, 0.1);
+  EXPECT_NEAR(r.reduced_chi2, 1.0, 0.05);
   for (int i = 0; i < 3; ++i) {
     const ParameterEstimate& p = r.parameters[i];
     ASSERT_TRUE(p.identifiable) << p.reason;
     EXPECT_GT(p.sd, 0.0);
     EXPECT_LT(std::abs(p.value - kTruth[i]), 3 * p.sd) << i;
-    EXPECT_LT(std::abs(p.value - kTruth[i]), (i == 0 ? 0.1 : 0.15) * kTruth[i]) << i;
+    EXPECT_LT(std::abs(p.value - kTruth[i]), 0.1 * kTruth[i]) << i;
   }
 }
 
+// Over independent noise seeds the errors must scatter as the reported sds say: each
+// within 3 sd and 10 %, and the mean squared error in sd units, a chi-square(8) / 8 when
+// the sds are right, inside its two-sided 99.5 % range [0.14, 2.7] for every parameter (too
+// small: the sds are inflated; too large: overconfident, or a bias).
+TEST(Estimate, ErrorsOverNoiseSeedsScatterAsTheReportedSds) {
+  constexpr int kSeeds = 8;
+  Eigen::Vector3d mean_z2 = Eigen::Vector3d::Zero();
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    const EstimationResult r = Estimate(PaperLog(1e-3, 0.5 * kDeg, seed), EstimationOptions{});
+    ASSERT_TRUE(r.converged) << "seed " << seed << ": " << r.solver_report;
+    std::cout << "seed " << seed << ":";
+    for (int i = 0; i < 3; ++i) {
+      const ParameterEstimate& p = r.parameters[i];
+      ASSERT_TRUE(p.identifiable) << "seed " << seed << ": " << p.reason;
+      const double z = (p.value - kTruth[i]) / p.sd;
+      std::cout << " " << ParameterName(p.parameter) << " "
+                << 100 * (p.value / kTruth[i] - 1) << " % (" << z << " sd)";
+      EXPECT_LT(std::abs(z), 3.0) << "seed " << seed << " " << ParameterName(p.parameter);
+      EXPECT_LT(std::abs(p.value - kTruth[i]), 0.1 * kTruth[i])
+          << "seed " << seed << " " << ParameterName(p.parameter);
+      mean_z2(i) += z * z / kSeeds;
+    }
+    std::cout << "\n";
+  }
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(mean_z2(i), 0.14) << i;
+    EXPECT_LT(mean_z2(i), 2.7) << i;
+  }
+}
+
+// The windows are one trajectory: at the solution each linked window ends where the next
+// begins, far below the noise (the defect is weighted 1000x a pose residual).
+TEST(Estimate, LinkedWindowsJoinIntoOneContinuousTrajectory) {
+  const EstimationResult& r = NoisyFit();
+  ASSERT_GE(r.windows.size(), 10u);
+  for (size_t w = 0; w + 1 < r.windows.size(); ++w) {
+    ASSERT_TRUE(r.windows[w].linked) << w;
+    EXPECT_LT(r.windows[w].defect, 0.01) << "window " << w << " (sigma units)";
+  }
+  EXPECT_FALSE(r.windows.back().linked);
+}
+
 TEST(Estimate, RobustLossIgnoresGrossMotionCaptureOutliers) {
-  // Six frames inside impact windows replaced by gross errors (5 cm, 10 deg: 50 and 20
-  // sigma), as a motion-capture system produces when it swaps markers.
+  // Six frames in mid-contact (the first six impacts) replaced by gross errors (5 cm,
+  // 10 deg: 50 and 20 sigma), as a motion-capture system produces when it swaps markers.
   ObservationLog log = NoisyLog();
   const EstimationResult& clean = NoisyFit();
-  ASSERT_GE(clean.windows.size(), 6u);
-  for (int w = 0; w < 6; ++w) {
-    const double t = 0.5 * (clean.windows[w].start + clean.windows[w].end);
+  const auto& impacts = testing::PaperRun().impact_log;
+  ASSERT_GE(impacts.size(), 6u);
+  for (int k = 0; k < 6; ++k) {
+    const double t = 0.5 * (impacts[k].onset + impacts[k].release);
     const size_t i = static_cast<size_t>(std::lround(t * 100.0));
-    log.samples[i].target += Eigen::Vector3d(w % 2 ? 0.05 : -0.05, 0.03, 10 * kDeg);
+    log.samples[i].target += Eigen::Vector3d(k % 2 ? 0.05 : -0.05, 0.03, 10 * kDeg);
   }
   const EstimationResult robust = Estimate(log, EstimationOptions{});
   Print("outliers, huber", robust);
@@ -118,7 +159,10 @@ TEST(Estimate, MassInertiaStiffnessAndDampingTogetherAreNamedAsNotIdentifiable) 
 // stand out in them.
 TEST(Estimate, NoisyFitResidualsAreUnitVarianceNoiseInEachChannel) {
   const EstimationResult& r = NoisyFit();
-  ASSERT_EQ(static_cast<int>(r.residuals.size()), r.num_residuals / 3);
+  int poses = 0;
+  for (const ImpactWindow& w : r.windows) poses += w.samples;
+  ASSERT_EQ(static_cast<int>(r.residuals.size()), poses);
+  EXPECT_EQ(r.num_residuals, 3 * poses + 6 * (static_cast<int>(r.windows.size()) - 1));
   Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero(), sum = Eigen::Vector3d::Zero();
   for (const PoseResidual& p : r.residuals) {
     const Eigen::Vector3d v(p.x, p.y, p.theta);
@@ -132,17 +176,26 @@ TEST(Estimate, NoisyFitResidualsAreUnitVarianceNoiseInEachChannel) {
   }
 }
 
-// Long free-flight padding merges all impacts into one span: the starting mass must still
-// come from the impulse-momentum balance around each impact, not a fixed 10 kg guess, which
-// slid into the light-target local minimum (m_t about 2 kg) before.
-TEST(Estimate, LongWindowPaddingStillStartsFromTheImpulseMomentumMass) {
+// The free flight around the impacts is what measures their velocity changes: keeping only
+// 0.5 s of it each side (and so cutting the one trajectory into several) must leave larger
+// sds than the whole log, and the two fits must agree within those sds. The starting mass
+// comes from the impulse-momentum balance around each impact either way (a fixed 10 kg
+// start slid into the light-target minimum, m_t about 2 kg, when padding merged the spans).
+TEST(Estimate, LessFreeFlightAroundTheImpactsMeansLargerSds) {
   EstimationOptions o;
-  o.window_padding = 3.0;
+  o.window_padding = 0.5;
   const EstimationResult r = Estimate(NoisyLog(), o);
-  Print("3 s padding", r);
+  Print("0.5 s padding", r);
+  const EstimationResult& all = NoisyFit();
   EXPECT_NEAR(r.start.mass, kTruth[0], 0.2 * kTruth[0]);
-  ASSERT_TRUE(r.parameters[0].identifiable);
-  EXPECT_LT(std::abs(r.parameters[0].value - kTruth[0]), 3 * r.parameters[0].sd);
+  EXPECT_LT(r.residuals.size(), all.residuals.size());
+  for (int i = 0; i < 3; ++i) {
+    const ParameterEstimate& p = r.parameters[i];
+    ASSERT_TRUE(p.identifiable) << p.reason;
+    EXPECT_GT(p.sd, 1.5 * all.parameters[i].sd) << i;
+    EXPECT_LT(std::abs(p.value - kTruth[i]), 3 * p.sd) << i;
+    EXPECT_LT(std::abs(p.value - all.parameters[i].value), 3 * p.sd) << i;
+  }
 }
 
 // Where Levenberg-Marquardt stops early is not an estimate, and its covariance is not an

@@ -84,10 +84,50 @@ TEST(WindowModel, HeadOnImpactOnAFixedTipFollowsTheDampedOscillator) {
   }
 }
 
-// The residual jumps where a parameter change moves a contact onset across an RK4 stage
-// (the damping force starts at C delta_dot, MODEL.md 4); the first four windows of the paper
-// log have no stage that close to an onset, so central differences of step 1e-6 see a smooth
-// function there (windows 4 and 5 do have one: their x0 entry jumps by ~50 sigma / 2h).
+// A contact onset that moves across an RK4 stage must move the motion continuously: with
+// the spec law's damping jump (C delta_dot at onset, MODEL.md 4) the rebound jumps by about
+// C v0 (h / 6) / m when the onset crosses a stage, which made cost cliffs in the linked
+// fit; the fitted model's damper engages over half a step and removes the jump.
+TEST(WindowModel, ContactOnsetAcrossAnRk4StageMovesTheMotionContinuously) {
+  const double v0 = 0.05, h = 2e-3, t_stage = 0.104;  // a step boundary
+  ObservationLog log = EmptyLog(21, 0.01);
+  for (auto& s : log.samples) s.target = {0.45 - v0 * (t_stage - s.t), 0.0, 0.0};
+  const std::array<TipTrack, kArms> tracks{TipTrack(log, 0), TipTrack(log, 1)};
+  WindowData w = MakeWindowData(log, tracks, 0, 20, h);
+  WindowConstants wc;
+  wc.target_radius = 0.35;
+  wc.tip_radius = {0.1, 0.1};
+  wc.sigma_position = 1.0;  // residuals in metres
+  wc.sigma_angle = 1.0;
+  const double lm = std::log(50.0), li = std::log(3.0), mu = 0.1, lk = std::log(900.0),
+               lc = std::log(6.0);
+  // The final pose, 0.096 s after the onset, for initial positions putting the onset just
+  // before and just after the stage at t_stage.
+  auto jump = [&](const WindowData& window) {
+    const WindowResidual residual{&window, wc};
+    std::vector<double> before(residual.NumResiduals()), after(before.size());
+    const double eps = 1e-9;
+    const double x_before[6] = {0.45 + v0 * t_stage + eps, 0, 0, -v0, 0, 0};
+    const double x_after[6] = {0.45 + v0 * t_stage - eps, 0, 0, -v0, 0, 0};
+    residual(x_before, &lm, &li, &mu, &lk, &lc, before.data());
+    residual(x_after, &lm, &li, &mu, &lk, &lc, after.data());
+    return std::abs(before[before.size() - 3] - after[after.size() - 3]);
+  };
+  // Continuous: the final position moves by about the 2e-9 of the start.
+  EXPECT_LT(jump(w), 1e-8);
+  // The spec law in the same integration: the jump this test exists for (~1.5e-7 m).
+  w.max_step = 0.0;  // damping_onset_time = max_step / 2 = 0: the law of MODEL.md 4
+  EXPECT_GT(jump(w), 5e-8);
+}
+
+// With the spec law the damping force jumps to C delta_dot at onset (MODEL.md 4), and the
+// residual jumped where a parameter change moved an onset across an RK4 stage (~50 sigma
+// over 2h in two of these windows); the fitted model's damper engages over half a step
+// (ContactParams::damping_onset_time), so the residual is continuous. What remains are
+// kinks, where the clamp f_n = max(0, ...) of a release moves across a stage: windows 4
+// and 5 start mid-contact, and a step of 1e-6 straddles one there (a 0.2 % slope mismatch
+// that vanishes at 1e-9, where rounding dominates elsewhere). The onset itself is checked
+// by WindowModel.ContactOnsetAcrossAnRk4StageMovesTheMotionContinuously.
 class JetDerivatives : public ::testing::TestWithParam<int> {};
 
 TEST_P(JetDerivatives, AgreeWithCentralDifferences) {
@@ -100,7 +140,7 @@ TEST_P(JetDerivatives, AgreeWithCentralDifferences) {
   ASSERT_GE(spans.size(), 6u);
   const int kWindow = GetParam();
   const std::array<TipTrack, kArms> tracks{TipTrack(log, 0), TipTrack(log, 1)};
-  const WindowData w = MakeWindowData(log, tracks, spans[kWindow].first, spans[kWindow].second, 2e-3);
+  const WindowData w = MakeWindowData(log, tracks, spans[kWindow].first, spans[kWindow].last, 2e-3);
   WindowConstants wc;
   wc.target_radius = 0.35;
   wc.tip_radius = r_e;
@@ -149,6 +189,118 @@ TEST_P(JetDerivatives, AgreeWithCentralDifferences) {
 }
 
 INSTANTIATE_TEST_SUITE_P(PaperWindows, JetDerivatives, ::testing::Values(0, 1, 2, 3));
+
+// The default windows tile the log: every pose in exactly one window, in order, each window
+// linked to the next (one trajectory); with finite padding, only the free flight within the
+// padding of an impact is kept, and windows separated by a gap are not linked.
+TEST(ImpactWindows, TileTheLogIntoOneLinkedTrajectoryOrPaddedSpans) {
+  const ObservationLog log = testing::PaperLog();
+  const std::array<double, kArms> r_e{0.1, 0.1};
+  const auto all = FindImpactWindows(log, 0.35, r_e, EstimationOptions{}, 2e-3);
+  ASSERT_GE(all.size(), 10u);
+  EXPECT_EQ(all.front().first, 0);
+  EXPECT_EQ(all.back().last, static_cast<int>(log.samples.size()) - 1);
+  for (size_t w = 0; w < all.size(); ++w) {
+    EXPECT_LE(log.samples[all[w].last].t - log.samples[all[w].first].t, 3.0 + 1e-9) << w;
+    EXPECT_GE(all[w].last - all[w].first + 1, 8) << w;
+    if (w + 1 < all.size()) {
+      EXPECT_EQ(all[w + 1].first, all[w].last + 1) << w;
+      EXPECT_TRUE(all[w].linked) << w;
+    }
+  }
+  EXPECT_FALSE(all.back().linked);
+
+  EstimationOptions padded;
+  padded.window_padding = 0.5;
+  const auto some = FindImpactWindows(log, 0.35, r_e, padded, 2e-3);
+  int fitted = 0, trajectories = 0;
+  for (size_t w = 0; w < some.size(); ++w) {
+    fitted += some[w].last - some[w].first + 1;
+    trajectories += some[w].linked ? 0 : 1;
+    if (some[w].linked) {
+      ASSERT_LT(w + 1, some.size());
+      EXPECT_EQ(some[w + 1].first, some[w].last + 1) << w;
+    } else if (w + 1 < some.size()) {
+      EXPECT_GT(some[w + 1].first, some[w].last + 1) << w;  // a gap: not fitted
+    }
+  }
+  // The impacts of t < 21 s are separated by free flights longer than 1 s.
+  EXPECT_GE(trajectories, 5);
+  EXPECT_LT(fitted, static_cast<int>(log.samples.size()) * 2 / 3);
+}
+
+// A linked window's cost: the continuity defect is the window's end state (integrated on to
+// the next window's first sample) minus the next state, over the tolerance; its Jacobian,
+// analytic in the next state and Jets in the rest, against central differences.
+TEST(LinkedWindowCost, DefectAndJacobianAgreeWithTheIntegrationAndCentralDifferences) {
+  const ObservationLog log = testing::PaperLog();
+  const std::array<double, kArms> r_e{0.1, 0.1};
+  const auto spans = FindImpactWindows(log, 0.35, r_e, EstimationOptions{}, 2e-3);
+  const WindowSpan span = spans[0];  // 0 to about 2 s, through the first impact
+  ASSERT_TRUE(span.linked);
+  const std::array<TipTrack, kArms> tracks{TipTrack(log, 0), TipTrack(log, 1)};
+  const WindowData w = MakeWindowData(log, tracks, span.first, span.last, 5e-3, span.last + 1);
+  const WindowData longer = MakeWindowData(log, tracks, span.first, span.last + 1, 5e-3);
+  WindowConstants wc;
+  wc.target_radius = 0.35;
+  wc.tip_radius = r_e;
+  const WindowResidual residual{&w, wc};
+  const LinkedWindowCost cost(residual);
+  const int nr = residual.NumResiduals();
+  ASSERT_EQ(nr, 3 * (span.last - span.first + 1) + 6);
+  ASSERT_EQ(cost.num_residuals(), nr);
+  // The target at rest, spinning at 10 deg/s, as it starts (MODEL.md 7.1); the tips come.
+  const Eigen::Vector3d pose = log.samples[span.first].target;
+  std::vector<std::vector<double>> x = {{pose.x(), pose.y(), pose.z(), 0.0, 0.0, 10 * testing::kDeg},
+                                        {std::log(48.0)}, {std::log(3.1)}, {0.11},
+                                        {std::log(900.0)}, {std::log(6.0)},
+                                        {pose.x(), pose.y(), pose.z(), 0.0, 0.0, 10 * testing::kDeg}};
+  std::vector<const double*> blocks;
+  for (auto& b : x) blocks.push_back(b.data());
+  std::vector<double> r(nr);
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), nullptr));
+  // The defect's position part equals the pose residual of the longer window's last sample
+  // (the same integration, observed there at the next state's pose instead of the log's).
+  const ObservationSample& next = log.samples[span.last + 1];
+  x[6] = {next.target.x(), next.target.y(), next.target.z(), 0.0, 0.0, 0.0};
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), nullptr));
+  const WindowResidual plain{&longer, wc};
+  std::vector<double> rl(plain.NumResiduals());
+  plain(x[0].data(), x[1].data(), x[2].data(), x[3].data(), x[4].data(), x[5].data(), rl.data());
+  const int tail = nr - 6;
+  EXPECT_NEAR(r[tail] * kContinuityTolerance, rl[rl.size() - 3], 1e-9);
+  EXPECT_NEAR(r[tail + 1] * kContinuityTolerance, rl[rl.size() - 2], 1e-9);
+  EXPECT_NEAR(r[tail + 2] * kContinuityTolerance, rl[rl.size() - 1], 1e-9);
+
+  std::vector<std::vector<double>> jac(7);
+  std::vector<double*> jac_ptrs;
+  for (size_t b = 0; b < 7; ++b) {
+    jac[b].resize(nr * x[b].size());
+    jac_ptrs.push_back(jac[b].data());
+  }
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac_ptrs.data()));
+  std::vector<double> rp(nr), rm(nr);
+  for (size_t b = 0; b < 7; ++b) {
+    for (size_t i = 0; i < x[b].size(); ++i) {
+      const double saved = x[b][i], h = 1e-6 * std::max(1.0, std::abs(saved));
+      x[b][i] = saved + h;
+      cost.Evaluate(blocks.data(), rp.data(), nullptr);
+      x[b][i] = saved - h;
+      cost.Evaluate(blocks.data(), rm.data(), nullptr);
+      x[b][i] = saved;
+      double norm = 0, err = 0;
+      for (int k = 0; k < nr; ++k) {
+        const double fd = (rp[k] - rm[k]) / (2 * h), ad = jac[b][k * x[b].size() + i];
+        norm = std::max(norm, std::abs(ad));
+        err = std::max(err, std::abs(fd - ad));
+      }
+      ASSERT_GT(norm, 0.0) << "block " << b << " has no effect";
+      // The defect is weighted 1000x, which scales rounding up; a release kink near the
+      // start leaves 4e-5 relative in log C. A wrong block would be off by O(1).
+      EXPECT_LT(err, 1e-4 * norm + 1e-3) << "block " << b << " entry " << i << " norm " << norm;
+    }
+  }
+}
 
 }  // namespace
 }  // namespace recap::estimation

@@ -7,6 +7,8 @@
 //   v_rel = (v_t + w_t x (P - p_t)) - (v_e + w_e x (P - p_e))   (target point minus tip point)
 //   delta_dot = -v_rel . n, v_s = v_rel . t
 //   f_n = max(0, K delta + C delta_dot)       or  K delta^p max(0, 1 + d delta_dot)
+//         (with damping_onset_time tau > 0: delta_dot -> min(delta_dot, delta / tau) while
+//         delta_dot > 0, a continuous onset for fixed-step integrators)
 //   f_t = -mu f_n v_s / sqrt(v_s^2 + eps^2)
 //   F_P = f_n n + f_t t acts on the target at P; -F_P acts on the tip's link at P.
 //
@@ -74,6 +76,7 @@ ContactParams<S> CastContactParams(const Contact& c) {
   p.regularization = S(c.regularization);
   p.exponent = S(c.exponent);
   p.hc_damping = S(c.hc_damping);
+  p.damping_onset_time = c.damping_onset_time;
   return p;
 }
 
@@ -98,7 +101,12 @@ ContactForce<S> ComputeContactForce(const ContactParams<S>& params, const S& tar
   const S& delta_dot = f.kin.penetration_rate;
   if (params.law == NormalLaw::kSpringDamper) {
     f.elastic_force = params.stiffness * delta;
-    const S fn = f.elastic_force + params.damping * delta_dot;
+    S rate = delta_dot;
+    if (params.damping_onset_time > 0.0 && delta_dot > S(0) &&
+        delta < delta_dot * params.damping_onset_time) {
+      rate = delta / params.damping_onset_time;  // the damper engaging, continuous from 0
+    }
+    const S fn = f.elastic_force + params.damping * rate;
     f.normal_force = fn > S(0) ? fn : S(0);
   } else {
     if (delta > S(0)) {

@@ -79,6 +79,13 @@ struct ContactParams {
   Scalar regularization = Scalar(1e-4);  // epsilon of sgn_eps [m/s]
   Scalar exponent = Scalar(1.5);      // p (Hunt-Crossley only)
   Scalar hc_damping = Scalar(0);      // d [s/m] (Hunt-Crossley only)
+  // [s] 0: the law of MODEL.md 4, whose damping force jumps to C delta_dot at onset (the
+  // simulator locates the onset as an event). > 0, for fixed-step integrators that cannot:
+  // the damping rate is min(delta_dot, delta / damping_onset_time) while delta_dot > 0, so
+  // the force rises continuously over the first damping_onset_time of a contact and a
+  // stage that just crosses the onset sees an almost zero force instead of the full jump
+  // (spring-damper only; see docs/estimation.md).
+  double damping_onset_time = 0.0;
 };
 using Contact = ContactParams<double>;
 

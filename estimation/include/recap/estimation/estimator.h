@@ -9,13 +9,17 @@
 //     p.identifiable ? use(p.value, p.sd) : explain(p.reason);
 //
 // How (pseudocode):
-//   windows = runs of samples where the observed gap r_t + r_e - |p_t - p_e| > -margin for
-//             either arm, padded by `window_padding`, merged, split at `max_window`;
-//             a run whose observed gap never turns positive is not an impact
+//   impacts = runs of samples where the observed gap r_t + r_e - |p_t - p_e| > -margin for
+//             either arm and that turn positive somewhere
+//   spans   = impacts padded by `window_padding` (default: all the free flight), merged
+//   windows = each span cut half-way between its impacts, pieces split at `max_window`;
+//             consecutive windows of a span are linked by continuity (multiple shooting)
 //   per window: unknown initial target state (6), guessed by a line fit to its free poses
 //   residuals: predicted minus observed pose at every sample of every window, in sigma
-//             units (window_model.h: target-only dynamics, tips interpolated from the log)
-//   solve: Levenberg-Marquardt, Schur elimination of the window states, mu >= 0
+//             units (window_model.h: target-only dynamics, tips interpolated from the log),
+//             and the continuity defect of each linked window
+//   solve: the window states alone (unlinked, parameters at their start), then everything
+//          together: Levenberg-Marquardt, Schur elimination of the window states, mu >= 0
 //   sigmas: the log's noise (sidecar or options); when unknown, a first fit without the
 //           robust loss measures them from its residuals and a second fit uses them
 //   uncertainty: ceres::Covariance of the physical parameters, converted from log m etc.
@@ -58,8 +62,11 @@ struct EstimationOptions {
   LossKind loss = LossKind::kHuber;
   double loss_scale = 3.0;       // sigma units of a pose residual's norm
   double window_margin = NAN;    // [m]; NAN: 2 mm + 3 sigma_position
-  double window_padding = 1.0;   // [s] each side: free flight that pins v and omega down
-  double max_window = 3.0;       // [s] longer windows are split (each gets its own state)
+  // [s] free flight fitted each side of an impact; infinite: all of it, the whole log as one
+  // continuous trajectory (the free flight pins the velocities before and after each
+  // impact down, so more of it means smaller sds).
+  double window_padding = INFINITY;
+  double max_window = 3.0;       // [s] longer windows are split, linked by continuity
   double max_step = 5e-3;        // [s] RK4 step bound
   int max_iterations = 100;
 };
@@ -76,7 +83,9 @@ struct ParameterEstimate {
 struct ImpactWindow {
   double start = 0.0, end = 0.0;
   int samples = 0;
-  double max_gap = 0.0;  // largest observed r_t + r_e - |p_t - p_e| [m]
+  double max_gap = 0.0;  // largest observed r_t + r_e - |p_t - p_e| [m] (< 0: free flight)
+  bool linked = false;   // continuous with the next window
+  double defect = NAN;   // linked: largest continuity defect at the solution [sigma]
 };
 
 // One fitted pose's residual, predicted minus observed, in units of the noise sigmas (before
@@ -101,7 +110,7 @@ struct EstimationResult {
   double sigma_position = NAN, sigma_angle = NAN;
   std::string sigma_source;  // "options", "sidecar" or "residuals"
   double reduced_chi2 = NAN;
-  int num_residuals = 0;
+  int num_residuals = 0;  // 3 per fitted pose and 6 per continuity link
   double wall_time = 0.0;  // [s]
   std::vector<std::string> notes;  // identifiability findings, in words
 };
@@ -116,8 +125,15 @@ class NotIdentifiable : public std::invalid_argument {
 // radius or fixed value, a log too short).
 EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& options);
 
-// The impact windows the estimator would fit (exposed for tests and reports).
-std::vector<std::pair<int, int>> FindImpactWindows(const ObservationLog& log, double target_radius,
+// Samples first..last, inclusive; linked: the next window starts at last + 1 and continues
+// this one's trajectory.
+struct WindowSpan {
+  int first = 0, last = 0;
+  bool linked = false;
+};
+
+// The windows the estimator would fit (exposed for tests and reports).
+std::vector<WindowSpan> FindImpactWindows(const ObservationLog& log, double target_radius,
                                                    const std::array<double, kArms>& tip_radius,
                                                    const EstimationOptions& options,
                                                    double margin);

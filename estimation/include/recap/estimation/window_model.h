@@ -4,9 +4,15 @@
 // differentiates it with Jets.
 //
 //   TipTrack track(log, arm);                      // C1 cubic Hermite through the samples
-//   WindowData w = MakeWindowData(log, tracks, first, last, max_step, sigmas);
+//   WindowData w = MakeWindowData(log, tracks, first, last, max_step);
 //   WindowResidual r{&w, constants};
 //   r(state6, log_m, log_I, mu, log_K, log_C, residuals);   // 3 per sample of the window
+//
+// Windows that tile a log are chained (multiple shooting with continuity): a window made
+// with link = last + 1 also integrates on to the next window's first sample, and
+// LinkedWindowCost appends the defect (end state - next window's state) / tolerance, so that
+// at the solution the windows form one continuous trajectory and the free flight on either
+// side of an impact pins both its before and after velocities down.
 //
 // Unknowns: the window's initial target state [x, y, theta, vx, vy, omega] and the
 // physical parameters as log m_t, log I_t, mu, log K_n, log C_n (logs keep them positive
@@ -20,6 +26,8 @@
 // per-frame loss, and smooth (rho(s) / s -> 1 as s -> 0).
 #pragma once
 
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/cost_function.h>
 #include <ceres/jet.h>
 
 #include <Eigen/Core>
@@ -63,6 +71,11 @@ struct WindowData {
   // Tip states at every RK4 stage time: for global step s, entries 2s (start), 2s+1
   // (midpoint) and 2s+2 (end, the next step's start).
   std::vector<std::array<TipState, kArms>> tips;
+  // A linked window integrates on over [times.back(), link_time] in link_substeps steps
+  // (their tip states follow the samples' in `tips`); 0: not linked.
+  double link_time = 0.0;
+  int link_substeps = 0;
+  double max_step = 5e-3;  // [s] the RK4 step bound the window was made with
 };
 
 struct WindowConstants {
@@ -75,8 +88,10 @@ struct WindowConstants {
   double loss_scale = 3.0;       // in sigma units of a pose residual's norm
 };
 
+// Samples first..last; link >= 0 (the next window's first sample, last + 1) adds the link
+// interval up to that sample's time.
 WindowData MakeWindowData(const ObservationLog& log, const std::array<TipTrack, kArms>& tracks,
-                          int first, int last, double max_step);
+                          int first, int last, double max_step, int link = -1);
 
 inline double ValueOf(double x) { return x; }
 template <typename T, int N>
@@ -131,11 +146,28 @@ T RobustFactor(const T& s, const WindowConstants& c) {
   return T(1);
 }
 
+// Continuity tolerance of a linked window's end state, relative to the pose noise: a defect
+// of kContinuityTolerance sigma (position, attitude; and per second for the rates) costs as
+// much as a pose residual of one sigma, so the windows join to far below the noise.
+inline constexpr double kContinuityTolerance = 1e-3;
+
 struct WindowResidual {
   const WindowData* window;
   WindowConstants constants;
+  bool continuity = true;  // false: the poses alone, also for a linked window
 
-  int NumResiduals() const { return 3 * static_cast<int>(window->times.size()); }
+  bool EmitsEndState() const { return continuity && window->link_substeps > 0; }
+  int NumSamples() const { return static_cast<int>(window->times.size()); }
+  // 3 per sample, and for a linked window 6 more: its end state over the continuity
+  // tolerance (LinkedWindowCost subtracts the next window's state from them).
+  int NumResiduals() const { return 3 * NumSamples() + (EmitsEndState() ? 6 : 0); }
+
+  // The weights 1 / tolerance of the six state components [1/m, 1/m, 1/rad, s/m, s/m, s/rad].
+  Eigen::Matrix<double, 6, 1> ContinuityWeights() const {
+    const double p = 1.0 / (kContinuityTolerance * constants.sigma_position);
+    const double a = 1.0 / (kContinuityTolerance * constants.sigma_angle);
+    return (Eigen::Matrix<double, 6, 1>() << p, p, a, p, p, a).finished();
+  }
 
   template <typename T>
   bool operator()(const T* state, const T* log_mass, const T* log_inertia, const T* friction,
@@ -147,28 +179,34 @@ struct WindowResidual {
     contact.damping = exp(log_damping[0]);
     contact.friction = friction[0];
     contact.regularization = T(constants.regularization);
+    // Half the RK4 step: a stage that the onset just crosses sees a force near zero rather
+    // than C delta_dot, so the fitted motion is continuous in the parameters (a jump there
+    // made cost cliffs that stopped Levenberg-Marquardt), at an impulse error of about
+    // C delta_dot h / 4, the order of the fixed step's own error at the onset.
+    contact.damping_onset_time = 0.5 * window->max_step;
     const T inv_mass = exp(-log_mass[0]), inv_inertia = exp(-log_inertia[0]);
     State6<T> y;
     for (int i = 0; i < 6; ++i) y(i) = state[i];
     const WindowData& w = *window;
     int stage = 0;
-    for (size_t j = 0; j < w.times.size(); ++j) {
-      if (j > 0) {
-        const double h = (w.times[j] - w.times[j - 1]) / w.substeps[j - 1];
-        for (int s = 0; s < w.substeps[j - 1]; ++s, stage += 2) {
-          const auto& t0 = w.tips[stage];
-          const auto& tm = w.tips[stage + 1];
-          const auto& t1 = w.tips[stage + 2];
-          const State6<T> k1 = TargetDerivative(y, t0, contact, inv_mass, inv_inertia, constants);
-          const State6<T> k2 = TargetDerivative<T>(y + T(h / 2) * k1, tm, contact, inv_mass,
-                                                   inv_inertia, constants);
-          const State6<T> k3 = TargetDerivative<T>(y + T(h / 2) * k2, tm, contact, inv_mass,
-                                                   inv_inertia, constants);
-          const State6<T> k4 =
-              TargetDerivative<T>(y + T(h) * k3, t1, contact, inv_mass, inv_inertia, constants);
-          y += T(h / 6) * (k1 + T(2) * k2 + T(2) * k3 + k4);
-        }
+    auto advance = [&](double dt, int steps) {
+      const double h = dt / steps;
+      for (int s = 0; s < steps; ++s, stage += 2) {
+        const auto& t0 = w.tips[stage];
+        const auto& tm = w.tips[stage + 1];
+        const auto& t1 = w.tips[stage + 2];
+        const State6<T> k1 = TargetDerivative(y, t0, contact, inv_mass, inv_inertia, constants);
+        const State6<T> k2 = TargetDerivative<T>(y + T(h / 2) * k1, tm, contact, inv_mass,
+                                                 inv_inertia, constants);
+        const State6<T> k3 = TargetDerivative<T>(y + T(h / 2) * k2, tm, contact, inv_mass,
+                                                 inv_inertia, constants);
+        const State6<T> k4 =
+            TargetDerivative<T>(y + T(h) * k3, t1, contact, inv_mass, inv_inertia, constants);
+        y += T(h / 6) * (k1 + T(2) * k2 + T(2) * k3 + k4);
       }
+    };
+    for (size_t j = 0; j < w.times.size(); ++j) {
+      if (j > 0) advance(w.times[j] - w.times[j - 1], w.substeps[j - 1]);
       const Eigen::Vector3d& o = w.observed[j];
       T r[3];
       r[0] = (y(0) - o.x()) / constants.sigma_position;
@@ -179,8 +217,32 @@ struct WindowResidual {
       const T factor = RobustFactor(T(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), constants);
       for (int i = 0; i < 3; ++i) residuals[3 * j + i] = r[i] * factor;
     }
+    if (EmitsEndState()) {
+      advance(w.link_time - w.times.back(), w.link_substeps);
+      const Eigen::Matrix<double, 6, 1> weight = ContinuityWeights();
+      T* tail = residuals + 3 * w.times.size();
+      for (int i = 0; i < 6; ++i) tail[i] = y(i) * weight(i);
+    }
     return true;
   }
+};
+
+// A linked window's cost: its pose residuals and the continuity defect to the next window,
+// (end state - next state) / tolerance. Parameter blocks: the window's state (6), log m,
+// log I, mu, log K, log C (1 each) and the next window's state (6). The window is
+// differentiated with Jets of its own 11 unknowns only; the defect is linear in the next
+// state (Jacobian -diag(weights)), so carrying 6 more Jet components through the whole
+// integration would be wasted.
+class LinkedWindowCost : public ceres::CostFunction {
+ public:
+  explicit LinkedWindowCost(const WindowResidual& residual);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  WindowResidual residual_;
+  ceres::AutoDiffCostFunction<WindowResidual, ceres::DYNAMIC, 6, 1, 1, 1, 1, 1> window_;
+  Eigen::Matrix<double, 6, 1> weight_;
 };
 
 }  // namespace recap::estimation
