@@ -2,6 +2,7 @@
 #include <fmt/core.h>
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -121,6 +122,8 @@ void RegisterEstimate(CLI::App& app) {
                   "continuity [s]")
       ->check(Positive())
       ->capture_default_str();
+  cmd->add_flag("--independent-windows", [opts](std::int64_t) { opts->fit.link_windows = false; },
+               "Give every window its own initial state, without continuity links");
   cmd->add_option("--max-step", opts->fit.max_step,
                   "Largest step of the fitted model's RK4 integration [s]")
       ->check(CLI::Range(1e-5, 0.1))

@@ -2,6 +2,8 @@
 // registers itself with RECAP_COMMAND (commands.h); exit statuses are documented in cli/commands.h.
 #include <fmt/core.h>
 
+#include <glog/logging.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <exception>
@@ -71,7 +73,21 @@ void PrintError(const std::string& message) {
   fmt::print(stderr, "recap: error: {}\n", message);
 }
 
+// Ceres logs through glog: a rank-deficient covariance, for one, as an ERROR line prefixed
+// "Logging before InitGoogleLogging()". recap reports everything Ceres tells it (solver
+// summaries, a failed covariance) in its own words, so glog keeps to stderr and to fatal
+// errors only.
+void QuietLibraryLogging(const char* program) {
+  static bool done = false;
+  if (done) return;
+  done = true;
+  FLAGS_logtostderr = true;
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  google::InitGoogleLogging(program);
+}
+
 int Run(int argc, char** argv) {
+  QuietLibraryLogging(argc > 0 ? argv[0] : "recap");
   CLI::App app{
       "recap: capture of a spinning object by a free-floating dual-arm space robot through\n"
       "repeated impacts (Nagaoka, Kameoka and Yoshida, Front. Robot. AI 5:115, 2018).",

@@ -1,6 +1,7 @@
 #include "recap/estimation/estimator.h"
 
 #include <ceres/ceres.h>
+#include <ceres/manifold.h>
 #include <fmt/core.h>
 
 #include <Eigen/Eigenvalues>
@@ -154,6 +155,34 @@ double GuessMass(const ObservationLog& log, const WindowConstants& c, double sti
   return num > 0.0 && den > 0.0 ? num / den : NAN;
 }
 
+// x + diag(scale) delta: a block's tangent space in scaled coordinates (for the covariance).
+class ScaledManifold : public ceres::Manifold {
+ public:
+  explicit ScaledManifold(const Eigen::VectorXd& scale) : scale_(scale) {}
+  int AmbientSize() const override { return static_cast<int>(scale_.size()); }
+  int TangentSize() const override { return static_cast<int>(scale_.size()); }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
+    for (int i = 0; i < scale_.size(); ++i) x_plus_delta[i] = x[i] + scale_(i) * delta[i];
+    return true;
+  }
+  bool PlusJacobian(const double*, double* jacobian) const override {
+    Eigen::Map<Eigen::MatrixXd>(jacobian, scale_.size(), scale_.size()) = scale_.asDiagonal();
+    return true;
+  }
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    for (int i = 0; i < scale_.size(); ++i) y_minus_x[i] = (y[i] - x[i]) / scale_(i);
+    return true;
+  }
+  bool MinusJacobian(const double*, double* jacobian) const override {
+    Eigen::Map<Eigen::MatrixXd>(jacobian, scale_.size(), scale_.size()) =
+        scale_.cwiseInverse().asDiagonal();
+    return true;
+  }
+
+ private:
+  Eigen::VectorXd scale_;
+};
+
 // The log with each target pose coordinate replaced by the median of the 5 samples around
 // it: for the starting guesses and the impact windows only, so that a gross motion-capture
 // outlier (a swapped marker) can neither fake a contact nor spoil a line fit or the
@@ -270,6 +299,9 @@ std::vector<WindowSpan> FindImpactWindows(const ObservationLog& log, double r_t,
     }
     if (!span.empty() && span.front().last - span.front().first + 1 >= 8) {
       span.back().linked = false;
+      if (!o.link_windows) {
+        for (WindowSpan& piece : span) piece.linked = false;
+      }
       windows.insert(windows.end(), span.begin(), span.end());
     }
     r = end_run + 1;
@@ -618,28 +650,40 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
       }
     }
   };
+  // The Jacobian at the solution, estimated parameters first, then the window states, and
+  // its columns' norms. Ceres computes the covariance in each block's tangent space, and a
+  // diagonal manifold per block puts that space in Jacobi-scaled coordinates, so that the
+  // stiff continuity rows (1000 times a pose) do not make a well-determined problem look
+  // rank-deficient to its condition-number test (on the paper-experiment log: 1e-17).
+  ceres::CRSMatrix crs;
+  ceres::Problem::EvaluateOptions eo;
+  for (Parameter p : options.estimate) eo.parameter_blocks.push_back(&theta[static_cast<int>(p)]);
+  for (auto& state : states) eo.parameter_blocks.push_back(state.data());
+  problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs);
+  Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(crs.num_cols, crs.num_cols);
+  for (int row = 0; row < crs.num_rows; ++row) {
+    for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) {
+      for (int j = crs.rows[row]; j < crs.rows[row + 1]; ++j) {
+        jtj(crs.cols[i], crs.cols[j]) += crs.values[i] * crs.values[j];
+      }
+    }
+  }
+  Eigen::VectorXd scale = jtj.diagonal().cwiseSqrt();
+  for (int i = 0; i < scale.size(); ++i) scale(i) = scale(i) > 0 ? 1.0 / scale(i) : 1.0;
+  {
+    int column = 0;
+    for (double* block : eo.parameter_blocks) {
+      const int size = problem->ParameterBlockSize(block);
+      problem->SetManifold(block, new ScaledManifold(scale.segment(column, size)));
+      column += size;
+    }
+  }
   bool have_covariance = covariance.Compute(blocks, problem.get());
   std::vector<Parameter> degenerate;
   if (have_covariance) {
     read_covariance(covariance);
   } else {
     // Name the parameters in the Jacobian's null space (columns scaled to unit norm).
-    ceres::CRSMatrix crs;
-    ceres::Problem::EvaluateOptions eo;
-    for (Parameter p : options.estimate) eo.parameter_blocks.push_back(&theta[static_cast<int>(p)]);
-    for (auto& state : states) eo.parameter_blocks.push_back(state.data());
-    problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs);
-    Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(crs.num_cols, crs.num_cols);
-    for (int row = 0; row < crs.num_rows; ++row) {
-      for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) {
-        for (int j = crs.rows[row]; j < crs.rows[row + 1]; ++j) {
-          jtj(crs.cols[i], crs.cols[j]) += crs.values[i] * crs.values[j];
-        }
-      }
-    }
-    // Columns: the estimated parameters first (eo's order), then the window states.
-    Eigen::VectorXd scale = jtj.diagonal().cwiseSqrt();
-    for (int i = 0; i < scale.size(); ++i) scale(i) = scale(i) > 0 ? 1.0 / scale(i) : 1.0;
     const Eigen::MatrixXd normalized = scale.asDiagonal() * jtj * scale.asDiagonal();
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(normalized);
     const double top = eig.eigenvalues().maxCoeff();

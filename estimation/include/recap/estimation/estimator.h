@@ -67,6 +67,10 @@ struct EstimationOptions {
   // impact down, so more of it means smaller sds).
   double window_padding = INFINITY;
   double max_window = 3.0;       // [s] longer windows are split, linked by continuity
+  // false: every window has its own initial state and none is linked, so model errors
+  // cannot accumulate from one window into the next, at the price of the information the
+  // links carry (larger sds).
+  bool link_windows = true;
   double max_step = 5e-3;        // [s] RK4 step bound
   int max_iterations = 100;
 };
