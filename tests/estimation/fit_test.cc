@@ -198,6 +198,26 @@ TEST(Estimate, LessFreeFlightAroundTheImpactsMeansLargerSds) {
   }
 }
 
+// The links are information: the same windows without them (each its own trajectory, as
+// between the gaps of a finite padding) must give larger sds, since only the links carry the
+// free flight of one window into the velocity change of the impact in the next, and still
+// contain the truth.
+TEST(Estimate, IndependentWindowsGiveLargerSdsThanTheLinkedTrajectory) {
+  EstimationOptions o;
+  o.link_windows = false;
+  const EstimationResult r = Estimate(NoisyLog(), o);
+  Print("independent windows", r);
+  const EstimationResult& linked = NoisyFit();
+  ASSERT_EQ(r.windows.size(), linked.windows.size());
+  for (const ImpactWindow& w : r.windows) EXPECT_FALSE(w.linked);
+  for (int i = 0; i < 3; ++i) {
+    const ParameterEstimate& p = r.parameters[i];
+    ASSERT_TRUE(p.identifiable) << p.reason;
+    EXPECT_LT(std::abs(p.value - kTruth[i]), 3 * p.sd) << i;
+    EXPECT_GT(p.sd, 2.0 * linked.parameters[i].sd) << i;  // seed 2026: 4.7x, 8.9x, 8.8x
+  }
+}
+
 // Where Levenberg-Marquardt stops early is not an estimate, and its covariance is not an
 // uncertainty: with one iteration per solve the fit cannot converge, and no number is given.
 TEST(Estimate, AFitThatDoesNotConvergeReportsNoNumber) {

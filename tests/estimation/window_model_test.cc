@@ -210,6 +210,17 @@ TEST(ImpactWindows, TileTheLogIntoOneLinkedTrajectoryOrPaddedSpans) {
   }
   EXPECT_FALSE(all.back().linked);
 
+  // Independent windows: the same cuts, no link.
+  EstimationOptions independent;
+  independent.link_windows = false;
+  const auto alone = FindImpactWindows(log, 0.35, r_e, independent, 2e-3);
+  ASSERT_EQ(alone.size(), all.size());
+  for (size_t w = 0; w < all.size(); ++w) {
+    EXPECT_EQ(alone[w].first, all[w].first) << w;
+    EXPECT_EQ(alone[w].last, all[w].last) << w;
+    EXPECT_FALSE(alone[w].linked) << w;
+  }
+
   EstimationOptions padded;
   padded.window_padding = 0.5;
   const auto some = FindImpactWindows(log, 0.35, r_e, padded, 2e-3);
