@@ -26,6 +26,43 @@ ObservationLog EmptyLog(int n, double dt) {
   return log;
 }
 
+// The Jacobian that `cost` returns against central differences of step 1e-6 (relative),
+// block by block: max |fd - analytic| < rel_tol * max |analytic| + abs_tol per column, and
+// every column has an effect.
+void ExpectJacobianMatchesCentralDifferences(const ceres::CostFunction& cost,
+                                             std::vector<std::vector<double>> x, double rel_tol,
+                                             double abs_tol) {
+  const int nr = cost.num_residuals();
+  std::vector<const double*> blocks;
+  for (auto& b : x) blocks.push_back(b.data());
+  std::vector<std::vector<double>> jac(x.size());
+  std::vector<double*> jac_ptrs;
+  for (size_t b = 0; b < x.size(); ++b) {
+    jac[b].resize(nr * x[b].size());
+    jac_ptrs.push_back(jac[b].data());
+  }
+  std::vector<double> r(nr), rp(nr), rm(nr);
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac_ptrs.data()));
+  for (size_t b = 0; b < x.size(); ++b) {
+    for (size_t i = 0; i < x[b].size(); ++i) {
+      const double saved = x[b][i], h = 1e-6 * std::max(1.0, std::abs(saved));
+      x[b][i] = saved + h;
+      cost.Evaluate(blocks.data(), rp.data(), nullptr);
+      x[b][i] = saved - h;
+      cost.Evaluate(blocks.data(), rm.data(), nullptr);
+      x[b][i] = saved;
+      double norm = 0, err = 0;
+      for (int k = 0; k < nr; ++k) {
+        const double fd = (rp[k] - rm[k]) / (2 * h), ad = jac[b][k * x[b].size() + i];
+        norm = std::max(norm, std::abs(ad));
+        err = std::max(err, std::abs(fd - ad));
+      }
+      ASSERT_GT(norm, 0.0) << "block " << b << " has no effect";
+      EXPECT_LT(err, rel_tol * norm + abs_tol) << "block " << b << " entry " << i << " norm " << norm;
+    }
+  }
+}
+
 TEST(TipTrack, ReproducesQuadraticMotionAndItsVelocityBetweenUnevenSamples) {
   // Hermite interpolation with three-point slopes is exact for quadratics, also on a
   // non-uniform grid (the slopes are the parabola's derivatives).
@@ -156,36 +193,9 @@ TEST_P(JetDerivatives, AgreeWithCentralDifferences) {
       {s0.target.x(), s0.target.y(), s0.target.z(), (s1.target.x() - s0.target.x()) / 0.01,
        (s1.target.y() - s0.target.y()) / 0.01, (s1.target.z() - s0.target.z()) / 0.01},
       {std::log(45.0)}, {std::log(3.3)}, {0.12}, {std::log(950.0)}, {std::log(5.0)}};
-  std::vector<const double*> blocks;
-  for (auto& b : x) blocks.push_back(b.data());
-  std::vector<std::vector<double>> jac(6);
-  std::vector<double*> jac_ptrs;
-  for (size_t b = 0; b < 6; ++b) {
-    jac[b].resize(nr * x[b].size());
-    jac_ptrs.push_back(jac[b].data());
-  }
-  std::vector<double> r(nr), rp(nr), rm(nr);
-  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac_ptrs.data()));
-  for (size_t b = 0; b < 6; ++b) {
-    for (size_t i = 0; i < x[b].size(); ++i) {
-      const double saved = x[b][i], h = 1e-6 * std::max(1.0, std::abs(saved));
-      x[b][i] = saved + h;
-      cost.Evaluate(blocks.data(), rp.data(), nullptr);
-      x[b][i] = saved - h;
-      cost.Evaluate(blocks.data(), rm.data(), nullptr);
-      x[b][i] = saved;
-      double norm = 0, err = 0;
-      for (int k = 0; k < nr; ++k) {
-        const double fd = (rp[k] - rm[k]) / (2 * h), ad = jac[b][k * x[b].size() + i];
-        norm = std::max(norm, std::abs(ad));
-        err = std::max(err, std::abs(fd - ad));
-      }
-      ASSERT_GT(norm, 0.0) << "block " << b << " has no effect";
-      // Residuals are in sigma units (1 mm): their rounding, ~1e-11, over 2h makes the
-      // absolute floor.
-      EXPECT_LT(err, 1e-5 * norm + 2e-5) << "block " << b << " entry " << i;
-    }
-  }
+  // Residuals are in sigma units (1 mm): their rounding, ~1e-11, over 2h makes the
+  // absolute floor.
+  ExpectJacobianMatchesCentralDifferences(cost, x, 1e-5, 2e-5);
 }
 
 INSTANTIATE_TEST_SUITE_P(PaperWindows, JetDerivatives, ::testing::Values(0, 1, 2, 3));
@@ -261,20 +271,19 @@ TEST(LinkedWindowCost, DefectAndJacobianAgreeWithTheIntegrationAndCentralDiffere
   ASSERT_EQ(nr, 3 * (span.last - span.first + 1) + 6);
   ASSERT_EQ(cost.num_residuals(), nr);
   // The target at rest, spinning at 10 deg/s, as it starts (MODEL.md 7.1); the tips come.
+  // The next state: the log's pose at the next sample, at rest.
   const Eigen::Vector3d pose = log.samples[span.first].target;
+  const Eigen::Vector3d next = log.samples[span.last + 1].target;
   std::vector<std::vector<double>> x = {{pose.x(), pose.y(), pose.z(), 0.0, 0.0, 10 * testing::kDeg},
                                         {std::log(48.0)}, {std::log(3.1)}, {0.11},
                                         {std::log(900.0)}, {std::log(6.0)},
-                                        {pose.x(), pose.y(), pose.z(), 0.0, 0.0, 10 * testing::kDeg}};
+                                        {next.x(), next.y(), next.z(), 0.0, 0.0, 0.0}};
   std::vector<const double*> blocks;
   for (auto& b : x) blocks.push_back(b.data());
   std::vector<double> r(nr);
   ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), nullptr));
-  // The defect's position part equals the pose residual of the longer window's last sample
-  // (the same integration, observed there at the next state's pose instead of the log's).
-  const ObservationSample& next = log.samples[span.last + 1];
-  x[6] = {next.target.x(), next.target.y(), next.target.z(), 0.0, 0.0, 0.0};
-  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), nullptr));
+  // The defect's pose part equals the pose residual of the longer window's last sample (the
+  // same integration, compared there with the log's pose, which is the next state's).
   const WindowResidual plain{&longer, wc};
   std::vector<double> rl(plain.NumResiduals());
   plain(x[0].data(), x[1].data(), x[2].data(), x[3].data(), x[4].data(), x[5].data(), rl.data());
@@ -283,34 +292,9 @@ TEST(LinkedWindowCost, DefectAndJacobianAgreeWithTheIntegrationAndCentralDiffere
   EXPECT_NEAR(r[tail + 1] * kContinuityTolerance, rl[rl.size() - 2], 1e-9);
   EXPECT_NEAR(r[tail + 2] * kContinuityTolerance, rl[rl.size() - 1], 1e-9);
 
-  std::vector<std::vector<double>> jac(7);
-  std::vector<double*> jac_ptrs;
-  for (size_t b = 0; b < 7; ++b) {
-    jac[b].resize(nr * x[b].size());
-    jac_ptrs.push_back(jac[b].data());
-  }
-  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac_ptrs.data()));
-  std::vector<double> rp(nr), rm(nr);
-  for (size_t b = 0; b < 7; ++b) {
-    for (size_t i = 0; i < x[b].size(); ++i) {
-      const double saved = x[b][i], h = 1e-6 * std::max(1.0, std::abs(saved));
-      x[b][i] = saved + h;
-      cost.Evaluate(blocks.data(), rp.data(), nullptr);
-      x[b][i] = saved - h;
-      cost.Evaluate(blocks.data(), rm.data(), nullptr);
-      x[b][i] = saved;
-      double norm = 0, err = 0;
-      for (int k = 0; k < nr; ++k) {
-        const double fd = (rp[k] - rm[k]) / (2 * h), ad = jac[b][k * x[b].size() + i];
-        norm = std::max(norm, std::abs(ad));
-        err = std::max(err, std::abs(fd - ad));
-      }
-      ASSERT_GT(norm, 0.0) << "block " << b << " has no effect";
-      // The defect is weighted 1000x, which scales rounding up; a release kink near the
-      // start leaves 4e-5 relative in log C. A wrong block would be off by O(1).
-      EXPECT_LT(err, 1e-4 * norm + 1e-3) << "block " << b << " entry " << i << " norm " << norm;
-    }
-  }
+  // The defect is weighted 1000x, which scales rounding up; a release kink near the start
+  // leaves 4e-5 relative in log C. A wrong block would be off by O(1).
+  ExpectJacobianMatchesCentralDifferences(cost, x, 1e-4, 1e-3);
 }
 
 }  // namespace
