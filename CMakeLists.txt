@@ -23,6 +23,12 @@ endif()
 if(RECAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Under ASan, Eigen stops trusting malloc's 16-byte alignment and pads its allocations
+  # (Eigen/src/Core/util/Memory.h); Debian's Ceres, built without ASan, does not. Eigen's
+  # templates are instantiated on both sides, so a matrix one side allocates the other may
+  # free: "bad-free" inside ceres::Covariance. Keep our Eigen on Ceres's convention (ASan's
+  # malloc is 16-byte aligned on x86-64, which Ceres relies on anyway).
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(RECAP_BUILD_FUZZ)
   # libFuzzer coverage in every library (fuzz/CMakeLists.txt; clang only, docs/reliability.md)
