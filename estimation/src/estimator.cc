@@ -553,6 +553,8 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   // with them: the weights between position and attitude, the loss scale, the continuity
   // tolerance and the covariance all need the right sigmas.
   const int passes = measure_sigmas ? 2 : 1;
+  const bool linked_windows = std::any_of(spans.begin(), spans.end(),
+                                          [](const WindowSpan& span) { return span.linked; });
   std::unique_ptr<ceres::Problem> problem;
   ceres::Solver::Summary summary;
   for (int pass = 0; pass < passes; ++pass) {
@@ -572,12 +574,15 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
       // Then everything, the windows still unlinked: each window's state is free to follow
       // its own poses while the parameters find their basin; linked from the start
       // parameters (mu 0.3), the one long trajectory can settle in a wrong minimum (on the
-      // noise-free paper log: I_t +63 %, mu +63 %, with the right mu / I_t).
-      for (Parameter p : options.estimate) {
-        problem->SetParameterBlockVariable(&theta[static_cast<int>(p)]);
+      // noise-free paper log: I_t +63 %, mu +63 %, with the right mu / I_t). Without links
+      // the joint solve below is this one.
+      if (linked_windows) {
+        for (Parameter p : options.estimate) {
+          problem->SetParameterBlockVariable(&theta[static_cast<int>(p)]);
+        }
+        ceres::Solve(so, problem.get(), &summary);
+        result.iterations += static_cast<int>(summary.iterations.size()) - 1;
       }
-      ceres::Solve(so, problem.get(), &summary);
-      result.iterations += static_cast<int>(summary.iterations.size()) - 1;
     }
     problem = build(pc, true);
     ceres::Solve(so, problem.get(), &summary);

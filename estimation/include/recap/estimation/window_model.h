@@ -1,4 +1,4 @@
-// The model that the estimator fits over one impact window: the target alone, a free disc
+// The model that the estimator fits over one window of the log: the target alone, a free disc
 // pushed by the logged tips through the contact law of dynamics/contact.h (MODEL.md 4),
 // integrated with a fixed-step RK4 that is templated on the scalar so that Ceres
 // differentiates it with Jets.
