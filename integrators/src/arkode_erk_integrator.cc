@@ -74,6 +74,9 @@ void ArkodeErkIntegrator::Initialize(OdeSystem& system, double t0, std::span<con
   closed_segments_ = {};
   segment_ = {};
   stats_ = {};
+  observe_steps_ = system.WantsSteps();
+  if (observe_steps_) scratch_ = internal::MakeSerialVector(bridge_.size, context_.get());
+  stepped_.Reset(t0);
 }
 
 void ArkodeErkIntegrator::ConfigureEvents() {
@@ -108,6 +111,9 @@ void ArkodeErkIntegrator::Restart(double t, std::span<const double> x) {
   bridge_.Clear();
   Check(ERKStepReInit(memory_.get(), internal::RhsCallback, t, state_.get()), "ERKStepReInit");
   ConfigureEvents();
+  observe_steps_ = bridge_.system->WantsSteps();
+  if (observe_steps_ && !scratch_) scratch_ = internal::MakeSerialVector(bridge_.size, context_.get());
+  stepped_.Reset(t);
 }
 
 void ArkodeErkIntegrator::ReadSegmentStats() {
@@ -152,6 +158,51 @@ AdvanceResult ArkodeErkIntegrator::Advance(double t_out, double t_stop) {
   // step, a mismatched pair: keep the starting point to report a consistent one instead.
   const double t_start = t_;
   N_VScale(1.0, state_.get(), start_state_.get());
+  if (observe_steps_) {
+    // ERKStep behind SteppedAdvance.
+    class Stepper final : public internal::SteppedAdvance::Solver {
+     public:
+      Stepper(void* memory, N_Vector state, int num_events)
+          : memory_(memory), state_(state), num_events_(num_events) {}
+      double InternalTime() override {
+        double tn = 0.0;
+        ERKStepGetCurrentTime(memory_, &tn);
+        return tn;
+      }
+      int Step(double t_out, double* t_reached, std::vector<int>& roots) override {
+        const int flag = ERKStepEvolve(memory_, t_out, state_, t_reached, ARK_ONE_STEP);
+        if (flag < 0) return flag;
+        if (flag != ARK_ROOT_RETURN) return 0;
+        roots.resize(num_events_);
+        ERKStepGetRootInfo(memory_, roots.data());
+        return 1;
+      }
+      int Interpolate(double t, N_Vector y) override { return ERKStepGetDky(memory_, t, 0, y); }
+
+     private:
+      void* memory_;
+      N_Vector state_;
+      int num_events_;
+    };
+    Stepper stepper(mem, state_.get(), bridge_.num_events);
+    int failure_flag = 0;
+    AdvanceResult result = stepped_.Advance(stepper, *bridge_.system, t_out, options_.max_steps,
+                                            state_.get(), scratch_.get(), t_, failure_flag);
+    ReadSegmentStats();
+    if (result.status == AdvanceStatus::kFailure) {
+      t_ = t_start;
+      N_VScale(1.0, start_state_.get(), state_.get());
+      if (failure_flag < 0) {
+        return Failure(internal::DescribeFailure("ARKODE ERKStep", FlagName(failure_flag), bridge_));
+      }
+      result.message = "ARKODE ERKStep: " + result.message;
+      return result;
+    }
+    if (std::string error = internal::CheckFinite(State(), t_); !error.empty()) {
+      return Failure("ARKODE ERKStep: non-finite state: " + error);
+    }
+    return result;
+  }
   double t_reached = t_;
   const int flag = ERKStepEvolve(mem, t_out, state_.get(), &t_reached, ARK_NORMAL);
   t_ = t_reached;

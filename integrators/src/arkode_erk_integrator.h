@@ -47,6 +47,9 @@ class ArkodeErkIntegrator final : public Integrator {
 
   std::vector<int> directions_;
   std::vector<int> roots_found_;
+  bool observe_steps_ = false;     // OdeSystem::WantsSteps(): one internal step at a time
+  internal::SteppedAdvance stepped_;
+  internal::VectorPtr scratch_;    // interpolated states for the observer
   double t_ = 0.0;
   IntegratorStats closed_segments_;  // totals of the segments before the last (re)start
   IntegratorStats segment_;          // the current segment, read after each ERKStepEvolve call

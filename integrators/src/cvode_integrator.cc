@@ -86,6 +86,9 @@ void CvodeIntegrator::Initialize(OdeSystem& system, double t0, std::span<const d
   closed_segments_ = {};
   segment_ = {};
   stats_ = {};
+  observe_steps_ = system.WantsSteps();
+  if (observe_steps_) scratch_ = internal::MakeSerialVector(n, context_.get());
+  stepped_.Reset(t0);
 }
 
 void CvodeIntegrator::ConfigureEvents() {
@@ -121,6 +124,9 @@ void CvodeIntegrator::Restart(double t, std::span<const double> x) {
   bridge_.Clear();
   Check(CVodeReInit(memory_.get(), t, state_.get()), "CVodeReInit");
   ConfigureEvents();
+  observe_steps_ = bridge_.system->WantsSteps();
+  if (observe_steps_ && !scratch_) scratch_ = internal::MakeSerialVector(bridge_.size, context_.get());
+  stepped_.Reset(t);
 }
 
 void CvodeIntegrator::ReadSegmentStats() {
@@ -173,6 +179,7 @@ AdvanceResult CvodeIntegrator::Advance(double t_out, double t_stop) {
     }
   }
 
+  if (observe_steps_) return AdvanceObserved(t_out);
   double t_reached = t_;
   const int flag = CVode(mem, t_out, state_.get(), &t_reached, CV_NORMAL);
   t_ = t_reached;
@@ -185,18 +192,71 @@ AdvanceResult CvodeIntegrator::Advance(double t_out, double t_stop) {
   if (std::string error = internal::CheckFinite(State(), t_); !error.empty()) {
     return Failure("CVODE: non-finite state: " + error);
   }
+  if (flag == CV_ROOT_RETURN) return RootResult();
+  return {};  // CV_SUCCESS or CV_TSTOP_RETURN: t_ == t_out
+}
+
+AdvanceResult CvodeIntegrator::RootResult() {
+  CVodeGetRootInfo(memory_.get(), roots_found_.data());
   AdvanceResult result;
-  if (flag == CV_ROOT_RETURN) {
-    CVodeGetRootInfo(mem, roots_found_.data());
-    result.status = AdvanceStatus::kEvent;
-    for (int i = 0; i < bridge_.num_events; ++i) {
-      if (roots_found_[i] != 0) {
-        result.events.push_back(i);
-        result.signs.push_back(roots_found_[i] > 0 ? 1 : -1);
-      }
+  result.status = AdvanceStatus::kEvent;
+  for (int i = 0; i < bridge_.num_events; ++i) {
+    if (roots_found_[i] != 0) {
+      result.events.push_back(i);
+      result.signs.push_back(roots_found_[i] > 0 ? 1 : -1);
     }
   }
-  return result;  // CV_SUCCESS or CV_TSTOP_RETURN: t_ == t_out
+  return result;
+}
+
+namespace {
+
+// CVODE behind SteppedAdvance.
+class CvodeStepper final : public internal::SteppedAdvance::Solver {
+ public:
+  CvodeStepper(void* memory, N_Vector state, int num_events)
+      : memory_(memory), state_(state), num_events_(num_events) {}
+  double InternalTime() override {
+    double tn = 0.0;
+    CVodeGetCurrentTime(memory_, &tn);
+    return tn;
+  }
+  int Step(double t_out, double* t_reached, std::vector<int>& roots) override {
+    const int flag = CVode(memory_, t_out, state_, t_reached, CV_ONE_STEP);
+    if (flag < 0) return flag;
+    if (flag != CV_ROOT_RETURN) return 0;
+    roots.resize(num_events_);
+    CVodeGetRootInfo(memory_, roots.data());
+    return 1;
+  }
+  int Interpolate(double t, N_Vector y) override { return CVodeGetDky(memory_, t, 0, y); }
+
+ private:
+  void* memory_;
+  N_Vector state_;
+  int num_events_;
+};
+
+}  // namespace
+
+AdvanceResult CvodeIntegrator::AdvanceObserved(double t_out) {
+  CvodeStepper stepper(memory_.get(), state_.get(), bridge_.num_events);
+  int flag = 0;
+  AdvanceResult result = stepped_.Advance(stepper, *bridge_.system, t_out, options_.max_steps,
+                                          state_.get(), scratch_.get(), t_, flag);
+  ReadSegmentStats();
+  if (result.status == AdvanceStatus::kFailure) {
+    if (flag < 0) {
+      return Failure(internal::DescribeFailure(
+          "CVODE", internal::TakeFlagName(CVodeGetReturnFlagName(flag)), bridge_));
+    }
+    result.message = "CVODE: " + result.message;
+    return result;
+  }
+  if (std::string error = internal::CheckFinite(State(), t_); !error.empty()) {
+    return Failure("CVODE: non-finite state: " + error);
+  }
+  return result;
 }
 
 }  // namespace recap::integrators

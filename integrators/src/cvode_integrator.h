@@ -33,6 +33,8 @@ class CvodeIntegrator final : public Integrator {
   void ReleaseSolver();
   void ConfigureEvents();
   void ReadSegmentStats();
+  AdvanceResult AdvanceObserved(double t_out);
+  AdvanceResult RootResult();
   // Throws std::runtime_error naming the call when a set-up call of CVODE fails.
   void Check(int flag, const char* call) const;
 
@@ -48,6 +50,9 @@ class CvodeIntegrator final : public Integrator {
 
   std::vector<int> directions_;
   std::vector<int> roots_found_;
+  bool observe_steps_ = false;     // OdeSystem::WantsSteps(): one internal step at a time
+  internal::SteppedAdvance stepped_;
+  internal::VectorPtr scratch_;    // interpolated states for the observer
   double t_ = 0.0;
   IntegratorStats closed_segments_;  // totals of the segments before the last (re)start
   IntegratorStats segment_;          // the current segment, read after each CVode call

@@ -53,6 +53,8 @@ void Rk4Integrator::StartSegment(double t, std::span<const double> x) {
   xb_ = xa_;
   ta_ = tb_ = t_ = t;
   fb_valid_ = false;
+  observe_steps_ = system_->WantsSteps();
+  x_observed_.setZero(n);
   start_pending_ = true;
 }
 
@@ -91,6 +93,24 @@ void Rk4Integrator::Interpolate(double t, Eigen::VectorXd& x) const {
   const double h01 = s * s * (3.0 - 2.0 * s);
   const double h11 = -s * s * r;
   x = h00 * xa_ + (h10 * h) * fa_ + h01 * xb_ + (h11 * h) * fb_;
+}
+
+void Rk4Integrator::Observe(double t0, double t1) {
+  if (!observe_steps_ || !(t1 > t0)) return;
+  // The cubic Hermite interpolant of the current step [ta_, tb_], which holds [t0, t1].
+  class Hermite final : public DenseOutput {
+   public:
+    explicit Hermite(const Rk4Integrator& rk4) : rk4_(rk4) {}
+    void Evaluate(double t, std::span<double> x) const override {
+      rk4_.Interpolate(t, rk4_.x_observed_);
+      std::copy(rk4_.x_observed_.data(), rk4_.x_observed_.data() + rk4_.x_observed_.size(),
+                x.data());
+    }
+
+   private:
+    const Rk4Integrator& rk4_;
+  };
+  system_->ObserveSteps(t0, t1, Hermite(*this));
 }
 
 int Rk4Integrator::RkStep(double t, double t_next) {
@@ -239,6 +259,7 @@ AdvanceResult Rk4Integrator::Advance(double t_out, double t_stop) {
               return Failure("RK4: " + error);
             }
           }
+          Observe(t_, b);
           AdvanceResult result;
           result.status = AdvanceStatus::kEvent;
           for (int i = 0; i < num_events_; ++i) {
@@ -254,6 +275,7 @@ AdvanceResult Rk4Integrator::Advance(double t_out, double t_stop) {
         }
         g_ = g_end_;
       }
+      Observe(t_, t_end);
       t_ = t_end;
       x_ = x_end_;
       if (t_ == t_out) return {};

@@ -50,6 +50,8 @@ class Rk4Integrator final : public Integrator {
   // Returns 0, or the first non-zero Rhs code.
   int RkStep(double t, double t_next);
   void Interpolate(double t, Eigen::VectorXd& x) const;
+  // Hands [t0, t1] of the current step to OdeSystem::ObserveSteps, if the system wants it.
+  void Observe(double t0, double t1);
   // Events at (t, x) into g; false (message in errors_) on failure.
   bool EvaluateEvents(double t, const Eigen::VectorXd& x, Eigen::VectorXd& g);
   bool Crossed(int i, const Eigen::VectorXd& g_lo, const Eigen::VectorXd& g_hi) const;
@@ -72,6 +74,8 @@ class Rk4Integrator final : public Integrator {
   Eigen::VectorXd x_, g_;
   // Scratch, sized once per segment so that Advance does not allocate.
   Eigen::VectorXd k2_, k3_, k4_, stage_, x_end_, g_end_, x_b_, g_b_, x_c_, g_c_;
+  mutable Eigen::VectorXd x_observed_;
+  bool observe_steps_ = false;
 
   IntegratorStats stats_;
 };

@@ -17,6 +17,7 @@
 #include <span>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 #include "common.h"
 #include "recap/integrators/ode.h"
@@ -85,5 +86,43 @@ void ErrorHandler(int error_code, const char* module, const char* function, char
 // "<solver> failed (<flag name>): <SUNDIALS message>; <callback message>".
 std::string DescribeFailure(const char* solver, const std::string& flag_name,
                             const CallbackBridge& bridge);
+
+// Advance for a system that observes its steps (OdeSystem::WantsSteps): the solver is driven
+// one internal step at a time (CV_ONE_STEP / ARK_ONE_STEP), and after each step the part of
+// it up to min(step end, t_out, located root) is handed to OdeSystem::ObserveSteps with the
+// solver's interpolant. In one-step mode SUNDIALS locates roots over the whole step, also
+// beyond t_out; such a root is kept pending and reported by the Advance call whose t_out
+// reaches it, exactly as CV_NORMAL would report it on its next call.
+//
+//   loop:
+//     if a root is pending at or before t_out: observe up to it, y = y(root), report it
+//     if the last step reaches t_out:          observe up to t_out, y = y(t_out), return
+//     observe the rest of the last step; take one more step (a root found becomes pending)
+class SteppedAdvance {
+ public:
+  // The solver behind it (CVODE or ARKODE ERKStep).
+  struct Solver {
+    virtual ~Solver() = default;
+    virtual double InternalTime() = 0;  // t_n, the end of the last internal step
+    // One internal step towards t_out: < 0 failure, 0 success or stop time, 1 root found
+    // (then *t_reached is the root and `roots` its directions, one entry per event).
+    virtual int Step(double t_out, double* t_reached, std::vector<int>& roots) = 0;
+    virtual int Interpolate(double t, N_Vector y) = 0;  // y(t) within the last step
+  };
+
+  void Reset(double t);  // at Initialize and Restart
+  // `state` receives y at the returned time `t`. A flag < 0 from Solver::Step is returned as
+  // `failure_flag` with status kFailure and an empty message for the caller to describe.
+  AdvanceResult Advance(Solver& solver, OdeSystem& system, double t_out, long max_steps,
+                        N_Vector state, N_Vector scratch, double& t, int& failure_flag);
+
+ private:
+  void Observe(Solver& solver, OdeSystem& system, double until, N_Vector scratch);
+
+  bool pending_ = false;
+  double pending_time_ = 0.0;
+  std::vector<int> pending_roots_;
+  double observed_until_ = 0.0;
+};
 
 }  // namespace recap::integrators::internal

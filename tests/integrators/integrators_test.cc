@@ -782,5 +782,64 @@ TEST(CvodeJacobianTest, AnalyticJacobianReplacesDifferenceQuotients) {
             << analytic->Stats().jacobian_evaluations << " jacobians\n";
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// Step observers (OdeSystem::ObserveSteps): the caller sees the whole solution, not only the
+// points Advance returns, so a maximum between two outputs is found.
+
+// The contact ball, observed: the observed intervals tile [0, t] without gaps or overlaps,
+// never run past a located event or t_out, and the interpolant they offer is the solution.
+class ObservedBallWallContact : public BallWallContact {
+ public:
+  bool WantsSteps() const override { return true; }
+  void ObserveSteps(double t0, double t1, const DenseOutput& x) override {
+    if (!intervals.empty()) {
+      EXPECT_EQ(t0, intervals.back().second);
+    }
+    EXPECT_LT(t0, t1);
+    intervals.emplace_back(t0, t1);
+    double y[2];
+    for (int i = 0; i <= 4; ++i) {
+      const double t = t0 + (t1 - t0) * i / 4.0;
+      x.Evaluate(t, std::span<double>(y, 2));
+      if (in_contact) max_penetration = std::max(max_penetration, y[0] - kWall);
+    }
+  }
+  std::vector<std::pair<double, double>> intervals;
+  double max_penetration = 0.0;
+};
+
+TYPED_TEST(IntegratorTest, StepObserverSeesTheTruePeakBetweenOutputs) {
+  ObservedBallWallContact system;
+  auto integrator = MakeIntegrator(TypeParam::Tight());
+  const double x0[2] = {0.0, BallWallContact::kSpeed};
+  integrator->Initialize(system, 0.0, std::span<const double>(x0, 2));
+  // Outputs far apart: the contact (about 31 ms) lies between two of them.
+  const double t_end = 0.5;
+  int events = 0;
+  while (integrator->Time() < t_end) {
+    const AdvanceResult r = integrator->Advance(t_end, t_end);
+    ASSERT_NE(r.status, AdvanceStatus::kFailure) << r.message;
+    ASSERT_FALSE(system.intervals.empty());
+    EXPECT_EQ(system.intervals.back().second, integrator->Time());  // never past the point
+    if (r.status == AdvanceStatus::kEvent) {
+      ++events;
+      system.in_contact = !system.in_contact;
+      const auto x = integrator->State();
+      std::vector<double> copy(x.begin(), x.end());
+      integrator->Restart(integrator->Time(), copy);
+    }
+  }
+  EXPECT_EQ(events, 2);
+  EXPECT_EQ(system.intervals.front().first, 0.0);
+  // Closed form: delta peaks at v1 / wd exp(-zeta wn t*) sin(wd t*), tan(wd t*) = wd/(zeta wn).
+  const double wn = BallWallContact::NaturalFrequency(), wd = BallWallContact::DampedFrequency();
+  const double zeta = BallWallContact::DampingRatio();
+  const double t_peak = std::atan2(wd, zeta * wn) / wd;
+  const double peak =
+      BallWallContact::ImpactSpeed() / wd * std::exp(-zeta * wn * t_peak) * std::sin(wd * t_peak);
+  EXPECT_NEAR(system.max_penetration, peak, 2e-3 * peak) << TypeParam::kName;
+}
+
 }  // namespace
 }  // namespace recap::integrators

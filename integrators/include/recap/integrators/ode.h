@@ -24,6 +24,11 @@
 // - Never throw from Rhs or Events: they are called from C code.
 // - After an event that changes the discrete state, call Restart so that the
 //   integrator forgets history built on the old right-hand side.
+// - ObserveSteps (optional) sees the solution between the points Advance returns: after
+//   every accepted step, the part of it that belongs to the reported solution (never past
+//   a located event or t_out), with the integrator's own interpolant. It is how a caller
+//   finds the true maximum of a quantity rather than its value at output points. It runs
+//   between steps, not inside the solver's iteration, so it may reuse the system's scratch.
 #pragma once
 
 #include <Eigen/Core>
@@ -31,6 +36,14 @@
 #include <span>
 
 namespace recap::integrators {
+
+// The integrator's interpolant x(t) on the part of the last step being observed.
+class DenseOutput {
+ public:
+  virtual ~DenseOutput() = default;
+  // x(t) for t within [t0, t1] of the ObserveSteps call it was passed to.
+  virtual void Evaluate(double t, std::span<double> x) const = 0;
+};
 
 // Which crossings of g_i through zero count: upward (-to+), downward (+to-) or both.
 enum class EventDirection : int { kFalling = -1, kBoth = 0, kRising = 1 };
@@ -46,6 +59,10 @@ class OdeSystem {
   virtual int NumEvents() const { return 0; }
   virtual void Events(double /*t*/, std::span<const double> /*x*/, std::span<double> /*g*/) {}
   virtual EventDirection Direction(int /*i*/) const { return EventDirection::kBoth; }
+  // Observers of accepted steps (see the pitfalls above). WantsSteps() is read at
+  // Initialize and Restart.
+  virtual bool WantsSteps() const { return false; }
+  virtual void ObserveSteps(double /*t0*/, double /*t1*/, const DenseOutput& /*x*/) {}
   // Optional analytic Jacobian df/dx, column-major Size() x Size(). Return false when
   // not provided (implicit integrators then use difference quotients).
   virtual bool HasJacobian() const { return false; }
