@@ -34,6 +34,7 @@ TrackingInput CaptureController::MakeTrackingInput(int arm, const ControllerInpu
   t.target_radius = target_radius_;
   t.tip_radius = robot_.arms[arm].tip_radius;
   t.predict_path = predict;
+  t.approach_axis = approach_direction_;
   return t;
 }
 

@@ -11,8 +11,10 @@ Eigen::Vector2d Perp(const Eigen::Vector2d& v) { return Eigen::Vector2d(-v.y(), 
 }  // namespace
 
 Eigen::Vector2d AimPoint(const TrackingInput& in, const ControlParams& params) {
-  return in.target_position + in.side * (in.target_radius + in.tip_radius) *
-                                  Eigen::Vector2d(std::cos(params.theta_p), std::sin(params.theta_p));
+  // R(theta_A) e(theta_p) = cos(theta_p) a + sin(theta_p) (z x a).
+  const Eigen::Vector2d& a = in.approach_axis;
+  const Eigen::Vector2d direction = std::cos(params.theta_p) * a + std::sin(params.theta_p) * Perp(a);
+  return in.target_position + in.side * (in.target_radius + in.tip_radius) * direction;
 }
 
 TrackingCommand TrackingLaw(const TrackingInput& in, const ControlParams& params) {

@@ -9,7 +9,7 @@
 // parameters, and it is fed a ControllerInput with what a real robot measures.
 //
 // Calling pattern (the simulator does this):
-//   CaptureController controller(robot, target_radius, params);
+//   CaptureController controller(robot, target_radius, params, ApproachDirection(scenario));
 //   ControllerState state = controller.InitialState(initial_tips);
 //   ... at a located contact event of arm k:  controller.OnContactStart(k, input, state)
 //                                             controller.OnContactEnd(ended, input, state)
@@ -95,7 +95,9 @@ class CaptureController {
   const dynamics::Robot& robot_;
   double target_radius_;
   ControlParams params_;
-  Eigen::Vector2d approach_direction_;  // unit, from arm 0's tip towards arm 1's at t = 0
+  // x axis a of the approach frame (MODEL.md 5.1a): unit, from arm 0's tip towards arm 1's at
+  // t = 0. The approach velocities and the aim point's e(theta_p) are taken in this frame.
+  Eigen::Vector2d approach_direction_;
 };
 
 }  // namespace recap::planner

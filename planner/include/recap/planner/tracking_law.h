@@ -1,7 +1,10 @@
 // The paper's motion tracking law (Eqs. 9-16) in the vector form of MODEL.md 5.3.
 //
 // For the tracking arm with tip centre p_h, side sigma (-1 arm 1, +1 arm 2):
-//   x_p = p_t + sigma (r_t + r_e) e(theta_p)              aim point of the tip centre
+//   x_p = p_t + sigma (r_t + r_e) R(theta_A) e(theta_p)   aim point of the tip centre
+// where theta_A is the angle of the approach axis a (MODEL.md 5.1a: from arm 1's tip to
+// arm 2's at t = 0), so that theta_p is measured in the frame the approach defines and a
+// rigid rotation of the whole scene leaves the outcome unchanged.
 //   u   = v_t / |v_t|, u_perp = z x u                      predicted path l_t(s) = x_p + s u
 //   nu  = sign((x_p - p_h) . u_perp)  (+1 on the path)
 //   d   = -cos(theta_h) u + nu sin(theta_h) u_perp         hand path, against u, towards l_t
@@ -27,6 +30,8 @@ struct TrackingInput {
   Eigen::Vector2d target_velocity = Eigen::Vector2d::Zero();  // measured v_t
   double target_radius = 0.0;                         // r_t
   double tip_radius = 0.0;                            // r_e
+  // a: x axis of the approach frame Sigma_A in Sigma_I (unit; (1, 0) in the paper's scenes).
+  Eigen::Vector2d approach_axis = Eigen::Vector2d::UnitX();
   bool predict_path = true;  // false: rule 8 (target slower than v_min at the last decision)
 };
 
