@@ -99,7 +99,8 @@ std::string TimeseriesCsv(const RunResult& r, const Scenario& s) {
 
 std::string EventsCsv(const RunResult& r) {
   std::string out =
-      "impact,arm,onset_s,release_s,duration_s,peak_force_N,normal_impulse_Ns,"
+      "impact,arm,seen_by_controller,onset_s,controller_onset_s,release_s,duration_s,"
+      "peak_force_N,normal_impulse_Ns,"
       "friction_impulse_Ns,spin_before_deg_s,spin_after_deg_s,spin_change_deg_s,"
       "vx_before_m_s,vy_before_m_s,vx_after_m_s,vy_after_m_s,speed_change_m_s\n";
   std::string row;
@@ -108,7 +109,9 @@ std::string EventsCsv(const RunResult& r) {
     row.clear();
     Append(row, std::to_string(++index));
     Append(row, std::to_string(e.arm + 1));
+    Append(row, e.SeenByController() ? "true" : "false");
     Append(row, e.onset);
+    Append(row, e.controller_onset);
     Append(row, e.release);
     Append(row, e.release - e.onset);
     Append(row, e.peak_force);
@@ -128,14 +131,20 @@ std::string EventsCsv(const RunResult& r) {
   return out;
 }
 
-std::string ImpactSequence(const RunResult& r) {
+namespace {
+std::string ArmSequence(const RunResult& r, bool seen_only) {
   std::string seq;
   for (const ImpactRecord& e : r.impact_log) {
+    if (seen_only && !e.SeenByController()) continue;
     if (!seq.empty()) seq += ',';
     seq += std::to_string(e.arm + 1);
   }
   return seq;
 }
+}  // namespace
+
+std::string ImpactSequence(const RunResult& r) { return ArmSequence(r, true); }
+std::string ContactSequence(const RunResult& r) { return ArmSequence(r, false); }
 
 nlohmann::json MetricsJson(const RunResult& r) {
   nlohmann::json j;
@@ -146,6 +155,7 @@ nlohmann::json MetricsJson(const RunResult& r) {
   j["impacts"] = {{"arm_1", r.impacts[0]}, {"arm_2", r.impacts[1]}};
   j["impact_sequence"] = ImpactSequence(r);
   j["physical_impacts"] = r.impact_log.size();
+  j["contact_sequence"] = ContactSequence(r);
   j["peak_contact_force_N"] = r.peak_contact_force;
   j["peak_joint_torque_Nm"] = r.peak_joint_torque;
   j["peak_base_attitude_deg"] = r.peak_base_attitude * kRadToDeg;
@@ -181,13 +191,18 @@ std::string HumanSummary(const RunResult& r) {
   // The whole sequence is in summary.json and events.csv; a chattering contact makes it
   // thousands long, so the terminal gets its start.
   std::string sequence = ImpactSequence(r);
+  const size_t seen = static_cast<size_t>(r.impacts[0] + r.impacts[1]);
   constexpr size_t kShown = 24;
-  if (r.impact_log.size() > kShown) {
-    sequence = fmt::format("{},... ({} physical impacts in all)", sequence.substr(0, 2 * kShown - 1),
-                           r.impact_log.size());
+  if (seen > kShown) {
+    sequence = fmt::format("{},... ({} in all)", sequence.substr(0, 2 * kShown - 1), seen);
   }
-  s += fmt::format("impacts: arm 1 {}, arm 2 {}; sequence {}\n", r.impacts[0], r.impacts[1],
-                   sequence);
+  s += fmt::format("impacts (seen by the controller): arm 1 {}, arm 2 {}; sequence {}\n",
+                   r.impacts[0], r.impacts[1], sequence);
+  if (r.impact_log.size() > seen) {
+    s += fmt::format("force-law contacts: {}, of which {} grazes the controller did not see "
+                     "(events.csv)\n",
+                     r.impact_log.size(), r.impact_log.size() - seen);
+  }
   s += fmt::format("peak contact force {:.3g} N, peak joint torque {:.3g} N m, final spin {:.3g} deg/s\n",
                    r.peak_contact_force, r.peak_joint_torque, r.final_target_spin * kRadToDeg);
   s += fmt::format("momentum drift: linear {:.2e}, angular {:.2e}; energy dissipated {:.4g} J\n",

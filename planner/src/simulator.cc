@@ -222,6 +222,17 @@ class CaptureOde final : public integrators::OdeSystem {
                           : 1.0;
   }
 
+  // Accepted steps go to the run's peak tracker (the true maxima of MODEL.md 6's peaks).
+  struct StepObserver {
+    virtual ~StepObserver() = default;
+    virtual void ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) = 0;
+  };
+  bool WantsSteps() const override { return step_observer_ != nullptr; }
+  void ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) override {
+    step_observer_->ObserveSteps(t0, t1, x);
+  }
+  StepObserver* step_observer_ = nullptr;
+
   // Discrete state, owned by the simulator.
   bool reduced_;
   Eigen::Vector2d linear_momentum_ = Eigen::Vector2d::Zero();
@@ -259,14 +270,16 @@ double SmallestSingularValue(const dynamics::Robot& robot, const dynamics::Robot
 }
 
 // The whole run: the event and phase logic of MODEL.md 5-6 around the integrator.
-class Run {
+class Run final : public CaptureOde::StepObserver {
  public:
   Run(const Scenario& s, const SimulationOptions& options)
       : s_(s),
         options_(options),
         controller_(s.model.robot, s.model.target.radius, s.control, ApproachDirection(s)),
         ode_(s, controller_, options.formulation),
-        rng_(s.sensing.seed) {}
+        rng_(s.sensing.seed) {
+    ode_.step_observer_ = this;
+  }
 
   RunResult Execute();
 
@@ -274,6 +287,17 @@ class Run {
   using Clock = std::chrono::steady_clock;
 
   void ObserveState();  // fills ode_ members at the integrator's current state
+  // The peaks between output points: every accepted step is evaluated at its end, and a
+  // maximum between steps is refined by a parabola, so a contact shorter than an output
+  // period still gives its true maximum.
+  void ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) override;
+  struct PeakValues {
+    std::array<double, kNumArms> force{0.0, 0.0};  // |F_P,k|
+    double torque = 0.0;                          // max_i |tau_i|
+    double attitude = 0.0;                        // |theta0|
+  };
+  PeakValues PeaksAt(double t, const integrators::DenseOutput& x);
+  void TakePeaks(const PeakValues& v);
   void Record(bool at_event);
   bool HandleEvents(const integrators::AdvanceResult& r);
   void UpdateCaptureCondition(const integrators::AdvanceResult* r);
@@ -289,6 +313,7 @@ class Run {
   }
   // Restart the integrator from the full state x_ (after a discrete change).
   void RestartFrom(double t) {
+    peak_history_ = 0;  // the right-hand side may jump here
     ode_.Compress(x_, y_);
     integrator_->Restart(t, std::span<const double>(y_.data(), y_.size()));
   }
@@ -318,6 +343,12 @@ class Run {
   Eigen::Vector2d p0_ = Eigen::Vector2d::Zero();
   double l0_ = 0.0, p_scale_ = 0.0, l_scale_ = 0.0, max_dp_ = 0.0, max_dl_ = 0.0;
   std::array<int, kNumArms> open_impact_{-1, -1};
+  // Peak tracking over accepted steps.
+  Vec peak_y_, peak_ydot_;
+  // The last two evaluated points of the current smooth stretch (peak_history_ of them).
+  std::array<double, 2> peak_times_{NAN, NAN};
+  std::array<PeakValues, 2> peak_values_;
+  int peak_history_ = 0;
 };
 
 ControllerInput Run::Measured() const { return latest_measurement_; }
@@ -327,6 +358,13 @@ void Run::ObserveState() {
   xdot_.resize(x_.size());
   ode_.Evaluate(std::span<const double>(x_.data(), x_.size()),
                 std::span<double>(xdot_.data(), xdot_.size()));
+  // Every observed point counts for the peaks: right after a discrete change (a contact
+  // onset, a new held command) the force or torque may jump to its largest value.
+  PeakValues v;
+  for (int k = 0; k < kNumArms; ++k) v.force[k] = ode_.data_.contact[k].force.norm();
+  v.torque = ode_.tau_.size() > 0 ? ode_.tau_.cwiseAbs().maxCoeff() : 0.0;
+  v.attitude = std::abs(x_(ode_.layout().q + 2));
+  TakePeaks(v);
 }
 
 void Run::Record(bool at_event) {
@@ -335,17 +373,7 @@ void Run::Record(bool at_event) {
   const auto& d = ode_.data_;
   const auto balance = dynamics::ComputeBalance(s_.model, d);
   const double t = integrator_->Time();
-  // Metrics over every observation.
-  for (int k = 0; k < kNumArms; ++k) {
-    const double f = d.contact[k].force.norm();
-    result_.peak_contact_force = std::max(result_.peak_contact_force, f);
-    if (open_impact_[k] >= 0) {
-      auto& rec = result_.impact_log[open_impact_[k]];
-      rec.peak_force = std::max(rec.peak_force, f);
-    }
-  }
-  result_.peak_joint_torque = std::max(result_.peak_joint_torque, ode_.tau_.cwiseAbs().maxCoeff());
-  result_.peak_base_attitude = std::max(result_.peak_base_attitude, std::abs(x_(L.q + 2)));
+  // Metrics over every observation (the peaks: ObserveState and ObserveSteps).
   p_scale_ = std::max(p_scale_, s_.model.target.mass * d.target_velocity.norm());
   max_dp_ = std::max(max_dp_, (balance.linear_momentum - p0_).norm());
   max_dl_ = std::max(max_dl_, std::abs(balance.angular_momentum - l0_));
@@ -386,7 +414,73 @@ void Run::Record(bool at_event) {
   result_.samples.push_back(std::move(smp));
 }
 
+Run::PeakValues Run::PeaksAt(double t, const integrators::DenseOutput& x) {
+  peak_y_.resize(ode_.Size());
+  peak_ydot_.resize(ode_.Size());
+  x.Evaluate(t, std::span<double>(peak_y_.data(), peak_y_.size()));
+  ode_.Rhs(t, std::span<const double>(peak_y_.data(), peak_y_.size()),
+           std::span<double>(peak_ydot_.data(), peak_ydot_.size()));
+  PeakValues v;
+  const auto& d = ode_.data_;
+  for (int k = 0; k < kNumArms; ++k) v.force[k] = d.contact[k].force.norm();
+  v.torque = ode_.tau_.size() > 0 ? ode_.tau_.cwiseAbs().maxCoeff() : 0.0;
+  v.attitude = std::abs(peak_y_(ode_.layout().q + 2));
+  return v;
+}
+
+void Run::TakePeaks(const PeakValues& v) {
+  for (int k = 0; k < kNumArms; ++k) {
+    result_.peak_contact_force = std::max(result_.peak_contact_force, v.force[k]);
+    if (open_impact_[k] >= 0) {
+      auto& rec = result_.impact_log[open_impact_[k]];
+      rec.peak_force = std::max(rec.peak_force, v.force[k]);
+    }
+  }
+  result_.peak_joint_torque = std::max(result_.peak_joint_torque, v.torque);
+  result_.peak_base_attitude = std::max(result_.peak_base_attitude, v.attitude);
+}
+
+void Run::ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) {
+  // One evaluation per observed piece, at its end. Where the middle of the last three values
+  // (of one smooth stretch: no restart among them) is the largest, the parabola through them
+  // estimates the maximum between, to third order in the step.
+  // After a restart the history starts again: the start point itself was observed by
+  // ObserveState with the new discrete state.
+  if (peak_history_ > 0 && peak_times_[1] != t0) peak_history_ = 0;
+  const PeakValues b = PeaksAt(t1, x);
+  TakePeaks(b);
+  if (peak_history_ >= 2) {
+    const double ta = peak_times_[0], tm = peak_times_[1];
+    const PeakValues& a = peak_values_[0];
+    const PeakValues& m = peak_values_[1];
+    const auto vertex = [&](double fa, double fm, double fb) {
+      if (!(fm >= fa && fm > fb)) return fm;
+      // Newton form of the parabola through (ta, fa), (tm, fm), (t1, fb).
+      const double d1 = (fm - fa) / (tm - ta), d2 = (fb - fm) / (t1 - tm);
+      const double c = (d2 - d1) / (t1 - ta);
+      if (!(c < 0.0)) return fm;
+      const double t_star = 0.5 * (ta + tm) - d1 / (2.0 * c);
+      if (!(t_star > ta && t_star < t1)) return fm;
+      return fa + d1 * (t_star - ta) + c * (t_star - ta) * (t_star - tm);
+    };
+    PeakValues refined = m;
+    for (int k = 0; k < kNumArms; ++k) refined.force[k] = vertex(a.force[k], m.force[k], b.force[k]);
+    refined.torque = vertex(a.torque, m.torque, b.torque);
+    // The servo torque is clipped: an estimate can never exceed the clip.
+    refined.torque = std::min(refined.torque, s_.control.tau_max);
+    TakePeaks(refined);
+  }
+  peak_times_[0] = peak_times_[1];
+  peak_values_[0] = peak_values_[1];
+  peak_times_[1] = t1;
+  peak_values_[1] = b;
+  peak_history_ = std::min(peak_history_ + 1, 2);
+}
+
 bool Run::CheckSingular() {
+  // At the integrator's current point: ode_.data_ may hold a trial state of the last
+  // right-hand-side call or a point the step observer looked at.
+  ObserveState();
   const double sigma = SmallestSingularValue(s_.model.robot, ode_.data_.robot);
   result_.min_singular_value = std::min(result_.min_singular_value, sigma);
   if (sigma < s_.capture.singular_tol) {
@@ -533,6 +627,9 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
   for (int k = 0; k < kNumArms; ++k) {
     if (ctl_on[k]) {
       ++result_.impacts[k];
+      // The controller's contact lies inside a force-law contact (delta_on >= 0 is reached
+      // after delta = 0, and both end at the same release).
+      if (open_impact_[k] >= 0) result_.impact_log[open_impact_[k]].controller_onset = t;
       controller_.OnContactStart(k, ode_.controller_state_);
     }
   }

@@ -18,8 +18,11 @@ nlohmann::json SummaryJson(const RunResult& result, const nlohmann::json& scenar
 nlohmann::json MetricsJson(const RunResult& result);
 // A few human lines: outcome, t_c, impacts, drift, wall time.
 std::string HumanSummary(const RunResult& result);
-// "2,1,2,1,..." arms (1-based) of the controller's contact onsets, in order.
+// "2,1,2,1,..." arms (1-based) of the impacts, the contacts the controller saw (its contact
+// onsets), in order: it agrees with RunResult::impacts.
 std::string ImpactSequence(const RunResult& result);
+// The same for every force-law contact (events.csv's rows), grazes included.
+std::string ContactSequence(const RunResult& result);
 
 const char* RecapVersion();
 

@@ -63,10 +63,15 @@ struct Sample {
   bool at_event = false;   // recorded at a located event rather than on the output grid
 };
 
-// A physical impact (force-law contact from onset to release) of one arm (events.csv).
+// A force-law contact of one arm, from onset (delta = 0 rising) to release (delta = 0
+// falling), one row of events.csv. The controller sees it as an impact only if the
+// penetration reaches delta_on (MODEL.md 5.2); a contact it never sees is a graze. The
+// impacts of the metrics (`impacts`, `impact_sequence`) are the contacts the controller saw.
 struct ImpactRecord {
   int arm = 0;
   double onset = 0.0, release = NAN;
+  double controller_onset = NAN;  // delta = delta_on rising; NaN for a graze
+  bool SeenByController() const { return !std::isnan(controller_onset); }
   double peak_force = 0.0;        // max |F_P| over the samples of the impact
   double normal_impulse = 0.0;    // integral of f_n dt
   double friction_impulse = 0.0;  // integral of f_t dt
@@ -80,7 +85,7 @@ struct RunResult {
   std::string message;        // why it ended (FAULT reason, ...)
   double capture_time = NAN;  // t_c, CAPTURED only
   double end_time = 0.0;
-  std::array<int, 2> impacts{0, 0};  // controller contact onsets per arm
+  std::array<int, 2> impacts{0, 0};  // controller contact onsets per arm (= seen contacts)
   double peak_contact_force = 0.0;   // max |F_P| [N]
   double peak_joint_torque = 0.0;    // max |tau_i| [N m]
   double peak_base_attitude = 0.0;   // max |theta0| [rad]
