@@ -110,20 +110,21 @@ Model PaperSimulationModel() {
 }
 
 Model PaperExperimentModel() {
+  // MODEL.md 7.2's calibrated test-bed values (the paper's Figure 12 table is not available).
   Model m;
   m.robot.base = Base{7.7, 0.0978, Eigen::Vector2d(0.32, 0.218)};
   const std::vector<Link> links = {Link{0.251, 0.251 / 2, 0.57, 1.78e-4},
                                    Link{0.181, 0.181 / 2, 0.57, 1.78e-4},
-                                   Link{0.25, 0.25 / 2, 0.84, 4.4e-3}};
+                                   Link{0.25, 0.25 / 2, 1.5, 1.5 * 0.25 * 0.25 / 12}};
   m.robot.arms[0] = Arm{Eigen::Vector2d(-0.16, 0.109), links, 0.01};
   m.robot.arms[1] = Arm{Eigen::Vector2d(0.16, 0.109), links, 0.01};
-  m.target.radius = 0.15;
-  m.target.mass = 3.55;
-  m.target.inertia = 0.04;
+  m.target.radius = 0.13;
+  m.target.mass = 2.0;
+  m.target.inertia = 0.020;
   m.contact.law = NormalLaw::kSpringDamper;
-  m.contact.stiffness = 900.0;
-  m.contact.damping = 6.0;
-  m.contact.friction = 0.1;
+  m.contact.stiffness = 2000.0;
+  m.contact.damping = 5.0;
+  m.contact.friction = 0.5;
   m.contact.regularization = 1e-4;
   return m;
 }

@@ -154,14 +154,14 @@ Scenario PaperExperimentScenario() {
   s.initial.target_offset = 0.01;
   s.initial.target_lateral = 0.0;
   s.initial.target_velocity = Eigen::Vector2d::Zero();
-  s.initial.target_spin = 20 * kDeg;
+  s.initial.target_spin = 10 * kDeg;
   s.control = ControlParams{};
   s.control.theta_p = 0.0;
   s.control.theta_h = 60 * kDeg;
   s.control.k_h = 6.0;
   s.control.approach_speed = 0.015;
-  s.control.kp = 100.0;
-  s.control.kd = 10.0;
+  s.control.kp = 120.0;
+  s.control.kd = 1.5;
   s.control.tau_max = 5.0;
   s.sensing = SensingParams{};
   s.sensing.rate_hz = 100.0;  // the test bed's motion capture
