@@ -18,20 +18,24 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 // Model::Validate() names values as the model stores them ("arm1.link2.com", "base.mass");
-// a scenario's user knows the file keys, whose links are shared by both arms.
-std::string InFileTerms(const std::string& message) {
+// a scenario's user knows the file keys: chaser.links where both arms have the same array,
+// chaser.arm<k>_links where they differ.
+std::string InFileTerms(const Scenario& s, const std::string& message) {
   const auto starts = [&](const char* prefix) { return message.rfind(prefix, 0) == 0; };
   if (starts("base.")) return "chaser.base_" + message.substr(5);
   if (message.size() > 4 && starts("arm") && message[4] == '.') {
-    const char arm = message[3];
+    const int arm = message[3] - '1';
     const std::string rest = message.substr(5);
     if (rest.rfind("tip_radius", 0) == 0 || rest.rfind("mount", 0) == 0) return "chaser." + rest;
     int link = 0;
     const size_t dot = rest.find('.');
-    if (std::sscanf(rest.c_str(), "link%d", &link) == 1 && dot != std::string::npos) {
+    if (arm >= 0 && arm < dynamics::kNumArms && std::sscanf(rest.c_str(), "link%d", &link) == 1 &&
+        dot != std::string::npos) {
       const size_t end = std::min(rest.find(' ', dot), rest.size());
-      return fmt::format("chaser.links.{}[{}]{} (arm {})", rest.substr(dot + 1, end - dot - 1),
-                         link - 1, rest.substr(end), arm);
+      const std::string key = LinkFileKey(s, arm, rest.substr(dot + 1, end - dot - 1));
+      const bool shared = key.rfind("chaser.links.", 0) == 0;
+      return fmt::format("{}[{}]{}{}", key, link - 1, rest.substr(end),
+                         shared ? fmt::format(" (arm {})", arm + 1) : std::string());
     }
   }
   return message;
@@ -97,21 +101,30 @@ std::string Scenario::Validate() const {
     const size_t n = model.robot.arms[k].links.size();
     if (initial.joint_angles[k].size() != n) {
       return fmt::format(
-          "chaser.arm{}_joints_deg has {} entries but the arm has {} links "
-          "(chaser.links.length): one angle per joint",
-          k + 1, initial.joint_angles[k].size(), n);
+          "chaser.arm{}_joints_deg has {} entries but arm {} has {} links "
+          "({}): one angle per joint",
+          k + 1, initial.joint_angles[k].size(), k + 1, n, LinkFileKey(*this, k, "length"));
     }
   }
-  const std::vector<dynamics::Link>& links = model.robot.arms[0].links;
-  for (size_t j = 0; j < links.size(); ++j) {
-    if (links[j].com > links[j].length) {
-      return fmt::format(
-          "chaser.links.com[{}] = {} is out of range: allowed <= "
-          "chaser.links.length[{}] = {} [m]",
-          j, links[j].com, j, links[j].length);
+  for (int k = 0; k < dynamics::kNumArms; ++k) {
+    const std::vector<dynamics::Link>& links = model.robot.arms[k].links;
+    for (size_t j = 0; j < links.size(); ++j) {
+      if (links[j].com > links[j].length) {
+        return fmt::format("{}[{}] = {} is out of range: allowed <= {}[{}] = {} [m]",
+                           LinkFileKey(*this, k, "com"), j, links[j].com,
+                           LinkFileKey(*this, k, "length"), j, links[j].length);
+      }
     }
   }
-  if (std::string e = model.Validate(); !e.empty()) return InFileTerms(e);
+  // Damped least squares needs lambda_d > 0 where J_g J_g^T is singular everywhere.
+  if (const int n = model.robot.NumJoints(); control.dls_damping == 0.0 && n < 6) {
+    return fmt::format(
+        "control.dls_damping = 0 is not allowed for a chaser with {} joints in all ({} + {}): "
+        "the generalised Jacobian J_g is 6 x {}, so J_g J_g^T is singular and the damped "
+        "least-squares inverse needs control.dls_damping > 0",
+        n, model.robot.NumLinks(0), model.robot.NumLinks(1), n);
+  }
+  if (std::string e = model.Validate(); !e.empty()) return InFileTerms(*this, e);
   if (std::string e = integrator.Validate(); !e.empty()) return e;
   // Noise inside a continuously evaluated law would differ between integrator stages.
   if ((sensing.noise_position > 0 || sensing.noise_velocity > 0) && sensing.rate_hz == 0) {

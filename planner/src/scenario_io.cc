@@ -4,6 +4,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -50,7 +51,11 @@ constexpr double kDeg = M_PI / 180.0;
 enum class Kind { kNumber, kInteger, kBool, kString, kEnum, kNumberArray };
 
 // A resolved value in file units (degrees for *_deg keys).
-using Value = std::variant<bool, std::int64_t, double, std::string, std::vector<double>>;
+// Absent: a per-arm links key that is not given (the arm takes the shared chaser.links
+// value), or a shared chaser.links key that both arms give for themselves.
+using Absent = std::monostate;
+using Value = std::variant<Absent, bool, std::int64_t, double, std::string, std::vector<double>>;
+bool IsAbsent(const Value& v) { return std::holds_alternative<Absent>(v); }
 
 struct Bound {
   double value;
@@ -83,6 +88,9 @@ struct KeySpec {
   int size = 0;                      // kNumberArray only
   std::vector<std::string> choices;  // kEnum only
   double scale = 1.0;                // Scenario value = file value * scale
+  // Per-arm links keys (chaser.arm1_links.mass): optional, no default; when not given the
+  // arm has the value of this shared key (chaser.links.mass).
+  std::string inherits;
   Access access;
 };
 
@@ -122,21 +130,62 @@ Access VectorField(Ref ref) {
   return {[ref](Scenario& s, const Value& v) { ref(s) = std::get<std::vector<double>>(v); },
           [ref](const Scenario& s) { return Value(ref(s)); }};
 }
-// A field of every link, shared by both arms (files cannot describe different arms).
-Access LinkField(double dynamics::Link::*field) {
+// Link fields: in a file, one chaser.links table for both arms, or chaser.arm1_links and
+// chaser.arm2_links where the arms differ. The file form of a Scenario is canonical per
+// field: the shared key when both arms have the same array, else both per-arm keys.
+bool SameLinkField(const Scenario& s, double dynamics::Link::*field) {
+  const std::vector<dynamics::Link>& a = s.model.robot.arms[0].links;
+  const std::vector<dynamics::Link>& b = s.model.robot.arms[1].links;
+  if (a.size() != b.size()) return false;
+  for (size_t j = 0; j < a.size(); ++j)
+    if (a[j].*field != b[j].*field) return false;
+  return true;
+}
+std::vector<double> LinkValues(const Scenario& s, int arm, double dynamics::Link::*field) {
+  std::vector<double> a;
+  for (const dynamics::Link& link : s.model.robot.arms[arm].links) a.push_back(link.*field);
+  return a;
+}
+void SetLinkValues(Scenario& s, int arm, double dynamics::Link::*field,
+                   const std::vector<double>& a) {
+  std::vector<dynamics::Link>& links = s.model.robot.arms[arm].links;
+  links.resize(a.size());
+  for (size_t j = 0; j < a.size(); ++j) links[j].*field = a[j];
+}
+// chaser.links.<field>: both arms.
+Access SharedLinkField(double dynamics::Link::*field) {
   return {[field](Scenario& s, const Value& v) {
-            const auto& a = std::get<std::vector<double>>(v);
-            for (dynamics::Arm& arm : s.model.robot.arms) {
-              arm.links.resize(a.size());
-              for (size_t j = 0; j < a.size(); ++j) arm.links[j].*field = a[j];
-            }
+            if (IsAbsent(v)) return;
+            for (int k = 0; k < dynamics::kNumArms; ++k)
+              SetLinkValues(s, k, field, std::get<std::vector<double>>(v));
           },
           [field](const Scenario& s) {
-            std::vector<double> a;
-            for (const dynamics::Link& link : s.model.robot.arms[0].links) a.push_back(link.*field);
-            return Value(a);
+            return SameLinkField(s, field) ? Value(LinkValues(s, 0, field)) : Value(Absent{});
           }};
 }
+// chaser.arm<k+1>_links.<field>: arm k only.
+Access ArmLinkField(int arm, double dynamics::Link::*field) {
+  return {[arm, field](Scenario& s, const Value& v) {
+            if (!IsAbsent(v)) SetLinkValues(s, arm, field, std::get<std::vector<double>>(v));
+          },
+          [arm, field](const Scenario& s) {
+            return SameLinkField(s, field) ? Value(Absent{}) : Value(LinkValues(s, arm, field));
+          }};
+}
+
+constexpr std::array<const char*, 4> kLinkFields = {"length", "com", "mass", "inertia"};
+double dynamics::Link::*LinkMember(std::string_view leaf) {
+  if (leaf == "length") return &dynamics::Link::length;
+  if (leaf == "com") return &dynamics::Link::com;
+  if (leaf == "mass") return &dynamics::Link::mass;
+  return &dynamics::Link::inertia;
+}
+const std::string kSharedLinks = "chaser.links.";
+
+std::string ArmLinksKey(int arm, std::string_view leaf) {
+  return fmt::format("chaser.arm{}_links.{}", arm + 1, leaf);
+}
+bool IsSharedLinksKey(std::string_view key) { return key.rfind(kSharedLinks, 0) == 0; }
 
 Value Num(double v) { return Value(v); }
 Value Int(std::int64_t v) { return Value(v); }
@@ -258,9 +307,10 @@ std::vector<KeySpec> MakeSchema() {
        .unit = "m",
        .required = true,
        .min = Gt(0),
-       .description = "link lengths L_j, proximal first; both arms have these links",
+       .description = "link lengths L_j, proximal first, of both arms (required unless "
+                      "chaser.arm1_links and chaser.arm2_links both give them)",
        .size = kPerLink,
-       .access = LinkField(&Link::length)},
+       .access = SharedLinkField(&Link::length)},
       {.key = "chaser.links.com",
        .kind = Kind::kNumberArray,
        .unit = "m",
@@ -269,7 +319,7 @@ std::vector<KeySpec> MakeSchema() {
        .description = "distance c_j from each link's proximal joint to its centre of mass "
                       "(at most L_j)",
        .size = kPerLink,
-       .access = LinkField(&Link::com)},
+       .access = SharedLinkField(&Link::com)},
       {.key = "chaser.links.mass",
        .kind = Kind::kNumberArray,
        .unit = "kg",
@@ -277,7 +327,7 @@ std::vector<KeySpec> MakeSchema() {
        .min = Gt(0),
        .description = "link masses m_j; the last link's includes the end-effector",
        .size = kPerLink,
-       .access = LinkField(&Link::mass)},
+       .access = SharedLinkField(&Link::mass)},
       {.key = "chaser.links.inertia",
        .kind = Kind::kNumberArray,
        .unit = "kg m^2",
@@ -285,7 +335,7 @@ std::vector<KeySpec> MakeSchema() {
        .min = Ge(0),
        .description = "link moments of inertia I_j about their centres of mass",
        .size = kPerLink,
-       .access = LinkField(&Link::inertia)},
+       .access = SharedLinkField(&Link::inertia)},
       {.key = "chaser.servo.kp",
        .unit = "N m/rad",
        .fallback = Num(500.0),
@@ -625,13 +675,33 @@ std::vector<KeySpec> MakeSchema() {
        .description = "rk4 locates events to within this time",
        .access = DoubleField([](auto& sc) -> auto& { return sc.integrator.event_tolerance; })},
   };
+  // chaser.arm1_links and chaser.arm2_links: the shared links keys again, one arm each.
+  const auto shared_end =
+      std::find_if(s.begin(), s.end(), [](const KeySpec& k) { return IsSharedLinksKey(k.key); }) +
+      kLinkFields.size();
+  std::vector<KeySpec> per_arm;
+  for (int arm = 0; arm < dynamics::kNumArms; ++arm) {
+    for (auto it = shared_end - kLinkFields.size(); it != shared_end; ++it) {
+      KeySpec k = *it;
+      const std::string leaf = k.key.substr(kSharedLinks.size());
+      k.inherits = k.key;
+      k.key = ArmLinksKey(arm, leaf);
+      k.required = false;
+      k.description = fmt::format("arm {} ({}) only: overrides {} for this arm", arm + 1,
+                                  arm == 0 ? "left" : "right", k.inherits);
+      k.access = ArmLinkField(arm, LinkMember(leaf));
+      per_arm.push_back(std::move(k));
+    }
+  }
+  s.insert(shared_end, per_arm.begin(), per_arm.end());
   // Invariants of the table itself (a programming error here aborts, it is not user input).
   std::set<std::string> tables_done;
   std::string table;
   for (const KeySpec& spec : s) {
     const std::string t = spec.key.substr(0, spec.key.rfind('.'));
     // Descriptions go into Markdown table cells, where '|' would end the cell.
-    const bool ok = spec.required != spec.fallback.has_value() && spec.access.set &&
+    const bool optional = !spec.inherits.empty() && !spec.required && !spec.fallback;
+    const bool ok = (optional || spec.required != spec.fallback.has_value()) && spec.access.set &&
                     spec.description.find('|') == std::string::npos && spec.access.get &&
                     (t == table || tables_done.insert(t).second);
     if (!ok) {
@@ -647,6 +717,15 @@ std::vector<KeySpec> MakeSchema() {
 const std::vector<KeySpec>& Schema() {
   static const std::vector<KeySpec> schema = MakeSchema();
   return schema;
+}
+
+// Index of a key of the schema (a programming error if there is none).
+size_t SchemaIndex(std::string_view key) {
+  for (size_t i = 0; i < Schema().size(); ++i)
+    if (Schema()[i].key == key) return i;
+  std::fprintf(stderr, "recap: no scenario schema key '%.*s'\n", static_cast<int>(key.size()),
+               key.data());
+  std::abort();
 }
 
 const KeySpec* FindSpec(std::string_view key) {
@@ -778,6 +857,7 @@ std::string QuotedText(std::string_view s) {
 // How a value is written in a TOML file (and in messages and the docs).
 std::string ValueText(const Value& value) {
   struct Visitor {
+    std::string operator()(Absent) const { return ""; }
     std::string operator()(bool b) const { return b ? "true" : "false"; }
     std::string operator()(std::int64_t i) const { return fmt::format("{}", i); }
     std::string operator()(double d) const { return TomlFloat(d); }
@@ -1118,6 +1198,13 @@ class Resolver {
         return p;
       }
     }
+    // A per-arm links value that is not given came from the shared key.
+    if (const KeySpec* spec = FindSpec(ref.base); spec && !spec->inherits.empty()) {
+      const KeyRef shared{spec->inherits, ref.index, true};
+      Problem q = At(shared.Display(), message, key_position);
+      q.key = key;
+      return q;
+    }
     return p;
   }
 
@@ -1132,31 +1219,79 @@ class Resolver {
     const toml::node* node = doc_.Find(spec.key);
     if (!node) {
       if (spec.fallback) return spec.fallback;
+      if (!spec.inherits.empty()) return Value(Absent{});
+      const bool shared_links = IsSharedLinksKey(spec.key);
+      const std::string leaf = LastSegment(spec.key);
+      if (shared_links && doc_.Find(ArmLinksKey(0, leaf)) && doc_.Find(ArmLinksKey(1, leaf)))
+        return Value(Absent{});
       if (report_missing) {
-        Add(At(spec.key, fmt::format("missing required key '{}' ({}{})", spec.key, spec.description,
-                                     UnitSuffix(spec))));
+        const std::string alternative =
+            shared_links ? fmt::format(", or give both {} and {}", ArmLinksKey(0, leaf),
+                                       ArmLinksKey(1, leaf))
+                         : "";
+        Add(At(spec.key, fmt::format("missing required key '{}' ({}{}){}", spec.key,
+                                     spec.description, UnitSuffix(spec), alternative)));
       }
       return std::nullopt;
     }
     return Parse(spec, spec.key, *node);
   }
 
-  // Every chaser.links array has one entry per link.
+  // Every links array of an arm (its own chaser.arm<k>_links key where given, else the
+  // shared chaser.links key) has one entry per link of that arm.
   void CheckLinkArrays(const std::vector<std::optional<Value>>& values) {
-    const std::string reference = "chaser.links.length";
-    size_t n = 0;
-    for (size_t i = 0; i < Schema().size(); ++i)
-      if (Schema()[i].key == reference && values[i])
-        n = std::get<std::vector<double>>(*values[i]).size();
-    if (n == 0) return;
-    for (size_t i = 0; i < Schema().size(); ++i) {
-      const KeySpec& spec = Schema()[i];
-      if (spec.key.rfind("chaser.links.", 0) != 0 || !values[i]) continue;
-      const size_t m = std::get<std::vector<double>>(*values[i]).size();
-      if (m != n) {
-        Add(At(spec.key, fmt::format("{} has {} entries but {} has {}: every chaser.links "
-                                     "array has one entry per link",
-                                     spec.key, m, reference, n)));
+    std::set<std::string> reported;
+    for (int arm = 0; arm < dynamics::kNumArms; ++arm) {
+      // The key that gives arm `arm` its `leaf` array, and the array; null when unknown.
+      const auto effective = [&](const std::string& leaf) -> std::pair<std::string, const Value*> {
+        for (const std::string& key : {ArmLinksKey(arm, leaf), kSharedLinks + leaf}) {
+          const std::optional<Value>& v = values[SchemaIndex(key)];
+          if (!v) return {key, nullptr};
+          if (!IsAbsent(*v)) return {key, &*v};
+        }
+        return {"", nullptr};
+      };
+      const auto [reference, lengths] = effective("length");
+      if (!lengths) continue;
+      const size_t n = std::get<std::vector<double>>(*lengths).size();
+      for (const char* leaf : kLinkFields) {
+        const auto [key, v] = effective(leaf);
+        if (!v) continue;
+        const size_t m = std::get<std::vector<double>>(*v).size();
+        if (m == n || !reported.insert(key).second) continue;
+        const std::string rule =
+            IsSharedLinksKey(key) && IsSharedLinksKey(reference)
+                ? std::string("every chaser.links array has one entry per link")
+                : fmt::format("every links array of arm {} ({} where given, else {}) has one "
+                              "entry per link",
+                              arm + 1, ArmLinksKey(arm, "*"), kSharedLinks + "*");
+        Add(At(key, fmt::format("{} has {} entries but {} has {}: {}", key, m, reference, n, rule)));
+      }
+    }
+  }
+
+  // A shared links key that both arms override is refused when nothing would use it: when
+  // it was set by an override (a sample that would change nothing), or when the per-arm
+  // keys are the file's own (a dead value). Overriding both arms from the command line
+  // over a file's shared table is fine.
+  void CheckUnusedSharedLinks() {
+    // The override ("key" or "key[i]") that set `key`, or "".
+    const auto override_of = [&](const std::string& key) {
+      for (const auto& [k, o] : doc_.overrides)
+        if (ParseKeyRef(k).base == key) return k;
+      return std::string();
+    };
+    const auto overridden = [&](const std::string& key) { return !override_of(key).empty(); };
+    for (const char* leaf : kLinkFields) {
+      const std::string shared = kSharedLinks + leaf;
+      const std::string arm1 = ArmLinksKey(0, leaf);
+      const std::string arm2 = ArmLinksKey(1, leaf);
+      if (!doc_.Find(shared) || !doc_.Find(arm1) || !doc_.Find(arm2)) continue;
+      if (overridden(shared) || !(overridden(arm1) || overridden(arm2))) {
+        const std::string set_by = override_of(shared);
+        Add(At(set_by.empty() ? shared : set_by, fmt::format("{} has no effect: both arms have their own ({} and {}); "
+                                   "remove it or set those",
+                                   shared, arm1, arm2)));
       }
     }
   }
@@ -1300,9 +1435,25 @@ std::vector<Value> ResolveAll(const Impl& doc) {
   std::vector<std::optional<Value>> values;
   for (const KeySpec& spec : Schema()) values.push_back(r.Resolve(spec, true));
   r.CheckLinkArrays(values);
+  r.CheckUnusedSharedLinks();
   r.ThrowIfAny();
   std::vector<Value> out;
   for (std::optional<Value>& v : values) out.push_back(std::move(*v));
+  // The canonical form of the links, as FromScenario writes it: per field, the shared key
+  // when both arms have the same array, else each arm's own.
+  for (const char* leaf : kLinkFields) {
+    Value& shared = out[SchemaIndex(kSharedLinks + leaf)];
+    Value& arm1 = out[SchemaIndex(ArmLinksKey(0, leaf))];
+    Value& arm2 = out[SchemaIndex(ArmLinksKey(1, leaf))];
+    if (IsAbsent(arm1)) arm1 = shared;
+    if (IsAbsent(arm2)) arm2 = shared;
+    if (arm1 == arm2) {
+      shared = std::move(arm1);
+      arm1 = arm2 = Absent{};
+    } else {
+      shared = Absent{};
+    }
+  }
   return out;
 }
 
@@ -1326,6 +1477,7 @@ void InsertValue(toml::table& table, const std::string& leaf, const Value& value
   struct Visitor {
     toml::table& t;
     const std::string& k;
+    void operator()(Absent) const {}
     void operator()(bool b) const { t.insert_or_assign(k, b); }
     void operator()(std::int64_t i) const { t.insert_or_assign(k, i); }
     void operator()(double d) const { t.insert_or_assign(k, d); }
@@ -1341,6 +1493,7 @@ void InsertValue(toml::table& table, const std::string& leaf, const Value& value
 
 nlohmann::json JsonValue(const Value& value) {
   struct Visitor {
+    nlohmann::json operator()(Absent) const { return nullptr; }
     nlohmann::json operator()(bool b) const { return b; }
     nlohmann::json operator()(std::int64_t i) const { return i; }
     nlohmann::json operator()(double d) const { return d; }
@@ -1420,13 +1573,18 @@ void SetElement(Impl& doc, const KeySpec& spec, const KeyRef& ref, toml::node&& 
   const std::string leaf = LastSegment(spec.key);
   toml::node* node = parent.get(leaf);
   if (!node) {
-    if (!spec.fallback) {
+    // An arm's own links array starts as a copy of the shared one.
+    const toml::node* shared = spec.inherits.empty() ? nullptr : doc.Find(spec.inherits);
+    if (shared && shared->is_array()) {
+      parent.insert_or_assign(leaf, *shared->as_array());
+    } else if (spec.fallback) {
+      InsertValue(parent, leaf, *spec.fallback);
+    } else {
       throw InputError(fmt::format("{}: {} is not set, so element {} cannot be changed: set "
                                    "the whole array",
                                    via, spec.key, ref.index),
                        source, 0, 0, ref.Display());
     }
-    InsertValue(parent, leaf, *spec.fallback);
     node = parent.get(leaf);
   }
   toml::array* array = node->as_array();
@@ -1461,15 +1619,10 @@ void RecordOverride(Impl& doc, const KeyRef& ref, Impl::Override o) {
 
 // "" or the first reason why `s` cannot be written as a scenario file.
 std::string UnrepresentableReason(const Scenario& s) {
+  // Links may differ between the arms (chaser.arm1_links, chaser.arm2_links); the tip
+  // radius and the mount are one key for both.
   const dynamics::Arm& a = s.model.robot.arms[0];
   const dynamics::Arm& b = s.model.robot.arms[1];
-  if (a.links.size() != b.links.size()) return "the arms have different numbers of links";
-  for (size_t j = 0; j < a.links.size(); ++j) {
-    const dynamics::Link& p = a.links[j];
-    const dynamics::Link& q = b.links[j];
-    if (p.length != q.length || p.com != q.com || p.mass != q.mass || p.inertia != q.inertia)
-      return fmt::format("link {} differs between the arms", j + 1);
-  }
   if (a.tip_radius != b.tip_radius) return "the arms have different tip radii";
   if (a.mount.x() != -b.mount.x() || a.mount.y() != b.mount.y())
     return "the mounts are not mirror images (-s, h) and (s, h)";
@@ -1527,8 +1680,10 @@ ScenarioDocument ScenarioDocument::FromScenario(const Scenario& scenario) {
   ScenarioDocument doc;
   doc.impl_->source = "scenario '" + scenario.name + "'";
   for (const KeySpec& spec : Schema()) {
+    const Value v = spec.access.get(scenario);
+    if (IsAbsent(v)) continue;
     InsertValue(doc.impl_->Parent(spec.key, doc.impl_->source), LastSegment(spec.key),
-                ToFileUnits(spec, spec.access.get(scenario)));
+                ToFileUnits(spec, v));
   }
   return doc;
 }
@@ -1629,8 +1784,16 @@ double ScenarioDocument::GetNumber(const std::string& key) const {
   const KeySpec& spec = SpecOrThrow(ref, key, impl_->source, via);
   if (!IsNumericSpec(spec, ref)) ThrowNotNumeric(spec, ref, impl_->source, via);
   Resolver r(*impl_);
-  const std::optional<Value> v = r.Resolve(spec, true);
+  std::optional<Value> v = r.Resolve(spec, true);
+  // An arm without its own links key has the shared one.
+  if (v && IsAbsent(*v) && !spec.inherits.empty()) v = r.Resolve(*FindSpec(spec.inherits), true);
   r.ThrowIfAny();
+  if (IsAbsent(*v)) {
+    const std::string leaf = LastSegment(spec.key);
+    throw InputError(fmt::format("{}: {} is not set: both arms have their own ({} and {})", via,
+                                 spec.key, ArmLinksKey(0, leaf), ArmLinksKey(1, leaf)),
+                     impl_->source, 0, 0, key);
+  }
   if (const auto* d = std::get_if<double>(&*v)) return *d;
   if (const auto* i = std::get_if<std::int64_t>(&*v)) return static_cast<double>(*i);
   const auto& a = std::get<std::vector<double>>(*v);
@@ -1648,8 +1811,10 @@ bool ScenarioDocument::IsNumericKey(const std::string& key) const {
   if (!spec || !IsNumericSpec(*spec, ref)) return false;
   if (ref.index < 0) return true;
   Resolver r(*impl_);
-  const std::optional<Value> v = r.Resolve(*spec, false);
-  return v && static_cast<size_t>(ref.index) < std::get<std::vector<double>>(*v).size();
+  std::optional<Value> v = r.Resolve(*spec, false);
+  if (v && IsAbsent(*v) && !spec->inherits.empty()) v = r.Resolve(*FindSpec(spec->inherits), false);
+  return v && !IsAbsent(*v) &&
+         static_cast<size_t>(ref.index) < std::get<std::vector<double>>(*v).size();
 }
 
 bool ScenarioDocument::IsIntegerKey(const std::string& key) const {
@@ -1688,6 +1853,7 @@ std::string ScenarioDocument::ToToml() const {
   std::string table;
   for (size_t i = 0; i < values.size(); ++i) {
     const KeySpec& spec = Schema()[i];
+    if (IsAbsent(values[i])) continue;
     const size_t dot = spec.key.rfind('.');
     if (const std::string t = spec.key.substr(0, dot); t != table) {
       out += "\n[" + t + "]\n";
@@ -1704,6 +1870,7 @@ nlohmann::json ScenarioDocument::ToJson() const {
   const std::vector<Value> values = ResolveAll(*impl_);
   nlohmann::json out = nlohmann::json::object();
   for (size_t i = 0; i < values.size(); ++i) {
+    if (IsAbsent(values[i])) continue;
     const std::vector<std::string> parts = SplitKey(Schema()[i].key);
     nlohmann::json* object = &out;
     for (size_t j = 0; j + 1 < parts.size(); ++j) object = &(*object)[parts[j]];
@@ -1716,6 +1883,7 @@ std::string ScenarioDocument::Hash() const {
   const std::vector<Value> values = ResolveAll(*impl_);
   std::uint64_t hash = 14695981039346656037ull;  // FNV-1a 64
   for (size_t i = 0; i < values.size(); ++i) {
+    if (IsAbsent(values[i])) continue;  // so files without per-arm links keep their hash
     for (const char c : Schema()[i].key + "=" + ValueText(values[i]) + "\n") {
       hash ^= static_cast<unsigned char>(c);
       hash *= 1099511628211ull;
@@ -1759,17 +1927,24 @@ std::string SchemaMarkdown() {
         if (spec.min || spec.max) allowed += ", each " + RangeText(spec);
         break;
     }
-    const std::string fallback =
-        spec.fallback ? "`" + ValueText(*spec.fallback) + "`" : std::string("**required**");
+    const std::string fallback = spec.fallback            ? "`" + ValueText(*spec.fallback) + "`"
+                                 : !spec.inherits.empty() ? "`" + spec.inherits + "`"
+                                                          : std::string("**required**");
     out += fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", spec.key, KindName(spec),
                        spec.unit.empty() ? "-" : spec.unit, fallback, allowed, spec.description);
   }
   return out;
 }
 
+std::string LinkFileKey(const Scenario& scenario, int arm, std::string_view field) {
+  return SameLinkField(scenario, LinkMember(field)) ? kSharedLinks + std::string(field)
+                                                    : ArmLinksKey(arm, field);
+}
+
 std::string CheckSchemaRanges(const Scenario& scenario) {
   for (const KeySpec& spec : Schema()) {
     const Value v = spec.access.get(scenario);
+    if (IsAbsent(v)) continue;
     std::string problem;
     switch (spec.kind) {
       case Kind::kNumber:

@@ -245,8 +245,9 @@ TEST(ScenarioDocumentTest, CodeScenarioHasTheSameHashAsItsFile) {
 }
 
 TEST(ScenarioDocumentTest, FromScenarioRejectsArmsAFileCannotDescribe) {
+  // One tip radius for both arms (different links: arm_links_test.cc).
   Scenario s = PaperSimulationScenario();
-  s.model.robot.arms[1].links[2].mass = 13.0;
+  s.model.robot.arms[1].tip_radius = 0.12;
   EXPECT_THROW(ScenarioDocument::FromScenario(s), std::invalid_argument);
 }
 
@@ -539,9 +540,9 @@ TEST(ScenarioValidateTest, CodeScenariosAreCheckedInFileTerms) {
               HasSubstr("control.theta_h_deg = 100 is out of range: allowed > 0 and <= 90 [deg]"));
   EXPECT_EQ(problem([](Scenario& s) { s.control.theta_h = M_PI / 2; }), "");
   EXPECT_THAT(problem([](Scenario& s) { s.model.robot.arms[1].links[0].mass = -1; }),
-              HasSubstr("chaser.links.mass[0] = -1 is out of range: allowed > 0 (arm 2)"));
+              HasSubstr("chaser.arm2_links.mass[0] = -1 is out of range: allowed > 0 [kg]"));
   EXPECT_THAT(problem([](Scenario& s) { s.initial.joint_angles[0].pop_back(); }),
-              HasSubstr("chaser.arm1_joints_deg has 2 entries but the arm has 3 links"));
+              HasSubstr("chaser.arm1_joints_deg has 2 entries but arm 1 has 3 links"));
   EXPECT_THAT(problem([](Scenario& s) { s.initial.target_spin = NAN; }),
               HasSubstr("target.spin_deg_s = nan is not a finite number"));
   EXPECT_THAT(problem([](Scenario& s) { s.sensing.noise_velocity = 1e-3; }),
@@ -704,7 +705,7 @@ INSTANTIATE_TEST_SUITE_P(
                  "chaser.links.mass"},
         BadInput{"JointAnglesForTheWrongNumberOfLinks",
                  {{"chaser.arm2_joints_deg", "[-30.0, 10.0]"}},
-                 {"chaser.arm2_joints_deg has 2 entries but the arm has 1 links"},
+                 {"chaser.arm2_joints_deg has 2 entries but arm 2 has 1 links"},
                  "chaser.arm2_joints_deg"},
         BadInput{"EightLinks",
                  {{"chaser.links.length", "[0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]"}},

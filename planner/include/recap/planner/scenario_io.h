@@ -27,6 +27,7 @@
 #include <nlohmann/json_fwd.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include "recap/planner/scenario.h"
 
@@ -67,8 +68,9 @@ class ScenarioDocument {
   // Throw InputError for unreadable files and TOML syntax errors (with line:column).
   static ScenarioDocument FromFile(const std::string& path);
   static ScenarioDocument FromString(const std::string& text, const std::string& source_name);
-  // Every key of `scenario` (which must have two arms with the same links and tip radius and
-  // mirror-image mounts, as files describe them); throws std::invalid_argument otherwise.
+  // Every key of `scenario` (which must have one tip radius for both arms and mirror-image
+  // mounts, as files describe them; the arms' links may differ); throws
+  // std::invalid_argument otherwise.
   static ScenarioDocument FromScenario(const Scenario& scenario);
 
   // "key=value" with the value in TOML syntax (1.5, [1, 2], "cvode", true; a string key
@@ -103,6 +105,11 @@ class ScenarioDocument {
 // The key table of docs/scenarios.md (Markdown), generated from the schema: key, type, unit,
 // default, allowed range, meaning.
 std::string SchemaMarkdown();
+
+// The file key of `field` ("length", "com", "mass" or "inertia") of arm `arm`'s links
+// (0-based) in the file form of `scenario`: "chaser.links.mass" when both arms have the same
+// array, else the arm's own, "chaser.arm2_links.mass".
+std::string LinkFileKey(const Scenario& scenario, int arm, std::string_view field);
 
 // The schema's range, type and array-size checks applied to a Scenario built in code (file
 // units in the message). "" when every value is allowed. Scenario::Validate() calls it.
