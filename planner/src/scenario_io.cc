@@ -508,7 +508,8 @@ std::vector<KeySpec> MakeSchema() {
       {.key = "control.dls_damping",
        .fallback = Num(1e-3),
        .min = Ge(0),
-       .description = "lambda_d of the damped least-squares inverse of J_g",
+       .description = "lambda_d of the damped least-squares inverse of J_g; 0 only with 6 "
+                      "or more joints in all (below that J_g J_g^T is always singular)",
        .access = DoubleField([](auto& sc) -> auto& { return sc.control.dls_damping; })},
       {.key = "control.delta_on",
        .unit = "m",
