@@ -1580,6 +1580,12 @@ void SetElement(Impl& doc, const KeySpec& spec, const KeyRef& ref, toml::node&& 
       parent.insert_or_assign(leaf, *shared->as_array());
     } else if (spec.fallback) {
       InsertValue(parent, leaf, *spec.fallback);
+    } else if (IsSharedLinksKey(spec.key) && doc.Find(ArmLinksKey(0, leaf)) &&
+               doc.Find(ArmLinksKey(1, leaf))) {
+      throw InputError(fmt::format("{}: {} is not set: both arms have their own ({} and {}); "
+                                   "set those",
+                                   via, spec.key, ArmLinksKey(0, leaf), ArmLinksKey(1, leaf)),
+                       source, 0, 0, ref.Display());
     } else {
       throw InputError(fmt::format("{}: {} is not set, so element {} cannot be changed: set "
                                    "the whole array",

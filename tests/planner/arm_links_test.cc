@@ -231,6 +231,11 @@ TEST(ArmLinksTest, SamplingAnArmElementStartsFromTheSharedArray) {
   ASSERT_TRUE(e);
   EXPECT_THAT(e->what(), HasSubstr("chaser.links.mass is not set: both arms have their own"));
   EXPECT_FALSE(both.IsNumericKey("chaser.links.mass[0]"));
+  const auto f = ErrorOf([&] { both.SetNumber("chaser.links.mass[0]", 2.0); });
+  ASSERT_TRUE(f);
+  EXPECT_THAT(f->what(), HasSubstr("SetNumber(chaser.links.mass[0], 2): chaser.links.mass is not "
+                                   "set: both arms have their own (chaser.arm1_links.mass and "
+                                   "chaser.arm2_links.mass); set those"));
 }
 
 TEST(ArmLinksTest, DifferentArmsAreWrittenAndReadBackExactly) {
