@@ -1263,10 +1263,12 @@ class Resolver {
         const std::string rule =
             IsSharedLinksKey(key) && IsSharedLinksKey(reference)
                 ? std::string("every chaser.links array has one entry per link")
-                : fmt::format("every links array of arm {} ({} where given, else {}) has one "
-                              "entry per link",
-                              arm + 1, ArmLinksKey(arm, "*"), kSharedLinks + "*");
-        Add(At(key, fmt::format("{} has {} entries but {} has {}: {}", key, m, reference, n, rule)));
+                : fmt::format(
+                      "every links array of arm {} ({} where given, else {}) has one "
+                      "entry per link",
+                      arm + 1, ArmLinksKey(arm, "*"), kSharedLinks + "*");
+        Add(At(key,
+               fmt::format("{} has {} entries but {} has {}: {}", key, m, reference, n, rule)));
       }
     }
   }
@@ -1290,9 +1292,10 @@ class Resolver {
       if (!doc_.Find(shared) || !doc_.Find(arm1) || !doc_.Find(arm2)) continue;
       if (overridden(shared) || !(overridden(arm1) || overridden(arm2))) {
         const std::string set_by = override_of(shared);
-        Add(At(set_by.empty() ? shared : set_by, fmt::format("{} has no effect: both arms have their own ({} and {}); "
-                                   "remove it or set those",
-                                   shared, arm1, arm2)));
+        Add(At(set_by.empty() ? shared : set_by,
+               fmt::format("{} has no effect: both arms have their own ({} and {}); "
+                           "remove it or set those",
+                           shared, arm1, arm2)));
       }
     }
   }

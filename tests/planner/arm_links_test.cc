@@ -124,12 +124,12 @@ com = [0.25]
 mass = [1.0]
 inertia = [0.02]
 )";
-  const Scenario s =
-      ScenarioDocument::FromString(File(arm1 + kArm2TwoLinks), "a.toml").Build();
+  const Scenario s = ScenarioDocument::FromString(File(arm1 + kArm2TwoLinks), "a.toml").Build();
   EXPECT_EQ(s.model.robot.NumLinks(0), 1);
   EXPECT_EQ(s.model.robot.NumLinks(1), 2);
   // With one arm table only, the other arm has no links: the shared table is required.
-  const auto e = ErrorOf([&] { ScenarioDocument::FromString(File(kArm2TwoLinks), "b.toml").Build(); });
+  const auto e =
+      ErrorOf([&] { ScenarioDocument::FromString(File(kArm2TwoLinks), "b.toml").Build(); });
   ASSERT_TRUE(e);
   EXPECT_THAT(e->what(), HasSubstr("missing required key 'chaser.links.length'"));
   EXPECT_THAT(e->what(), HasSubstr("or give both chaser.arm1_links.length and "
@@ -139,20 +139,19 @@ inertia = [0.02]
 TEST(ArmLinksTest, AnArmTableMayOverrideSomeFieldsOnly) {
   // Arm 2 keeps the shared lengths, centres and inertias but has heavier links.
   const std::string links = std::string(kSharedOneLink) + "\n[chaser.arm2_links]\nmass = [3.0]\n";
-  const Scenario s =
-      ScenarioDocument::FromString(File(links, "arm1_joints_deg = [30.0]\n"
-                                               "arm2_joints_deg = [-30.0]\n"),
-                                   "a.toml")
-          .Build();
+  const Scenario s = ScenarioDocument::FromString(File(links,
+                                                       "arm1_joints_deg = [30.0]\n"
+                                                       "arm2_joints_deg = [-30.0]\n"),
+                                                  "a.toml")
+                         .Build();
   EXPECT_EQ(s.model.robot.arms[0].links[0].mass, 1.0);
   EXPECT_EQ(s.model.robot.arms[1].links[0].mass, 3.0);
   EXPECT_EQ(s.model.robot.arms[1].links[0].length, 0.5);
 }
 
 TEST(ArmLinksTest, JointAnglesAreCountedAgainstTheirOwnArm) {
-  const std::string file =
-      File(std::string(kSharedOneLink) + kArm2TwoLinks,
-           "arm1_joints_deg = [30.0]\narm2_joints_deg = [-60.0]\n");
+  const std::string file = File(std::string(kSharedOneLink) + kArm2TwoLinks,
+                                "arm1_joints_deg = [30.0]\narm2_joints_deg = [-60.0]\n");
   const auto e = ErrorOf([&] { ScenarioDocument::FromString(file, "j.toml").Build(); });
   ASSERT_TRUE(e);
   EXPECT_THAT(e->what(), HasSubstr("chaser.arm2_joints_deg has 1 entries but arm 2 has 2 links "
@@ -225,8 +224,7 @@ TEST(ArmLinksTest, SamplingAnArmElementStartsFromTheSharedArray) {
   EXPECT_EQ(s.model.robot.arms[1].links[0].length, 0.5);
   // With both arms' own masses there is no shared mass to read.
   doc.SetNumber("chaser.arm1_links.mass[0]", 1.5);
-  ScenarioDocument both =
-      ScenarioDocument::FromString(doc.ToToml(), "resolved.toml");
+  ScenarioDocument both = ScenarioDocument::FromString(doc.ToToml(), "resolved.toml");
   const auto e = ErrorOf([&] { both.GetNumber("chaser.links.mass[0]"); });
   ASSERT_TRUE(e);
   EXPECT_THAT(e->what(), HasSubstr("chaser.links.mass is not set: both arms have their own"));
@@ -320,8 +318,8 @@ TEST(ArmLinksTest, SetOnAnArmKeyIsCheckedAtOnce) {
 TEST(DlsDampingTest, ZeroIsRefusedWhenTheArmsHaveFewerThanSixJoints) {
   // J_g is 6 x n: with n < 6 joints J_g J_g^T has rank n < 6 in every configuration, so the
   // undamped inverse does not exist.
-  const std::string file = File(std::string(kSharedOneLink) + kArm2TwoLinks) +
-                           "\n[control]\ndls_damping = 0\n";
+  const std::string file =
+      File(std::string(kSharedOneLink) + kArm2TwoLinks) + "\n[control]\ndls_damping = 0\n";
   const auto e = ErrorOf([&] { ScenarioDocument::FromString(file, "d.toml").Build(); });
   ASSERT_TRUE(e);
   EXPECT_THAT(e->what(), HasSubstr("control.dls_damping = 0 is not allowed for a chaser with 3 "

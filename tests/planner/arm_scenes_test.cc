@@ -74,8 +74,7 @@ Scenario FourLinkScene() {
                         {60, -50, -40, -60});
 }
 Scenario FiveLinkScene() {
-  return SymmetricScene("five-link arms",
-                        Rods({0.35, 0.3, 0.3, 0.25, 0.15}, {14, 12, 12, 10, 8}),
+  return SymmetricScene("five-link arms", Rods({0.35, 0.3, 0.3, 0.25, 0.15}, {14, 12, 12, 10, 8}),
                         {60, -30, -40, -40, -40});
 }
 Scenario AsymmetricFile() {
@@ -132,9 +131,9 @@ TEST_P(ArmScenesTest, EndsAsExpectedWithMomentumConserved) {
   ASSERT_EQ(s.Validate(), "");
   const RunResult r = Simulate(s);
   const bool two_links = s.model.robot.NumLinks(0) == 2;
-  std::cout << s.name << ": " << ToString(r.outcome) << " t_c = " << r.capture_time
-            << " s, end " << r.end_time << " s, impacts " << r.impacts[0] << " + "
-            << r.impacts[1] << ", final spin " << r.final_target_spin / kDeg << " deg/s\n";
+  std::cout << s.name << ": " << ToString(r.outcome) << " t_c = " << r.capture_time << " s, end "
+            << r.end_time << " s, impacts " << r.impacts[0] << " + " << r.impacts[1]
+            << ", final spin " << r.final_target_spin / kDeg << " deg/s\n";
   if (two_links) {
     // Two joints per arm cannot give a tip velocity and hold the tip's angle: the least-
     // squares joint rates leave the tracking tip off the law (TrackingTipFollowsTheLaw...),
@@ -166,10 +165,11 @@ TEST_P(ArmScenesTest, EndsAsExpectedWithMomentumConserved) {
   double target_travel = 0.0, centre_travel = 0.0, tip_error = 0.0;
   for (const Sample& x : r.samples) {
     const Pose p = Kinematics(robot, x.base, x.joints);
-    for (int k = 0; k < 2; ++k) tip_error = std::max(tip_error, (p.joints[k].back() - x.tip[k]).norm());
+    for (int k = 0; k < 2; ++k)
+      tip_error = std::max(tip_error, (p.joints[k].back() - x.tip[k]).norm());
     centre_travel = std::max(centre_travel, (system_centre(x) - centre0).norm());
-    target_travel = std::max(
-        target_travel, (x.target.head<2>() - r.samples.front().target.head<2>()).norm());
+    target_travel =
+        std::max(target_travel, (x.target.head<2>() - r.samples.front().target.head<2>()).norm());
   }
   std::cout << "  system centre moved " << centre_travel << " m while the target moved "
             << target_travel << " m\n";
@@ -191,8 +191,8 @@ TEST_P(ArmScenesTest, FullFormulationConservesMomentumToTheTolerance) {
   momentum.record_samples = false;
   const RunResult f = Simulate(s, full);
   const RunResult m = Simulate(s, momentum);
-  std::cout << s.name << ", full formulation: " << ToString(f.outcome) << " t_c = "
-            << f.capture_time << " s (momentum formulation " << m.capture_time
+  std::cout << s.name << ", full formulation: " << ToString(f.outcome)
+            << " t_c = " << f.capture_time << " s (momentum formulation " << m.capture_time
             << " s), drift linear " << f.momentum_drift_linear << ", angular "
             << f.momentum_drift_angular << "\n";
   EXPECT_EQ(f.outcome, m.outcome);
@@ -252,8 +252,7 @@ TEST_P(ArmScenesTest, TrackingTipFollowsTheLawThroughTheKinematics) {
   dynamics::RobotData<double> data(robot);
   dynamics::ForwardKinematics(robot, q, Eigen::VectorXd::Zero(robot.Dof()), data);
   dynamics::ComputeMassMatrix(robot, data);
-  const CaptureController controller(robot, s.model.target.radius, s.control,
-                                     ApproachDirection(s));
+  const CaptureController controller(robot, s.model.target.radius, s.control, ApproachDirection(s));
   // A target drifting past the tips (towards -y, slightly towards +x).
   const Eigen::Vector2d v_t(0.004, -0.012);
   const double r_sum = s.model.target.radius + robot.arms[0].tip_radius;
@@ -299,10 +298,9 @@ TEST_P(ArmScenesTest, TrackingTipFollowsTheLawThroughTheKinematics) {
     const Eigen::Vector2d d = -std::cos(th) * u + nu * std::sin(th) * u_perp;
     const double lambda = std::abs(cross) / std::sin(th);
     const Eigen::Vector2d confluence = tip + lambda * d;
-    const double speed =
-        std::min(s.control.v_max, s.control.k_h * lambda /
-                                      std::max((confluence - x_p).norm(), s.control.eta) *
-                                      v_t.norm());
+    const double speed = std::min(
+        s.control.v_max,
+        s.control.k_h * lambda / std::max((confluence - x_p).norm(), s.control.eta) * v_t.norm());
     const Eigen::Vector2d law = speed * d;
     ASSERT_GT(speed, 1e-3);  // a real motion, not a standstill
 
@@ -323,12 +321,14 @@ TEST_P(ArmScenesTest, TrackingTipFollowsTheLawThroughTheKinematics) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Arms, ArmScenesTest,
-    ::testing::Values(SceneCase{"TwoLinks", TwoLinkScene}, SceneCase{"FourLinks", FourLinkScene},
-                      SceneCase{"FiveLinks", FiveLinkScene},
-                      SceneCase{"FourAndThreeLinks", AsymmetricFile}),
-    [](const ::testing::TestParamInfo<SceneCase>& info) { return info.param.name; });
+INSTANTIATE_TEST_SUITE_P(Arms, ArmScenesTest,
+                         ::testing::Values(SceneCase{"TwoLinks", TwoLinkScene},
+                                           SceneCase{"FourLinks", FourLinkScene},
+                                           SceneCase{"FiveLinks", FiveLinkScene},
+                                           SceneCase{"FourAndThreeLinks", AsymmetricFile}),
+                         [](const ::testing::TestParamInfo<SceneCase>& info) {
+                           return info.param.name;
+                         });
 
 }  // namespace
 }  // namespace recap::planner
