@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -31,6 +32,7 @@ struct SimulateOptions {
   int64_t sample = -1;  // --sample
   planner::ObservationOptions observe{.rate_hz = 0.0};  // --observe: observations.csv
   bool report = false;  // --report: also write DIR/report (recap report)
+  bool error_estimate = false;  // --error-estimate: a second run at 1/100 of the tolerances
 };
 
 void RunSimulate(const SimulateOptions& opts) {
@@ -66,8 +68,13 @@ void RunSimulate(const SimulateOptions& opts) {
   // Refuse an existing folder before spending time on the run.
   planner::ResultDirectory dir(out, opts.force);
   const planner::RunResult result = planner::Simulate(scenario);
-  planner::WriteFileAtomically(dir.Path("summary.json"),
-                               planner::SummaryJson(result, doc.ToJson()).dump(2) + "\n");
+  nlohmann::json summary = planner::SummaryJson(result, doc.ToJson());
+  std::optional<planner::ErrorEstimate> error;
+  if (opts.error_estimate) {
+    error = planner::EstimateIntegrationError(scenario, result);
+    summary["error_estimate"] = planner::ErrorEstimateJson(*error);
+  }
+  planner::WriteFileAtomically(dir.Path("summary.json"), summary.dump(2) + "\n");
   planner::WriteFileAtomically(dir.Path("timeseries.csv"), planner::TimeseriesCsv(result, scenario));
   planner::WriteFileAtomically(dir.Path("events.csv"), planner::EventsCsv(result));
   planner::WriteFileAtomically(dir.Path("scenario.toml"), doc.ToToml());
@@ -81,6 +88,14 @@ void RunSimulate(const SimulateOptions& opts) {
   dir.Commit();
   if (!opts.quiet) {
     fmt::print("{}: {}", scenario.name, planner::HumanSummary(result));
+    if (error) {
+      fmt::print("integration error estimate (rerun at rtol {:.1e}, atol {:.1e}): {}\n",
+                 error->reference_rtol, error->reference_atol,
+                 !error->same_outcome   ? "the outcome changes: the tolerances are too loose"
+                 : !error->same_impacts ? "the impact sequence changes: the tolerances are too loose"
+                                        : fmt::format("t_c {:.2g} s, onsets {:.2g} s",
+                                                      error->capture_time, error->onsets));
+    }
     fmt::print("results in {}/\n", out.string());
   }
   if (opts.report) {
@@ -109,6 +124,9 @@ void RegisterSimulate(CLI::App& app) {
   cmd->add_option("--out", opts->out, "Result folder (default: results/<scenario name>)");
   cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
   cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
+  cmd->add_flag("--error-estimate", opts->error_estimate,
+                "Run again at 1/100 of the tolerances and put the differences of t_c and of the "
+                "impact onsets into summary.json (error_estimate)");
   cmd->add_flag("--report", opts->report,
                 "Also write the report (report.html, figures, tables) into DIR/report");
   auto* observe = cmd->add_option("--observe", opts->observe.rate_hz,

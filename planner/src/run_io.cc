@@ -165,7 +165,9 @@ nlohmann::json MetricsJson(const RunResult& r) {
   j["energy_dissipated_J"] = r.energy_dissipated;
   j["min_singular_value"] = Number(r.min_singular_value);
   const auto& s = r.stats;
-  j["integrator"] = {{"steps", s.steps},
+  j["integrator"] = {{"rtol", r.rtol},
+                     {"atol", r.atol},
+                     {"steps", s.steps},
                      {"rhs_evaluations", s.rhs_evaluations},
                      {"jacobian_evaluations", s.jacobian_evaluations},
                      {"error_test_failures", s.error_test_failures},
@@ -173,6 +175,16 @@ nlohmann::json MetricsJson(const RunResult& r) {
                      {"event_evaluations", s.event_evaluations},
                      {"restarts", s.restarts}};
   return j;
+}
+
+nlohmann::json ErrorEstimateJson(const ErrorEstimate& e) {
+  return {{"reference_rtol", e.reference_rtol},
+          {"reference_atol", e.reference_atol},
+          {"same_outcome", e.same_outcome},
+          {"same_impacts", e.same_impacts},
+          {"capture_time_s", Number(e.capture_time)},
+          {"reference_capture_time_s", Number(e.reference_capture_time)},
+          {"onsets_s", Number(e.onsets)}};
 }
 
 nlohmann::json SummaryJson(const RunResult& r, const nlohmann::json& scenario_json) {

@@ -94,6 +94,18 @@ StartGeometry InitialGeometry(const Scenario& s) {
 }
 
 
+integrators::IntegratorOptions EffectiveIntegratorOptions(const Scenario& s) {
+  integrators::IntegratorOptions o = s.integrator;
+  const auto& c = s.model.contact;
+  if (s.contact_scaled_tolerances && c.law == dynamics::NormalLaw::kSpringDamper &&
+      c.stiffness > kToleranceReferenceStiffness) {
+    const double scale = std::pow(kToleranceReferenceStiffness / c.stiffness, 0.75);
+    o.rtol *= scale;
+    o.atol *= scale;
+  }
+  return o;
+}
+
 std::string Scenario::Validate() const {
   // Every key's own range first: these messages name the file key and its allowed range.
   if (std::string e = CheckSchemaRanges(*this); !e.empty()) return e;

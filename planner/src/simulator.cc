@@ -4,6 +4,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <chrono>
 #include <deque>
 #include <limits>
@@ -658,7 +660,7 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
 RunResult Run::Execute() {
   const auto wall_start = Clock::now();
   const auto& L = ode_.layout();
-  integrators::IntegratorOptions iopt = s_.integrator;
+  const integrators::IntegratorOptions iopt = EffectiveIntegratorOptions(s_);
   integrator_ = integrators::MakeIntegrator(iopt);
   Vec x0 = Vec::Zero(ode_.FullSize());
   x0.head(L.size) = InitialState(s_);
@@ -798,6 +800,8 @@ RunResult Run::Execute() {
   result_.momentum_drift_linear = p_scale_ > 0.0 ? max_dp_ / p_scale_ : max_dp_;
   result_.momentum_drift_angular = l_scale_ > 0.0 ? max_dl_ / l_scale_ : max_dl_;
   result_.stats = integrator_->Stats();
+  result_.rtol = EffectiveIntegratorOptions(s_).rtol;
+  result_.atol = EffectiveIntegratorOptions(s_).atol;
   result_.wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
   return std::move(result_);
 }
@@ -821,6 +825,45 @@ Eigen::VectorXd InitialState(const Scenario& s) {
   x(L.target_rate) = s.initial.target_spin;
   x.segment(L.phi_ref, L.joints) = q.tail(L.joints);  // phi_ref(0) = phi(0)
   return x;
+}
+
+ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult& run,
+                                       const SimulationOptions& options) {
+  Scenario reference = scenario;
+  reference.contact_scaled_tolerances = false;  // run.rtol/atol already carry the scaling
+  // A hundredth of the tolerances, but not below rtol 1e-12: nearer to round-off the
+  // reference's own error is no longer small (its t_c wandered by 0.3 s at K_n = 1e6 N/m).
+  const double factor = std::max(0.01, std::min(1.0, 1e-12 / run.rtol));
+  reference.integrator.rtol = run.rtol * factor;
+  reference.integrator.atol = run.atol * factor;
+  SimulationOptions o = options;
+  o.record_samples = false;
+  const RunResult ref = Simulate(reference, o);
+  ErrorEstimate e;
+  e.reference_rtol = reference.integrator.rtol;
+  e.reference_atol = reference.integrator.atol;
+  e.same_outcome = ref.outcome == run.outcome;
+  e.reference_capture_time = ref.capture_time;
+  if (run.outcome == Outcome::kCaptured && ref.outcome == Outcome::kCaptured) {
+    e.capture_time = std::abs(run.capture_time - ref.capture_time);
+  }
+  std::vector<const ImpactRecord*> a, b;
+  for (const ImpactRecord& r : run.impact_log)
+    if (r.SeenByController()) a.push_back(&r);
+  for (const ImpactRecord& r : ref.impact_log)
+    if (r.SeenByController()) b.push_back(&r);
+  e.same_impacts = a.size() == b.size() &&
+                   std::equal(a.begin(), a.end(), b.begin(), [](auto* x, auto* y) {
+                     return x->arm == y->arm;
+                   });
+  if (e.same_impacts) {
+    e.onsets = 0.0;
+    for (size_t i = 0; i < a.size(); ++i) {
+      e.onsets = std::max({e.onsets, std::abs(a[i]->onset - b[i]->onset),
+                           std::abs(a[i]->controller_onset - b[i]->controller_onset)});
+    }
+  }
+  return e;
 }
 
 RunResult Simulate(const Scenario& scenario, const SimulationOptions& options) {

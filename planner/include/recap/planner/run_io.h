@@ -16,6 +16,8 @@ std::string EventsCsv(const RunResult& result);
 nlohmann::json SummaryJson(const RunResult& result, const nlohmann::json& scenario_json);
 // The metrics alone (no scenario, no wall time): what studies and tests compare.
 nlohmann::json MetricsJson(const RunResult& result);
+// summary.json's "error_estimate" block (recap simulate --error-estimate).
+nlohmann::json ErrorEstimateJson(const ErrorEstimate& e);
 // A few human lines: outcome, t_c, impacts, drift, wall time.
 std::string HumanSummary(const RunResult& result);
 // "2,1,2,1,..." arms (1-based) of the impacts, the contacts the controller saw (its contact

@@ -72,6 +72,13 @@ struct RunParams {
   double output_rate = 50.0;   // time-series samples per second (events are added)
 };
 
+// How stiff contact tightens the integrator's tolerances (docs/integrators.md): a run with
+// many impacts amplifies the integration error of each, the more so the stiffer the contact,
+// so with the paper's defaults (rtol 1e-8, atol 1e-10) t_c drifted by 0.09 s at K_n = 1e5 N/m.
+// Scaling both by sqrt(K_ref / K_n) above K_ref = 1e3 N/m keeps t_c within 1e-3 s of the
+// converged value from 1e2 to 1e7 N/m; the paper's soft contact (900 N/m) is unchanged.
+inline constexpr double kToleranceReferenceStiffness = 1e3;  // [N/m]
+
 struct Scenario {
   std::string name = "scenario";
   dynamics::Model model;
@@ -81,6 +88,7 @@ struct Scenario {
   CaptureParams capture;
   RunParams run;
   integrators::IntegratorOptions integrator;
+  bool contact_scaled_tolerances = true;  // integrator.contact_scaled_tolerances
   // "" when valid; else the first problem, naming the key in TOML terms.
   std::string Validate() const;
 };
@@ -94,6 +102,11 @@ struct StartGeometry {
   double tip_distance = 0.0;
 };
 StartGeometry InitialGeometry(const Scenario& s);
+
+// The integrator options a run uses: the scenario's, with rtol and atol both multiplied by
+// min(1, sqrt(kToleranceReferenceStiffness / K_n)) when contact_scaled_tolerances is on and
+// the law is the spring-damper (a Hunt-Crossley K_n is in other units and is not scaled).
+integrators::IntegratorOptions EffectiveIntegratorOptions(const Scenario& s);
 
 // MODEL.md 7.1 and 7.2, the same values as scenarios/paper-*.toml.
 Scenario PaperSimulationScenario();

@@ -96,6 +96,7 @@ struct RunResult {
   double energy_dissipated = 0.0;    // [J]
   double min_singular_value = INFINITY;  // smallest sigma_min(J_g) seen
   double wall_time = 0.0;            // [s]
+  double rtol = 0.0, atol = 0.0;     // the tolerances used (EffectiveIntegratorOptions)
   integrators::IntegratorStats stats;
   std::vector<Sample> samples;
   std::vector<ImpactRecord> impact_log;
@@ -115,6 +116,20 @@ struct SimulationOptions {
 // Throws std::invalid_argument for a scenario that fails Validate(); otherwise every way a
 // run can go wrong is reported in the result.
 RunResult Simulate(const Scenario& scenario, const SimulationOptions& options = {});
+
+// An estimate of the integration error of a run: the same scenario again at a hundredth of
+// the tolerances it used (rtol not below 1e-12); the differences estimate the error of t_c
+// and of the impact onsets (the reference run's own error is much smaller).
+struct ErrorEstimate {
+  double reference_rtol = 0.0, reference_atol = 0.0;
+  bool same_outcome = false;
+  bool same_impacts = false;      // the same sequence of impacts (controller-seen contacts)
+  double capture_time = NAN;      // |t_c - t_c,ref| [s]; NaN unless both captured
+  double onsets = NAN;            // max |onset - onset_ref| over the impacts [s], same_impacts
+  double reference_capture_time = NAN;
+};
+ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult& run,
+                                       const SimulationOptions& options = {});
 
 // The state at t = 0 (dynamics::StateLayout) and the approach direction (unit vector from
 // arm 0's tip towards arm 1's).
