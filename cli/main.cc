@@ -6,12 +6,14 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cstdlib>
 #include <exception>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "commands.h"
+#include "recap/planner/output.h"
 
 namespace recap::cli {
 namespace {
@@ -88,6 +90,10 @@ void QuietLibraryLogging(const char* program) {
 
 int Run(int argc, char** argv) {
   QuietLibraryLogging(argc > 0 ? argv[0] : "recap");
+  // A batch job that should queue behind another writer of its folder (docs/reliability.md).
+  if (const char* wait = std::getenv("RECAP_WAIT_LOCK"); wait && *wait && std::string(wait) != "0") {
+    planner::SetWaitForLocks(true);
+  }
   CLI::App app{
       "recap: capture of a spinning object by a free-floating dual-arm space robot through\n"
       "repeated impacts (Nagaoka, Kameoka and Yoshida, Front. Robot. AI 5:115, 2018).",

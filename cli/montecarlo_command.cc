@@ -1,5 +1,6 @@
-// `recap montecarlo STUDY [--out DIR] [--threads N] [--force] [--mpi] [--quiet]`
-// (docs/montecarlo.md).
+// `recap montecarlo STUDY [--out DIR] [--threads N] [--force] [--mpi] [--quiet]
+//  [--shard K/N | --shard slurm | --samples A:B] [--merge [--from DIR]...] [--wait-lock]
+//  [--progress-interval S]` (docs/montecarlo.md).
 #include <fmt/core.h>
 #include <unistd.h>
 
@@ -13,8 +14,14 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <charconv>
+#include <cstdlib>
+#include <utility>
+#include <vector>
 
+#include "batch.h"
 #include "commands.h"
+#include "recap/planner/output.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/studies/mpi_runner.h"
 #include "recap/studies/runner.h"
@@ -31,7 +38,93 @@ struct MonteCarloOptions {
   bool force = false;
   bool mpi = false;
   bool quiet = false;
+  std::string shard;    // "K/N" or "slurm"
+  std::string samples;  // "A:B"
+  bool merge = false;
+  std::vector<std::string> from;
+  bool wait_lock = false;
+  double progress_interval = 10.0;
 };
+
+int64_t ParseInteger(const std::string& text, const std::string& option) {
+  int64_t value = 0;
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || r.ec != std::errc() || r.ptr != text.data() + text.size()) {
+    throw UsageError(fmt::format("{}: '{}' is not an integer", option, text));
+  }
+  return value;
+}
+
+// A Slurm job array's task as shard K of N. Slurm numbers tasks as --array says (0-9, 1-10,
+// 0-18:2, ...); K counts them from 1: K = (SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN) /
+// SLURM_ARRAY_TASK_STEP + 1, N = SLURM_ARRAY_TASK_COUNT.
+std::pair<int64_t, int64_t> SlurmShard() {
+  const auto get = [](const char* name) -> std::optional<int64_t> {
+    const char* text = std::getenv(name);
+    if (text == nullptr || *text == '\0') return std::nullopt;
+    return ParseInteger(text, std::string("--shard slurm: ") + name);
+  };
+  const auto id = get("SLURM_ARRAY_TASK_ID"), count = get("SLURM_ARRAY_TASK_COUNT"),
+             min = get("SLURM_ARRAY_TASK_MIN");
+  if (!id || !count || !min) {
+    throw UsageError(
+        "--shard slurm: SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT and SLURM_ARRAY_TASK_MIN "
+        "are not all set: run it as a task of a job array (sbatch --array=1-N), or give "
+        "--shard K/N");
+  }
+  const int64_t step = get("SLURM_ARRAY_TASK_STEP").value_or(1);
+  if (step < 1 || (*id - *min) % step != 0 || *id < *min ||
+      (*id - *min) / step + 1 > *count) {
+    throw UsageError(fmt::format(
+        "--shard slurm: task {} of an array of {} tasks from {} in steps of {} is not a regular "
+        "range (--array=A-B or A-B:S): give --shard K/N yourself",
+        *id, *count, *min, step));
+  }
+  return {(*id - *min) / step + 1, *count};
+}
+
+// --shard or --samples as a range of the study's samples; nullopt for the whole study.
+std::optional<studies::SampleRange> ChooseSamples(const MonteCarloOptions& opts,
+                                                  const studies::Study& study) {
+  if (!opts.shard.empty()) {
+    std::pair<int64_t, int64_t> kn;
+    if (opts.shard == "slurm") {
+      kn = SlurmShard();
+    } else {
+      const size_t slash = opts.shard.find('/');
+      if (slash == std::string::npos) {
+        throw UsageError(fmt::format(
+            "--shard {}: expected K/N (shard K of N, 1 <= K <= N) or slurm", opts.shard));
+      }
+      kn = {ParseInteger(opts.shard.substr(0, slash), "--shard " + opts.shard),
+            ParseInteger(opts.shard.substr(slash + 1), "--shard " + opts.shard)};
+    }
+    try {
+      return studies::ShardRange(study.samples(), kn.first, kn.second);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(fmt::format("--shard {}: {}", opts.shard, e.what()));
+    }
+  }
+  if (!opts.samples.empty()) {
+    const size_t colon = opts.samples.find(':');
+    if (colon == std::string::npos) {
+      throw UsageError(fmt::format(
+          "--samples {}: expected A:B (samples A to B - 1, 0 <= A < B <= {})", opts.samples,
+          study.samples()));
+    }
+    const studies::SampleRange range{
+        ParseInteger(opts.samples.substr(0, colon), "--samples " + opts.samples),
+        ParseInteger(opts.samples.substr(colon + 1), "--samples " + opts.samples)};
+    if (range.begin < 0 || range.begin >= range.end || range.end > study.samples()) {
+      throw UsageError(fmt::format(
+          "--samples {}: allowed A:B with 0 <= A < B <= {} (the study's samples; B is not "
+          "included)",
+          opts.samples, study.samples()));
+    }
+    return range;
+  }
+  return std::nullopt;
+}
 
 // Set by SIGINT/SIGTERM: the runner stops handing out samples, drops the ones in flight and
 // the command writes the summaries of what finished (a later run resumes).
@@ -57,47 +150,16 @@ class InterruptGuard {
   void (*previous_term_)(int) = SIG_DFL;
 };
 
-std::string Duration(double seconds) {
-  const long s = static_cast<long>(seconds + 0.5);
-  if (s >= 3600) return fmt::format("{}h{:02}m", s / 3600, (s / 60) % 60);
-  if (s >= 60) return fmt::format("{}m{:02}s", s / 60, s % 60);
-  return fmt::format("{}s", s);
-}
-
-// "  412/1000 samples  7.9 runs/s  ETA 1m14s", redrawn at most 4 times a second, only on a
-// terminal (a log file or a CI console gets no carriage-return noise).
-class ProgressLine {
- public:
-  explicit ProgressLine(bool enabled) : enabled_(enabled && isatty(STDERR_FILENO)) {}
-  void Update(int64_t done, int64_t total) {
-    if (!enabled_) return;
-    const auto now = std::chrono::steady_clock::now();
-    if (done < total && now - last_ < std::chrono::milliseconds(250)) return;
-    last_ = now;
-    const double elapsed = std::chrono::duration<double>(now - start_).count();
-    const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
-    const std::string eta =
-        rate > 0 ? Duration(static_cast<double>(total - done) / rate) : std::string("-");
-    fmt::print(stderr, "\r{:>6}/{} samples  {:.1f} runs/s  ETA {}   ", done, total, rate, eta);
-    shown_ = true;
-  }
-  void Finish() {
-    if (shown_) fmt::print(stderr, "\n");
-    shown_ = false;
-  }
-
- private:
-  bool enabled_;
-  bool shown_ = false;
-  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now(), last_{};
-};
-
 void PrintResult(const studies::Study& study, const studies::StudyFolder& folder,
-                 const studies::RunStats& stats, const nlohmann::json& s) {
+                 const studies::RunStats& stats, const nlohmann::json& s,
+                 const std::string& workers) {
   const auto& success = s["success"];
-  fmt::print("{}: {} samples run in {:.1f} s ({:.2f} runs/s){}\n", study.source_name(),
+  const auto& shard = folder.shard();
+  fmt::print("{}{}: {} samples run in {:.1f} s ({:.2f} runs/s) on {}{}\n", study.source_name(),
+             shard ? fmt::format(" samples {} to {}", shard->begin, shard->end - 1) : "",
              stats.ran, stats.wall_time,
              stats.wall_time > 0 ? static_cast<double>(stats.ran) / stats.wall_time : 0.0,
+             workers,
              folder.resumed() > 0 ? fmt::format(", {} resumed from the folder", folder.resumed())
                                   : std::string());
   fmt::print("captured {} of {}: {:.1f}% (Wilson 95% {:.1f}% to {:.1f}%)\n",
@@ -116,12 +178,61 @@ void PrintResult(const studies::Study& study, const studies::StudyFolder& folder
     failures += fmt::format("{}{} {}", failures.empty() ? "" : ", ", outcome,
                             s["outcomes"][outcome].get<int64_t>());
   }
-  fmt::print("failures: {}\nresults in {}/\n", failures, folder.path().string());
+  if (shard) {
+    fmt::print("failures: {}\nrows in {}; when every shard is done, combine them with\n"
+               "  recap montecarlo {} --out {} --merge\n",
+               failures, folder.rows_path().string(), study.source_name(),
+               folder.path().string());
+  } else {
+    fmt::print("failures: {}\nresults in {}/\n", failures, folder.path().string());
+  }
+}
+
+std::string Ranges(const std::vector<studies::SampleRange>& ranges) {
+  std::string text;
+  for (const studies::SampleRange& r : ranges) {
+    if (!text.empty()) text += ", ";
+    text += r.size() == 1 ? fmt::format("{}", r.begin)
+                          : fmt::format("{}-{}", r.begin, r.end - 1);
+  }
+  return text;
+}
+
+void RunMerge(const MonteCarloOptions& opts, const studies::Study& study,
+              const std::filesystem::path& out) {
+  std::vector<std::filesystem::path> more(opts.from.begin(), opts.from.end());
+  const studies::MergeResult r = studies::MergeShards(study, out, more);
+  if (!opts.quiet) {
+    fmt::print("{}: merged {} files into {}/runs.csv: {} of {} samples\n", study.source_name(),
+               r.files.size(), out.string(), r.rows, study.samples());
+    for (const auto& file : r.files) fmt::print("  {}\n", file.string());
+  }
+  if (!r.missing.empty()) {
+    fmt::print(stderr,
+               "recap: warning: {} samples are in no shard yet: {}; run the missing shards (or "
+               "recap montecarlo {} --out {} to run them here) and merge again\n",
+               study.samples() - r.rows, Ranges(r.missing), study.source_name(), out.string());
+  }
 }
 
 void RunMonteCarlo(const MonteCarloOptions& opts) {
-  if (opts.threads < 0) throw UsageError("--threads must be >= 0 (0: every core)");
-  const bool use_mpi = opts.mpi || studies::LaunchedByMpi();
+  if (opts.threads < 0) {
+    throw UsageError("--threads must be >= 0 (0: the CPUs this process may run on)");
+  }
+  if (!(opts.progress_interval > 0)) {
+    throw UsageError(fmt::format("--progress-interval {}: allowed > 0 [s]",
+                                 opts.progress_interval));
+  }
+  if (!opts.shard.empty() && !opts.samples.empty()) {
+    throw UsageError("--shard and --samples: give one of them");
+  }
+  if (opts.merge && (!opts.shard.empty() || !opts.samples.empty() || opts.force || opts.mpi)) {
+    throw UsageError("--merge combines the shards already run: it takes no --shard, --samples, "
+                     "--force or --mpi");
+  }
+  if (!opts.from.empty() && !opts.merge) throw UsageError("--from is an option of --merge");
+  if (opts.wait_lock) planner::SetWaitForLocks(true);
+  const bool use_mpi = !opts.merge && (opts.mpi || studies::LaunchedByMpi());
   if (use_mpi && !studies::MpiBuilt()) {
     throw UsageError("--mpi: this recap was built without MPI (configure with RECAP_WITH_MPI=ON "
                      "and libopenmpi-dev installed)");
@@ -139,11 +250,19 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
     throw UsageError(e.what());
   }
   studies::RunOptions run;
-  run.threads = opts.threads;
+  const ThreadChoice threads = ChooseThreads(opts.threads);
+  run.threads = threads.threads;
   run.cancel = &g_interrupted;
   if (mpi && !root) {
     studies::RunStudyMpi(study, nullptr, run, *mpi);
     return;
+  }
+  std::optional<studies::SampleRange> range;
+  try {
+    range = ChooseSamples(opts, study);
+  } catch (...) {
+    if (mpi) studies::StopMpiWorkers(*mpi);
+    throw;
   }
 
   const std::filesystem::path out =
@@ -151,15 +270,24 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
                              std::filesystem::path(opts.study).filename().replace_extension("")
                                  .replace_extension("")
                        : std::filesystem::path(opts.out);
+  if (opts.merge) {
+    RunMerge(opts, study, out);
+    return;
+  }
   std::unique_ptr<studies::StudyFolder> folder;
   try {
-    folder = std::make_unique<studies::StudyFolder>(study, out, opts.force);
+    folder = std::make_unique<studies::StudyFolder>(study, out, opts.force, range);
   } catch (...) {
     if (mpi) studies::StopMpiWorkers(*mpi);
     throw;
   }
-  ProgressLine progress(!opts.quiet);
-  run.progress = [&progress](int64_t done, int64_t total) { progress.Update(done, total); };
+  Progress progress("montecarlo", "samples", !opts.quiet, opts.progress_interval);
+  progress.Start(folder->target(), folder->resumed());
+  run.progress = [&progress](int64_t done, int64_t) { progress.Update(done); };
+  const std::string workers =
+      mpi ? fmt::format("{} MPI ranks", mpi->size())
+          : fmt::format("{} thread{} ({})", threads.threads, threads.threads == 1 ? "" : "s",
+                        threads.why);
   g_interrupted.store(false);
   studies::RunStats stats;
   {
@@ -168,14 +296,15 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
                 : studies::RunStudy(study, *folder, run);
   }
   progress.Finish();
-  studies::WriteSummaries(study, *folder);
+  // A shard's rows are part of a study: only the merge writes summaries.
+  if (!range) studies::WriteSummaries(study, *folder);
   const nlohmann::json summary = studies::StudySummary(study, folder->Rows());
-  if (!opts.quiet) PrintResult(study, *folder, stats, summary);
+  if (!opts.quiet) PrintResult(study, *folder, stats, summary, workers);
   if (stats.cancelled) {
     fmt::print(stderr,
                "recap: interrupted: {} of {} samples finished; run the same command again to "
                "resume\n",
-               summary["finished"].get<int64_t>(), study.samples());
+               summary["finished"].get<int64_t>(), folder->target());
     throw CLI::RuntimeError(130);
   }
 }
@@ -189,14 +318,35 @@ void RegisterMonteCarlo(CLI::App& app) {
   cmd->add_option("STUDY", opts->study, "Study file (TOML, docs/montecarlo.md)")->required();
   cmd->add_option("--out", opts->out,
                   "Result folder (default: results/<study name>); an existing one resumes");
-  cmd->add_option("--threads", opts->threads, "Worker threads (default 0: every core)");
-  cmd->add_flag("--force", opts->force, "Discard the result folder's rows and start afresh");
+  cmd->add_option("--threads", opts->threads,
+                  "Worker threads (default 0: the CPUs this process may run on, at most "
+                  "OMP_NUM_THREADS and SLURM_CPUS_PER_TASK when set)");
+  cmd->add_flag("--force", opts->force,
+                "Discard the result folder's rows (with --shard: that shard's) and start afresh");
   cmd->add_flag("--mpi", opts->mpi,
                 "Cluster mode under mpirun (also chosen when mpirun started recap)");
   cmd->add_flag("--quiet", opts->quiet, "No progress line and no result lines");
+  cmd->add_option("--shard", opts->shard,
+                  "Run shard K/N only (a contiguous block of samples) into its own rows file; "
+                  "'slurm': K and N from the Slurm job array (docs/montecarlo.md)");
+  cmd->add_option("--samples", opts->samples,
+                  "Run samples A to B - 1 only (A:B), like a shard");
+  cmd->add_flag("--merge", opts->merge,
+                "Combine the shards' rows files into runs.csv and write the summaries");
+  cmd->add_option("--from", opts->from,
+                  "With --merge: another folder of the same study whose shards to merge too")
+      ->expected(1)
+      ->take_all();
+  cmd->add_flag("--wait-lock", opts->wait_lock,
+                "When another process writes the folder (or shard), wait for it to end "
+                "instead of refusing (also RECAP_WAIT_LOCK=1)");
+  cmd->add_option("--progress-interval", opts->progress_interval,
+                  "Seconds between progress lines when stderr is not a terminal")
+      ->capture_default_str();
   cmd->footer(
       "Each finished sample is appended to runs.csv at once: an interrupted study resumes\n"
-      "when run again into the same folder. A study file changed since is refused.\n"
+      "when run again into the same folder. A study file changed since is refused, and so\n"
+      "is a second process writing the same folder (exit status 2, naming the holder).\n"
       "Replay one sample with: recap simulate --study STUDY --sample K");
   cmd->callback([opts] { RunMonteCarlo(*opts); });
 }

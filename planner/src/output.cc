@@ -2,13 +2,16 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <stdio.h>  // renameat2, RENAME_EXCHANGE (glibc >= 2.28)
 
+#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <random>
 #include <stdexcept>
@@ -37,7 +40,135 @@ void SyncDirectory(const fs::path& dir) {
   }
 }
 
+std::atomic<bool> g_wait_for_locks{false};
+
+// Reads the whole (small) lock file from the start.
+std::string ReadHolder(int fd) {
+  std::string text;
+  char buf[512];
+  for (off_t at = 0;;) {
+    const ssize_t n = ::pread(fd, buf, sizeof buf, at);
+    if (n <= 0) break;
+    text.append(buf, static_cast<size_t>(n));
+    at += n;
+  }
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\0')) text.pop_back();
+  return text;
+}
+
+// A file system without locks (a Lustre mounted without -o flock, an NFS without lockd
+// answering) says so with one of these rather than EWOULDBLOCK.
+bool LocksUnsupported(int err) { return err == ENOLCK || err == ENOSYS || err == EOPNOTSUPP; }
+
+std::string CommandLine() {
+  std::string text;
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  for (std::string arg; std::getline(in, arg, '\0');) {
+    if (!text.empty()) text += ' ';
+    text += arg.find(' ') == std::string::npos ? arg : "'" + arg + "'";
+  }
+  return text;
+}
+
 }  // namespace
+
+void SetWaitForLocks(bool wait) { g_wait_for_locks.store(wait); }
+bool WaitForLocks() { return g_wait_for_locks.load(); }
+
+std::string FileLock::ThisProcess() {
+  char host[256] = "?";
+  ::gethostname(host, sizeof host - 1);
+  static const std::time_t started = std::time(nullptr);  // first use: when the lock is taken
+  std::tm utc{};
+  ::gmtime_r(&started, &utc);
+  char when[64];
+  std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S UTC", &utc);
+  return fmt::format("host {}, pid {}, since {}: {}", host, ::getpid(), when, CommandLine());
+}
+
+fs::path FileLock::For(const fs::path& target) {
+  fs::path p = target;
+  if (p.filename().empty()) p = p.parent_path();  // "dir/" -> "dir"
+  if (p.empty() || p.filename() == "." || p.filename() == "..") {
+    p = fs::absolute(p.empty() ? fs::path(".") : p).lexically_normal();
+    if (p.filename().empty()) p = p.parent_path();
+  }
+  return p.parent_path() / fmt::format(".{}.lock", p.filename().string());
+}
+
+std::string FileLock::HeldBy(const fs::path& lock_path) {
+  const int fd = ::open(lock_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return "";
+  std::string holder;
+  if (::flock(fd, LOCK_SH | LOCK_NB) == 0) {
+    ::flock(fd, LOCK_UN);
+  } else if (errno == EWOULDBLOCK) {
+    holder = ReadHolder(fd);
+    if (holder.empty()) holder = "another process (not recorded yet)";
+  }
+  ::close(fd);
+  return holder;
+}
+
+FileLock::FileLock(fs::path lock_path, Mode mode, std::string subject) : mode_(mode) {
+  fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) Fail("create the lock file", lock_path, errno);
+  const int operation = mode == Mode::kExclusive ? LOCK_EX : LOCK_SH;
+  if (::flock(fd_, operation | LOCK_NB) != 0) {
+    const int err = errno;
+    if (LocksUnsupported(err)) {
+      fmt::print(stderr,
+                 "recap: warning: cannot lock '{}' ({}): nothing stops a second process from "
+                 "writing {} at the same time\n",
+                 lock_path.string(), std::strerror(err), subject);
+      ::close(fd_);
+      fd_ = -1;
+      return;
+    }
+    if (err != EWOULDBLOCK) {
+      ::close(fd_);
+      Fail("lock", lock_path, err);
+    }
+    std::string holder = ReadHolder(fd_);
+    if (holder.empty()) {
+      holder = mode == Mode::kExclusive
+                   ? "other recap processes sharing it (shards of a study, or one that has "
+                     "not recorded itself yet)"
+                   : "another process (not recorded yet)";
+    }
+    if (!WaitForLocks()) {
+      ::close(fd_);
+      throw FolderInUse(fmt::format(
+          "{} is in use by {}; wait until it ends, or run with --wait-lock (or "
+          "RECAP_WAIT_LOCK=1) to wait for it (lock file {})",
+          subject, holder, lock_path.string()));
+    }
+    fmt::print(stderr, "recap: waiting for {}, in use by {}\n", subject, holder);
+    while (::flock(fd_, operation) != 0) {
+      if (errno == EINTR) continue;
+      const int e = errno;
+      ::close(fd_);
+      Fail("lock", lock_path, e);
+    }
+  }
+  // Exclusive: this process is the only holder and records itself. Shared: the only holders
+  // are other shared ones, which record nothing, so a line left by a killed exclusive
+  // holder is stale and goes.
+  if (::ftruncate(fd_, 0) == 0 && mode == Mode::kExclusive) {
+    const std::string line = ThisProcess() + "\n";
+    if (::pwrite(fd_, line.data(), line.size(), 0) < 0) {
+      // The lock holds without its description; a refused process says "not recorded".
+    }
+  }
+}
+
+FileLock::~FileLock() {
+  if (fd_ < 0) return;
+  if (mode_ == Mode::kExclusive && ::ftruncate(fd_, 0) != 0) {
+    // Nothing to do: a stale holder line is harmless, the lock itself goes with close.
+  }
+  ::close(fd_);  // releases the lock
+}
 
 std::string FormatNumber(double value) {
   char buf[32];
@@ -79,15 +210,17 @@ ResultDirectory::ResultDirectory(fs::path final_path, bool force)
     : final_(std::move(final_path)), force_(force) {
   if (final_.filename().empty()) final_ = final_.parent_path();  // "dir/" -> "dir"
   std::error_code ec;
+  const fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
+  fs::create_directories(parent, ec);
+  if (ec) Fail("create", parent, ec.value());
+  lock_ = std::make_unique<FileLock>(FileLock::For(final_), FileLock::Mode::kExclusive,
+                                     fmt::format("output folder '{}'", final_.string()));
   if (fs::exists(final_, ec) && !force_) {
     // A usage error (exit status 2, cli/commands.h), not an internal one.
     throw std::invalid_argument(fmt::format(
         "output folder '{}' already exists{}: choose another --out or pass --force to replace it",
         final_.string(), fs::is_directory(final_, ec) ? "" : " (as a file)"));
   }
-  const fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
-  fs::create_directories(parent, ec);
-  if (ec) Fail("create", parent, ec.value());
   staging_ = parent / fmt::format(".{}.staging-{}", final_.filename().string(), UniqueSuffix());
   fs::create_directory(staging_, ec);
   if (ec) Fail("create", staging_, ec.value());

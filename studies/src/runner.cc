@@ -1,6 +1,7 @@
 #include "recap/studies/runner.h"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -19,6 +20,7 @@
 
 #include "recap/planner/output.h"
 #include "recap/planner/simulator.h"
+#include "recap/studies/summary.h"
 
 namespace recap::studies {
 namespace fs = std::filesystem;
@@ -202,47 +204,142 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
   return row;
 }
 
-StudyFolder::StudyFolder(const Study& study, fs::path path, bool force)
-    : path_(std::move(path)), samples_(study.samples()), keys_(study.keys().size()) {
-  const fs::path fingerprint = path_ / "fingerprint.txt";
-  const fs::path runs = path_ / "runs.csv";
-  std::string expected;
-  for (const std::string& line : study.Fingerprint()) expected += line + "\n";
+SampleRange ShardRange(int64_t samples, int64_t k, int64_t n) {
+  if (n < 1 || k < 1 || k > n) {
+    throw std::invalid_argument(
+        fmt::format("shard {}/{}: allowed K/N with 1 <= K <= N", k, n));
+  }
+  if (n > samples) {
+    throw std::invalid_argument(fmt::format(
+        "shard {}/{}: the study has only {} samples, so at most {} shards", k, n, samples,
+        samples));
+  }
+  // 128-bit products: samples * k stays exact for any int64 sizes.
+  const auto cut = [&](int64_t i) {
+    return static_cast<int64_t>(static_cast<__int128>(samples) * i / n);
+  };
+  return {cut(k - 1), cut(k)};
+}
 
-  if (force && fs::exists(path_)) fs::remove_all(path_);
-  if (fs::exists(path_)) {
-    if (!fs::is_directory(path_)) {
-      throw std::invalid_argument(path_.string() + " exists and is not a folder");
+std::string ShardRowsFile(const SampleRange& range) {
+  return fmt::format("runs.samples-{}-{}.csv", range.begin, range.end);
+}
+
+namespace {
+
+std::string FingerprintText(const Study& study) {
+  std::string text;
+  for (const std::string& line : study.Fingerprint()) text += line + "\n";
+  return text;
+}
+
+// Throws std::invalid_argument unless `dir` is an empty folder or one of `study` (its
+// fingerprint.txt); `remedy` ends the message.
+void CheckStudyFolder(const Study& study, const fs::path& dir, const std::string& remedy) {
+  const fs::path fingerprint = dir / "fingerprint.txt";
+  if (!fs::is_directory(dir)) {
+    throw std::invalid_argument(dir.string() + " exists and is not a folder");
+  }
+  if (!fs::exists(fingerprint)) {
+    // Hidden files only (our locks, or the temporary files of a shard that is creating the
+    // folder at this moment): an empty folder as far as results go.
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.path().filename().string().front() != '.') {
+        throw std::invalid_argument(fmt::format(
+            "{} is not a study result folder (no fingerprint.txt): {}", dir.string(), remedy));
+      }
     }
-    if (!fs::exists(fingerprint)) {
-      if (!fs::is_empty(path_)) {
-        throw std::invalid_argument(fmt::format(
-            "{} is not a study result folder (no fingerprint.txt): choose another --out or "
-            "replace it with --force",
-            path_.string()));
-      }
-    } else {
-      const std::string found = ReadFile(fingerprint);
-      if (found != expected) {
-        const std::vector<std::string> was = SplitLines(found), now = SplitLines(expected);
-        std::string changes;
-        for (const std::string& line : was) {
-          if (std::find(now.begin(), now.end(), line) == now.end())
-            changes += "\n  folder: " + line;
-        }
-        for (const std::string& line : now) {
-          if (std::find(was.begin(), was.end(), line) == was.end())
-            changes += "\n  now:    " + line;
-        }
-        throw std::invalid_argument(fmt::format(
-            "{} was started by a different study: {} changed since then:{}\nrun it into "
-            "another --out folder, or start afresh with --force",
-            path_.string(), study.source_name(), changes));
-      }
+    return;
+  }
+  const std::string found = ReadFile(fingerprint), expected = FingerprintText(study);
+  if (found == expected) return;
+  const std::vector<std::string> was = SplitLines(found), now = SplitLines(expected);
+  std::string changes;
+  for (const std::string& line : was) {
+    if (std::find(now.begin(), now.end(), line) == now.end()) changes += "\n  folder: " + line;
+  }
+  for (const std::string& line : now) {
+    if (std::find(was.begin(), was.end(), line) == was.end()) changes += "\n  now:    " + line;
+  }
+  throw std::invalid_argument(
+      fmt::format("{} was started by a different study: {} changed since then:{}\n{}",
+                  dir.string(), study.source_name(), changes, remedy));
+}
+
+// The shard locks of `dir` that some process holds now, for the message that refuses a
+// whole-study run or a merge while shards run.
+std::string RunningShards(const fs::path& dir) {
+  std::string list;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (!name.starts_with(".runs.samples-") || !name.ends_with(".lock")) continue;
+    const std::string holder = planner::FileLock::HeldBy(entry.path());
+    if (!holder.empty()) {
+      list += fmt::format("\n  {}: {}", name.substr(1, name.size() - 6), holder);
     }
   }
-  fs::create_directories(path_);
-  // The fingerprint first: a folder with any other file of ours always has one.
+  return list;
+}
+
+// The folder's own lock, exclusive; a refusal lists the shards that hold it shared.
+std::unique_ptr<planner::FileLock> LockWholeFolder(const fs::path& dir) {
+  try {
+    return std::make_unique<planner::FileLock>(planner::FileLock::For(dir),
+                                               planner::FileLock::Mode::kExclusive,
+                                               "study folder " + dir.string());
+  } catch (const planner::FolderInUse& e) {
+    const std::string shards = RunningShards(dir);
+    if (shards.empty()) throw;
+    throw planner::FolderInUse(fmt::format("{}\nshards running in it:{}", e.what(), shards));
+  }
+}
+
+}  // namespace
+
+StudyFolder::StudyFolder(const Study& study, fs::path path, bool force,
+                         std::optional<SampleRange> shard)
+    : path_(std::move(path)),
+      shard_(shard),
+      range_(shard ? *shard : SampleRange{0, study.samples()}),
+      samples_(study.samples()),
+      keys_(study.keys().size()) {
+  if (path_.filename().empty()) path_ = path_.parent_path();  // "dir/" -> "dir"
+  if (range_.begin < 0 || range_.end > samples_ || range_.begin >= range_.end) {
+    throw std::invalid_argument(fmt::format(
+        "samples {}:{}: allowed A:B with 0 <= A < B <= {} (the study's samples)", range_.begin,
+        range_.end, samples_));
+  }
+  const fs::path fingerprint = path_ / "fingerprint.txt";
+  rows_path_ = path_ / (shard_ ? ShardRowsFile(*shard_) : std::string("runs.csv"));
+  const fs::path& runs = rows_path_;
+  const std::string expected = FingerprintText(study);
+
+  if (path_.has_parent_path()) fs::create_directories(path_.parent_path());
+  if (!shard_) {
+    folder_lock_ = LockWholeFolder(path_);
+    if (force && fs::exists(path_)) fs::remove_all(path_);
+    if (fs::exists(path_)) {
+      CheckStudyFolder(study, path_, "run it into another --out folder, or start afresh with --force");
+    }
+    fs::create_directories(path_);
+  } else {
+    folder_lock_ = std::make_unique<planner::FileLock>(
+        planner::FileLock::For(path_), planner::FileLock::Mode::kShared,
+        "study folder " + path_.string());
+    if (fs::exists(path_)) {
+      CheckStudyFolder(study, path_,
+                       "run the shards into another --out folder (--force with --shard "
+                       "restarts one shard, not the folder)");
+    }
+    fs::create_directories(path_);
+    shard_lock_ = std::make_unique<planner::FileLock>(
+        planner::FileLock::For(runs), planner::FileLock::Mode::kExclusive,
+        fmt::format("shard {} of study folder {}", runs.filename().string(), path_.string()));
+    if (force) fs::remove(runs);
+  }
+  // The fingerprint first: a folder with any other file of ours always has one. Shards
+  // write the same bytes, each by an atomic rename, so they may race.
   if (!fs::exists(fingerprint)) planner::WriteFileAtomically(fingerprint, expected);
   planner::WriteFileAtomically(path_ / "study.toml", study.text());
   planner::WriteFileAtomically(path_ / "scenario.toml", study.base().ToToml());
@@ -274,7 +371,8 @@ StudyFolder::StudyFolder(const Study& study, fs::path path, bool force)
     } catch (const std::exception& e) {
       throw std::runtime_error(fmt::format("{}:{}: {}", runs.string(), i + 1, e.what()));
     }
-    if (row.sample < 0 || row.sample >= samples_ || done_[static_cast<size_t>(row.sample)]) {
+    if (row.sample < range_.begin || row.sample >= range_.end ||
+        done_[static_cast<size_t>(row.sample)]) {
       throw std::runtime_error(fmt::format("{}:{}: sample {} is out of range or repeated",
                                            runs.string(), i + 1, row.sample));
     }
@@ -302,7 +400,7 @@ std::vector<RunRow> StudyFolder::Rows() const {
 std::vector<int64_t> StudyFolder::Pending() const {
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<int64_t> pending;
-  for (int64_t k = 0; k < samples_; ++k) {
+  for (int64_t k = range_.begin; k < range_.end; ++k) {
     if (!done_[static_cast<size_t>(k)]) pending.push_back(k);
   }
   return pending;
@@ -311,7 +409,8 @@ std::vector<int64_t> StudyFolder::Pending() const {
 void StudyFolder::Append(const RunRow& row) {
   const std::string line = FormatRow(row);
   std::lock_guard<std::mutex> lock(mutex_);
-  if (row.sample < 0 || row.sample >= samples_ || done_[static_cast<size_t>(row.sample)]) {
+  if (row.sample < range_.begin || row.sample >= range_.end ||
+      done_[static_cast<size_t>(row.sample)]) {
     throw std::logic_error(fmt::format("sample {} appended twice or out of range", row.sample));
   }
   // One write(2) of the whole line: a kill leaves all of it or a prefix without newline.
@@ -320,7 +419,7 @@ void StudyFolder::Append(const RunRow& row) {
     const ssize_t n = ::write(fd_, line.data() + written, line.size() - written);
     if (n < 0) {
       if (errno == EINTR) continue;
-      FailErrno("cannot append to", path_ / "runs.csv");
+      FailErrno("cannot append to", rows_path_);
     }
     written += static_cast<size_t>(n);
   }
@@ -335,14 +434,19 @@ void StudyFolder::Append(const RunRow& row) {
 
 void StudyFolder::Sync() {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (::fsync(fd_) != 0) FailErrno("cannot fsync", path_ / "runs.csv");
+  if (::fsync(fd_) != 0) FailErrno("cannot fsync", rows_path_);
+}
+
+int AvailableCpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (::sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
 RunStats RunStudy(const Study& study, StudyFolder& folder, const RunOptions& options) {
   const std::vector<int64_t> pending = folder.Pending();
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int threads = options.threads > 0 ? options.threads : AvailableCpus();
   const double start = SteadySeconds();
   std::atomic<bool> stop{false};
   std::atomic<int64_t> done{0};
@@ -379,6 +483,128 @@ RunStats RunStudy(const Study& study, StudyFolder& folder, const RunOptions& opt
   stats.wall_time = SteadySeconds() - start;
   stats.cancelled = cancel && cancel->load();
   return stats;
+}
+
+namespace {
+
+// The columns that do not depend on the machine: the row without wall_time_s.
+std::string DeterministicPart(RunRow row) {
+  row.wall_time = 0.0;
+  return FormatRow(row);
+}
+
+// Whether `row` is sample row.sample of `study`: its seed and drawn values (bit for bit).
+bool IsSampleOf(const Study& study, const RunRow& row) {
+  if (row.sample < 0 || row.sample >= study.samples()) return false;
+  if (row.seed != SampleSeed(study.seed(), row.sample)) return false;
+  return row.values == study.Draw(row.sample);
+}
+
+bool IsRowsFile(const std::string& name) {
+  return name == "runs.csv" || (name.starts_with("runs.samples-") && name.ends_with(".csv"));
+}
+
+}  // namespace
+
+MergeResult MergeShards(const Study& study, const fs::path& folder_in,
+                        const std::vector<fs::path>& more) {
+  fs::path folder = folder_in;
+  if (folder.filename().empty()) folder = folder.parent_path();
+  if (!fs::is_directory(folder)) {
+    throw std::invalid_argument(fmt::format(
+        "{}: no such study folder (run the shards into it first with --shard K/N)",
+        folder.string()));
+  }
+  std::vector<fs::path> folders = {folder};
+  folders.insert(folders.end(), more.begin(), more.end());
+  std::vector<std::unique_ptr<planner::FileLock>> locks;
+  for (const fs::path& dir : folders) {
+    if (!fs::is_directory(dir)) {
+      throw std::invalid_argument(dir.string() + ": no such study folder");
+    }
+    if (!fs::exists(dir / "fingerprint.txt")) {
+      throw std::invalid_argument(fmt::format(
+          "{} is not a study result folder (no fingerprint.txt)", dir.string()));
+    }
+    CheckStudyFolder(study, dir, "merge only folders of this study");
+    locks.push_back(LockWholeFolder(dir));
+  }
+
+  const std::string header = CsvHeader(study);
+  const size_t keys = study.keys().size();
+  MergeResult result;
+  std::vector<std::optional<RunRow>> by_sample(static_cast<size_t>(study.samples()));
+  std::vector<std::string> where(static_cast<size_t>(study.samples()));
+  for (const fs::path& dir : folders) {
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.is_regular_file() && IsRowsFile(entry.path().filename().string())) {
+        files.push_back(entry.path());
+      }
+    }
+    std::sort(files.begin(), files.end());  // runs.csv before runs.samples-*: a fixed order
+    for (const fs::path& file : files) {
+      std::string text = ReadFile(file);
+      if (!text.empty() && text.back() != '\n') text.resize(text.rfind('\n') + 1);  // torn
+      const std::vector<std::string> lines = SplitLines(text);
+      if (lines.empty()) continue;  // killed before its header was written
+      if (lines.front() + "\n" != header) {
+        throw std::invalid_argument(fmt::format(
+            "{}: its header is not this study's: '{}', expected '{}'", file.string(),
+            lines.front(), header.substr(0, header.size() - 1)));
+      }
+      result.files.push_back(file);
+      for (size_t i = 1; i < lines.size(); ++i) {
+        const std::string at = fmt::format("{}:{}", file.string(), i + 1);
+        RunRow row;
+        try {
+          row = ParseRow(lines[i], keys);
+        } catch (const std::exception& e) {
+          throw std::runtime_error(fmt::format("{}: {}", at, e.what()));
+        }
+        if (!IsSampleOf(study, row)) {
+          throw std::invalid_argument(fmt::format(
+              "{}: sample {} is not sample {} of {} (its seed or drawn values differ): a shard "
+              "of another study?",
+              at, row.sample, row.sample, study.source_name()));
+        }
+        std::optional<RunRow>& slot = by_sample[static_cast<size_t>(row.sample)];
+        if (slot) {
+          if (DeterministicPart(*slot) != DeterministicPart(row)) {
+            throw std::invalid_argument(fmt::format(
+                "sample {} differs between {} and {}: not the same study or recap version",
+                row.sample, where[static_cast<size_t>(row.sample)], at));
+          }
+          ++result.duplicates;
+          continue;
+        }
+        where[static_cast<size_t>(row.sample)] = at;
+        slot = std::move(row);
+      }
+    }
+  }
+
+  std::string csv = header;
+  std::vector<RunRow> rows;
+  for (int64_t k = 0; k < study.samples(); ++k) {
+    const std::optional<RunRow>& slot = by_sample[static_cast<size_t>(k)];
+    if (!slot) {
+      if (!result.missing.empty() && result.missing.back().end == k) {
+        ++result.missing.back().end;
+      } else {
+        result.missing.push_back({k, k + 1});
+      }
+      continue;
+    }
+    csv += FormatRow(*slot);
+    rows.push_back(*slot);
+  }
+  result.rows = static_cast<int64_t>(rows.size());
+  planner::WriteFileAtomically(folder / "runs.csv", csv);
+  const nlohmann::json summary = StudySummary(study, rows);
+  planner::WriteFileAtomically(folder / "summary.json", summary.dump(2) + "\n");
+  planner::WriteFileAtomically(folder / "summary.md", SummaryMarkdown(summary));
+  return result;
 }
 
 }  // namespace recap::studies

@@ -12,8 +12,11 @@
 // balancing: a worker that drew short runs simply asks more often) and appends the rows the
 // workers send back, so runs.csv, resume and the summaries work exactly as in the threaded
 // mode and, since a sample's result depends on (study, index) only, hold the same numbers.
-// Rank 0 only coordinates: with N ranks, N - 1 run captures (start one rank per core plus
-// one). Every rank reads the study file itself, so it must be visible to all of them.
+// Rank 0 runs captures too, on a second thread, while its main thread coordinates: it polls
+// for worker messages with MPI_Iprobe and sleeps 1 ms in between, because a blocking MPI
+// call spins on a core (Open MPI, MPICH). So with N ranks N captures run and the
+// coordinator costs next to nothing: start one rank per core. Every rank reads the study
+// file itself, so it must be visible to all of them.
 //
 // Built only with RECAP_WITH_MPI and MPI found; otherwise MpiBuilt() is false and the
 // functions below throw std::runtime_error.
@@ -31,7 +34,7 @@ bool LaunchedByMpi();
 
 class MpiSession {
  public:
-  MpiSession();   // MPI_Init (thread level single: every rank runs one capture at a time)
+  MpiSession();   // MPI_Init_thread (funneled: only the main thread calls MPI)
   ~MpiSession();  // MPI_Finalize
   MpiSession(const MpiSession&) = delete;
   MpiSession& operator=(const MpiSession&) = delete;

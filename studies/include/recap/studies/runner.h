@@ -22,17 +22,32 @@
 // few seconds and at the end, which guards the rows against a power cut too.
 //
 // Every sample's result depends on (study, sample index) only, so runs.csv sorted by sample
-// is the same for any number of threads or MPI ranks; only wall_time_s differs.
+// is the same for any number of threads, MPI ranks or shards; only wall_time_s differs.
+//
+// Shards (a Slurm job array, several machines): a StudyFolder opened with a SampleRange
+// runs only those samples and appends them to its own rows file, runs.samples-A-B.csv
+// (samples A to B - 1, same columns as runs.csv), resuming from that file alone. Any number
+// of shards share one folder; MergeShards then writes runs.csv (sorted by sample) and the
+// summaries of them all, equal to a single run's.
+//
+// Locks (planner::FileLock): a whole-study run and MergeShards hold the folder's lock
+// `.NAME.lock` (beside the folder) exclusively; a shard holds it shared and its rows file's
+// lock `NAME/.runs.samples-A-B.csv.lock` exclusively. So shards run side by side, but never
+// two copies of one shard, nor a shard beside a whole-study run, a merge or --force. A
+// refused open throws planner::FolderInUse naming the holder.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "recap/planner/output.h"
 #include "recap/studies/study.h"
 
 namespace recap::studies {
@@ -70,18 +85,42 @@ RunRow ParseRow(const std::string& line, size_t keys);
 // run the result is a FAULT "cancelled", which callers must not record.
 RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* cancel = nullptr);
 
+// Samples begin to end - 1 of a study.
+struct SampleRange {
+  int64_t begin = 0, end = 0;
+  int64_t size() const { return end - begin; }
+  bool operator==(const SampleRange&) const = default;
+};
+
+// Shard k of n (1 <= k <= n) of `samples`: the contiguous block
+// [floor((k - 1) samples / n), floor(k samples / n)). The n shards cover every sample once;
+// their sizes differ by at most one. Throws std::invalid_argument for k or n out of range.
+SampleRange ShardRange(int64_t samples, int64_t k, int64_t n);
+// "runs.samples-A-B.csv": the rows file of the shard running samples A to B - 1.
+std::string ShardRowsFile(const SampleRange& range);
+
 // A study's result folder (see above). Append is thread-safe.
 class StudyFolder {
  public:
   // Creates the folder, or opens one started by the same study: throws std::invalid_argument
   // when the folder belongs to a different or changed study (the message lists what changed)
-  // or is not a study folder, unless `force` (then it starts afresh).
-  StudyFolder(const Study& study, std::filesystem::path path, bool force);
+  // or is not a study folder, unless `force` (then it starts afresh), and
+  // planner::FolderInUse when another process holds it (see Locks above).
+  // With `shard`, only its samples and its own rows file; `force` then discards that file
+  // alone, and a folder of another study is refused even with `force` (other shards may be
+  // using it).
+  StudyFolder(const Study& study, std::filesystem::path path, bool force,
+              std::optional<SampleRange> shard = std::nullopt);
   ~StudyFolder();
   StudyFolder(const StudyFolder&) = delete;
   StudyFolder& operator=(const StudyFolder&) = delete;
 
   const std::filesystem::path& path() const { return path_; }
+  // runs.csv, or the shard's rows file.
+  const std::filesystem::path& rows_path() const { return rows_path_; }
+  const std::optional<SampleRange>& shard() const { return shard_; }
+  // The samples this folder (or shard) is to hold: study.samples(), or the shard's size.
+  int64_t target() const { return range_.size(); }
   // Rows found when the folder was opened (a resumed study) plus every row appended since.
   std::vector<RunRow> Rows() const;
   int64_t resumed() const { return resumed_; }
@@ -91,7 +130,10 @@ class StudyFolder {
   void Sync();  // fsync runs.csv
 
  private:
-  std::filesystem::path path_;
+  std::filesystem::path path_, rows_path_;
+  std::optional<SampleRange> shard_;
+  SampleRange range_;
+  std::unique_ptr<planner::FileLock> folder_lock_, shard_lock_;
   int64_t samples_ = 0;
   size_t keys_ = 0;
   int fd_ = -1;
@@ -103,7 +145,7 @@ class StudyFolder {
 };
 
 struct RunOptions {
-  int threads = 0;  // 0: every core (std::thread::hardware_concurrency)
+  int threads = 0;  // 0: every CPU this process may run on (AvailableCpus())
   // Called after each finished sample with the number finished in this run and the number
   // this run set out to do; from worker threads, one call at a time.
   std::function<void(int64_t done, int64_t total)> progress;
@@ -116,8 +158,35 @@ struct RunStats {
   bool cancelled = false;
 };
 
+// The CPUs this process may run on: sched_getaffinity (taskset, cgroup cpusets, Slurm's
+// binding), at least 1.
+int AvailableCpus();
+
 // Runs folder.Pending() in parallel (OpenMP, dynamic schedule: capture runs vary in length).
 // An exception in a worker (an I/O error) stops the run and is rethrown.
 RunStats RunStudy(const Study& study, StudyFolder& folder, const RunOptions& options);
+
+}  // namespace recap::studies
+
+namespace recap::studies {
+
+// What MergeShards found.
+struct MergeResult {
+  std::vector<std::filesystem::path> files;  // the rows files read, in order
+  int64_t rows = 0;                          // distinct samples now in runs.csv
+  int64_t duplicates = 0;                    // rows found again in another file (identical)
+  std::vector<SampleRange> missing;          // samples no file holds yet
+};
+
+// Combines runs.csv and every runs.samples-*.csv of `folder`, and of each folder in `more`
+// (shards run elsewhere and copied back), into `folder`/runs.csv sorted by sample, and writes
+// summary.json and summary.md: the same files, wall_time_s aside, as one run of the whole
+// study. Holds the lock of every folder exclusively, so it refuses (planner::FolderInUse)
+// while a shard still runs. Throws std::invalid_argument for a folder of a different study
+// (its fingerprint.txt), a row whose seed or drawn values are not this study's sample (a
+// shard copied in from another study), or a sample found twice with different results.
+// A torn last line (a killed shard) is skipped. Missing samples are reported, not an error.
+MergeResult MergeShards(const Study& study, const std::filesystem::path& folder,
+                        const std::vector<std::filesystem::path>& more = {});
 
 }  // namespace recap::studies
