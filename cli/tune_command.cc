@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "batch.h"
 #include "commands.h"
 #include "recap/planner/output.h"
 #include "recap/planner/scenario_io.h"
@@ -49,6 +50,7 @@ struct TuneOptions {
   std::string out;
   bool force = false;
   bool quiet = false;
+  double progress_interval = 10.0;  // [s] between progress lines in a log (batch.h)
 };
 
 // Set by SIGINT: the running simulations and the optimiser stop, the best so far is written.
@@ -234,7 +236,7 @@ void RunTune(const TuneOptions& opts) {
   t.optimizer.global_fraction = opts.global_fraction;
   t.optimizer.fd_step = opts.fd_step;
   t.optimizer.seed = opts.seed;
-  t.threads = opts.threads;
+  t.threads = ChooseThreads(opts.threads).threads;  // 0: the allocation (batch.h)
   t.shorten_runs = !opts.no_shorten;
   t.cancel = &g_interrupted;
   if (axes.empty()) {
@@ -259,6 +261,9 @@ void RunTune(const TuneOptions& opts) {
   g_interrupted = false;
   auto previous = std::signal(SIGINT, OnInterrupt);
   const bool progress = !opts.quiet && isatty(STDERR_FILENO);
+  if (!(opts.progress_interval > 0))
+    throw UsageError(fmt::format("--progress-interval {}: allowed > 0 [s]", opts.progress_interval));
+  Progress evaluations("tune", "evaluations", !opts.quiet, opts.progress_interval);
   nlohmann::json summary;
   summary["scenario"] = doc.ToJson();
   summary["scenario_file"] = opts.scenario;
@@ -316,13 +321,13 @@ void RunTune(const TuneOptions& opts) {
       return;
     }
 
+    evaluations.Start(opts.max_evals, 0);
     auto observer = [&](const TuningEvaluation& e, const TuningEvaluation& best) {
-      if (!progress) return;
-      fmt::print(stderr, "\r[{:4d}/{}] {:.1f} s  best {} ({})   ", e.index + 1, opts.max_evals,
-                 e.elapsed, TimeText(best), Describe(best.values, t.parameters));
+      evaluations.Update(e.index + 1, fmt::format("best {} ({})", TimeText(best),
+                                                  Describe(best.values, t.parameters)));
     };
     const planner::TuningResult r = planner::Tune(scenario, t, observer);
-    if (progress) fmt::print(stderr, "\n");
+    evaluations.Finish();
     summary["mode"] = "optimize";
     summary["algorithm"] = r.optimizer.algorithm;
     summary["status"] = g_interrupted ? "interrupted" : r.optimizer.status;
@@ -409,7 +414,9 @@ void RegisterTune(CLI::App& app) {
                   "offset absolute [m], e.g. mass=0.1,friction=0.2,offset=0.005");
   cmd->add_option("--quantile", o->quantile, "Robust statistic: this quantile (default: mean)");
   cmd->add_option("--robust-seed", o->robust_seed, "Seed of the robust samples")->capture_default_str();
-  cmd->add_option("--threads", o->threads, "Threads for robust samples and grids (0: all cores)")->capture_default_str();
+  cmd->add_option("--threads", o->threads, "Threads for robust samples and grids (0: the CPUs it may run on, at most OMP_NUM_THREADS/SLURM_CPUS_PER_TASK)")->capture_default_str();
+  cmd->add_option("--progress-interval", o->progress_interval,
+                  "Seconds between progress lines when stderr is not a terminal")->capture_default_str();
   cmd->add_option("--landscape", o->landscape,
                   "Evaluate a grid instead, e.g. theta_h=10:80:15,k_h=1:20:20 (landscape.csv)");
   cmd->add_flag("--no-shorten", o->no_shorten,

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <stdio.h>  // renameat2, RENAME_EXCHANGE (glibc >= 2.28)
@@ -110,46 +111,61 @@ std::string FileLock::HeldBy(const fs::path& lock_path) {
   return holder;
 }
 
-FileLock::FileLock(fs::path lock_path, Mode mode, std::string subject) : mode_(mode) {
-  fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) Fail("create the lock file", lock_path, errno);
+FileLock::FileLock(fs::path lock_path, Mode mode, std::string subject)
+    : path_(std::move(lock_path)), mode_(mode) {
   const int operation = mode == Mode::kExclusive ? LOCK_EX : LOCK_SH;
-  if (::flock(fd_, operation | LOCK_NB) != 0) {
-    const int err = errno;
-    if (LocksUnsupported(err)) {
-      fmt::print(stderr,
-                 "recap: warning: cannot lock '{}' ({}): nothing stops a second process from "
-                 "writing {} at the same time\n",
-                 lock_path.string(), std::strerror(err), subject);
-      ::close(fd_);
-      fd_ = -1;
-      return;
+  bool told = false;
+  // Pseudocode: open (create) the file; lock it; if its last holder removed it meanwhile
+  // (the path is gone or names a new file), the lock is on a dead file: start again.
+  for (;;) {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) Fail("create the lock file", path_, errno);
+    if (::flock(fd_, operation | LOCK_NB) != 0) {
+      const int err = errno;
+      if (LocksUnsupported(err)) {
+        fmt::print(stderr,
+                   "recap: warning: cannot lock '{}' ({}): nothing stops a second process "
+                   "from writing {} at the same time\n",
+                   path_.string(), std::strerror(err), subject);
+        ::close(fd_);
+        ::unlink(path_.c_str());
+        fd_ = -1;
+        return;
+      }
+      if (err != EWOULDBLOCK) {
+        ::close(fd_);
+        Fail("lock", path_, err);
+      }
+      std::string holder = ReadHolder(fd_);
+      if (holder.empty()) {
+        holder = mode == Mode::kExclusive
+                     ? "other recap processes sharing it (shards of a study, or one that has "
+                       "not recorded itself yet)"
+                     : "another process (not recorded yet)";
+      }
+      if (!WaitForLocks()) {
+        ::close(fd_);
+        fd_ = -1;
+        throw FolderInUse(fmt::format(
+            "{} is in use by {}; wait until it ends, or run with --wait-lock (or "
+            "RECAP_WAIT_LOCK=1) to wait for it (lock file {})",
+            subject, holder, path_.string()));
+      }
+      if (!told) fmt::print(stderr, "recap: waiting for {}, in use by {}\n", subject, holder);
+      told = true;
+      while (::flock(fd_, operation) != 0) {
+        if (errno == EINTR) continue;
+        const int e = errno;
+        ::close(fd_);
+        Fail("lock", path_, e);
+      }
     }
-    if (err != EWOULDBLOCK) {
-      ::close(fd_);
-      Fail("lock", lock_path, err);
+    struct stat held {}, named {};
+    if (::fstat(fd_, &held) == 0 && ::stat(path_.c_str(), &named) == 0 &&
+        held.st_dev == named.st_dev && held.st_ino == named.st_ino) {
+      break;
     }
-    std::string holder = ReadHolder(fd_);
-    if (holder.empty()) {
-      holder = mode == Mode::kExclusive
-                   ? "other recap processes sharing it (shards of a study, or one that has "
-                     "not recorded itself yet)"
-                   : "another process (not recorded yet)";
-    }
-    if (!WaitForLocks()) {
-      ::close(fd_);
-      throw FolderInUse(fmt::format(
-          "{} is in use by {}; wait until it ends, or run with --wait-lock (or "
-          "RECAP_WAIT_LOCK=1) to wait for it (lock file {})",
-          subject, holder, lock_path.string()));
-    }
-    fmt::print(stderr, "recap: waiting for {}, in use by {}\n", subject, holder);
-    while (::flock(fd_, operation) != 0) {
-      if (errno == EINTR) continue;
-      const int e = errno;
-      ::close(fd_);
-      Fail("lock", lock_path, e);
-    }
+    ::close(fd_);
   }
   // Exclusive: this process is the only holder and records itself. Shared: the only holders
   // are other shared ones, which record nothing, so a line left by a killed exclusive
@@ -164,8 +180,15 @@ FileLock::FileLock(fs::path lock_path, Mode mode, std::string subject) : mode_(m
 
 FileLock::~FileLock() {
   if (fd_ < 0) return;
-  if (mode_ == Mode::kExclusive && ::ftruncate(fd_, 0) != 0) {
-    // Nothing to do: a stale holder line is harmless, the lock itself goes with close.
+  // The last holder removes the file, still holding the lock: a process that opened it
+  // meanwhile finds it gone once it gets the lock, and starts again on a new file. A shared
+  // holder is the last one if it can take the lock exclusively (the conversion may drop
+  // the shared lock first: no matter, it is leaving).
+  if (mode_ == Mode::kExclusive || ::flock(fd_, LOCK_EX | LOCK_NB) == 0) {
+    if (::ftruncate(fd_, 0) != 0) {
+      // Harmless: the file goes next.
+    }
+    ::unlink(path_.c_str());
   }
   ::close(fd_);  // releases the lock
 }

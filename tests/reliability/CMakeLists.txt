@@ -1,7 +1,7 @@
 # Reliability (docs/reliability.md): bad input, interrupted writes, numerical faults, and the
 # replay of the fuzz corpora. The process tests run the real recap binary.
 recap_add_test(reliability_test
-  SOURCES bad_input_test.cc interrupted_write_test.cc fault_test.cc
+  SOURCES bad_input_test.cc interrupted_write_test.cc fault_test.cc folder_lock_test.cc
   LIBS nlohmann_json::nlohmann_json)
 target_compile_definitions(reliability_test PRIVATE RECAP_EXECUTABLE="$<TARGET_FILE:recap>")
 add_dependencies(reliability_test recap)

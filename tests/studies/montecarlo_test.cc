@@ -1,8 +1,10 @@
-// `recap montecarlo` run as a user runs it: the same runs.csv for any number of threads or
-// MPI ranks, no lost or repeated sample after SIGKILL and resume, a changed study refused,
-// the nominal run reproduced by a study without spread, and any sample replayed alone by
-// `recap simulate --study S --sample K`.
+// `recap montecarlo` run as a user runs it: the same runs.csv for any number of threads,
+// MPI ranks or shards, no lost or repeated sample after SIGKILL and resume, a changed study
+// refused, the nominal run reproduced by a study without spread, any sample replayed alone by
+// `recap simulate --study S --sample K`, the thread count taken from the CPU affinity and
+// the batch environment, and progress lines in a log.
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -12,12 +14,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -117,9 +121,9 @@ fs::path WriteStudy(const fs::path& dir, int samples, int seed = 11,
   return path;
 }
 
-// runs.csv rows by sample, wall_time_s (the last column) cut off.
-std::map<long, std::string> Rows(const fs::path& out) {
-  std::istringstream in(ReadFile(out / "runs.csv"));
+// A rows file's rows by sample, wall_time_s (the last column) cut off.
+std::map<long, std::string> RowsOf(const fs::path& file) {
+  std::istringstream in(ReadFile(file));
   std::string line;
   std::getline(in, line);  // header
   std::map<long, std::string> rows;
@@ -130,6 +134,59 @@ std::map<long, std::string> Rows(const fs::path& out) {
   }
   return rows;
 }
+
+// runs.csv rows by sample, wall_time_s cut off.
+std::map<long, std::string> Rows(const fs::path& out) { return RowsOf(out / "runs.csv"); }
+
+// A file with its last column (wall_time_s) cut off every line.
+std::string WithoutLastColumn(const std::string& text) {
+  std::istringstream in(text);
+  std::string out;
+  for (std::string line; std::getline(in, line);) out += line.substr(0, line.rfind(',')) + "\n";
+  return out;
+}
+
+// The header and the rows sorted by sample: what a merge must write, wall times aside.
+std::string SortedRunsCsv(const fs::path& out) {
+  std::istringstream in(ReadFile(out / "runs.csv"));
+  std::string header;
+  std::getline(in, header);
+  std::map<long, std::string> rows;
+  for (std::string line; std::getline(in, line);) rows[std::stol(line)] = line;
+  std::string text = header + "\n";
+  for (const auto& [sample, line] : rows) text += line + "\n";
+  return text;
+}
+
+// Sets environment variables for the processes a test starts; restores them at the end.
+class ScopedEnvironment {
+ public:
+  void Set(const std::string& name, const std::string& value) {
+    Save(name);
+    setenv(name.c_str(), value.c_str(), 1);
+  }
+  void Unset(const std::string& name) {
+    Save(name);
+    unsetenv(name.c_str());
+  }
+  ~ScopedEnvironment() {
+    for (const auto& [name, value] : saved_) {
+      if (value) {
+        setenv(name.c_str(), value->c_str(), 1);
+      } else {
+        unsetenv(name.c_str());
+      }
+    }
+  }
+
+ private:
+  void Save(const std::string& name) {
+    if (saved_.count(name)) return;
+    const char* value = std::getenv(name.c_str());
+    saved_[name] = value ? std::optional<std::string>(value) : std::nullopt;
+  }
+  std::map<std::string, std::optional<std::string>> saved_;
+};
 
 std::vector<std::string> Fields(const std::string& row) {
   std::vector<std::string> fields;
@@ -172,7 +229,7 @@ TEST(MonteCarlo, RunsCsvIsTheSameForOneAndTwoThreads) {
   const Outcome one = Recap({"montecarlo", study.string(), "--threads", "1", "--out",
                              (dir / "one").string()}, dir);
   ASSERT_EQ(one.status, 0) << one.err;
-  EXPECT_EQ(one.err, "") << "no progress line when stderr is not a terminal";
+  EXPECT_EQ(one.err.find('\r'), std::string::npos) << "no terminal redraws in a log";
   EXPECT_THAT(one.out, HasSubstr("6 samples run in"));
   const Outcome two = Recap({"montecarlo", study.string(), "--threads", "2", "--out",
                              (dir / "two").string()}, dir);
@@ -331,6 +388,212 @@ TEST(MonteCarlo, RejectsABadStudyFileWithStatus2AndTheLine) {
   EXPECT_THAT(bad.err, HasSubstr("bad.study.toml:7:"));
   EXPECT_THAT(bad.err, HasSubstr("sd = -2 must be >= 0"));
   EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(MonteCarlo, ShardsRunApartAndMergedEqualOneRunOfTheWholeStudy) {
+  const fs::path dir = TestDir();
+  const int samples = 7;
+  const fs::path study = WriteStudy(dir, samples);
+  const Outcome whole = Recap({"montecarlo", study.string(), "--out", (dir / "whole").string(),
+                               "--threads", "1"}, dir);
+  ASSERT_EQ(whole.status, 0) << whole.err;
+
+  // The three shards at the same time, as a job array starts them, into one folder.
+  const fs::path out = dir / "sharded";
+  std::vector<pid_t> shards;
+  for (const std::string k : {"1", "2", "3"}) {
+    fs::create_directories(dir / k);
+    shards.push_back(Spawn({RECAP_EXECUTABLE, "montecarlo", study.string(), "--out",
+                            out.string(), "--shard", k + "/3", "--threads", "1"},
+                           dir / k));
+  }
+  for (const pid_t pid : shards) ASSERT_EQ(Wait(pid), 0);
+  // 7 samples in 3 contiguous blocks: [0, 2), [2, 4), [4, 7).
+  EXPECT_EQ(RowsOf(out / "runs.samples-0-2.csv").size(), 2u);
+  EXPECT_EQ(RowsOf(out / "runs.samples-2-4.csv").size(), 2u);
+  EXPECT_EQ(RowsOf(out / "runs.samples-4-7.csv").size(), 3u);
+  EXPECT_THAT(ReadFile(dir / "2" / "stdout.txt"), HasSubstr("samples 2 to 3: 2 samples run"));
+  EXPECT_FALSE(fs::exists(out / "summary.json")) << "a shard writes no study summary";
+
+  const Outcome merged = Recap({"montecarlo", study.string(), "--out", out.string(), "--merge"},
+                               dir);
+  ASSERT_EQ(merged.status, 0) << merged.err;
+  EXPECT_THAT(merged.out, HasSubstr("merged 3 files"));
+  EXPECT_THAT(merged.out, HasSubstr("7 of 7 samples"));
+  EXPECT_EQ(WithoutLastColumn(ReadFile(out / "runs.csv")),
+            WithoutLastColumn(SortedRunsCsv(dir / "whole")));
+  EXPECT_EQ(ReadFile(out / "summary.json"), ReadFile(dir / "whole" / "summary.json"));
+  EXPECT_EQ(ReadFile(out / "summary.md"), ReadFile(dir / "whole" / "summary.md"));
+  // Merging again (the shards' rows are now also in runs.csv) changes nothing.
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", out.string(), "--merge"}, dir).status,
+            0);
+  EXPECT_EQ(ReadFile(out / "summary.json"), ReadFile(dir / "whole" / "summary.json"));
+  EXPECT_EQ(Rows(out), Rows(dir / "whole"));
+}
+
+TEST(MonteCarlo, AShardResumesFromItsOwnRowsFileAndAMergeNamesWhatIsMissing) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 6);
+  const fs::path out = dir / "out";
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", out.string(), "--samples", "0:3"}, dir)
+                .status,
+            0);
+  const fs::path rows = out / "runs.samples-0-3.csv";
+  const std::string complete = ReadFile(rows);
+  WriteFile(dir / "complete.csv", complete);
+  // A shard killed after its first row, in the middle of the second.
+  const size_t first_row_end = complete.find('\n', complete.find('\n') + 1) + 1;
+  WriteFile(rows, complete.substr(0, first_row_end) + "1,123,4.5");
+  const Outcome resumed =
+      Recap({"montecarlo", study.string(), "--out", out.string(), "--shard", "1/2"}, dir);
+  ASSERT_EQ(resumed.status, 0) << resumed.err;
+  EXPECT_THAT(resumed.out, HasSubstr("2 samples run"));
+  EXPECT_THAT(resumed.out, HasSubstr("1 resumed from the folder"));
+  // Every sample once, with the numbers of the uninterrupted shard.
+  EXPECT_EQ(RowsOf(rows), RowsOf(dir / "complete.csv"));
+  EXPECT_EQ(RowsOf(rows).size(), 3u);
+
+  const Outcome partial = Recap({"montecarlo", study.string(), "--out", out.string(), "--merge"},
+                                dir);
+  ASSERT_EQ(partial.status, 0) << partial.err;
+  EXPECT_THAT(partial.out, HasSubstr("3 of 6 samples"));
+  EXPECT_THAT(partial.err, HasSubstr("3 samples are in no shard yet: 3-5"));
+  const nlohmann::json summary = nlohmann::json::parse(ReadFile(out / "summary.json"));
+  EXPECT_EQ(summary["finished"].get<int>(), 3);
+}
+
+TEST(MonteCarlo, MergeRefusesShardsOfAnotherStudy) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 4, 11);
+  const fs::path other = WriteStudy(dir, 4, 12, "other.study.toml");
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", (dir / "a").string(), "--shard", "1/2"},
+                  dir).status,
+            0);
+  ASSERT_EQ(Recap({"montecarlo", other.string(), "--out", (dir / "b").string(), "--shard", "2/2"},
+                  dir).status,
+            0);
+  // A folder of another study given with --from.
+  const Outcome from = Recap({"montecarlo", study.string(), "--out", (dir / "a").string(),
+                              "--merge", "--from", (dir / "b").string()}, dir);
+  EXPECT_EQ(from.status, 2);
+  EXPECT_THAT(from.err, HasSubstr("was started by a different study"));
+  EXPECT_THAT(from.err, HasSubstr("folder: study.seed = 12"));
+  // A shard file of another study copied into the folder: its seeds give it away.
+  fs::copy_file(dir / "b" / "runs.samples-2-4.csv", dir / "a" / "runs.samples-2-4.csv");
+  const Outcome copied =
+      Recap({"montecarlo", study.string(), "--out", (dir / "a").string(), "--merge"}, dir);
+  EXPECT_EQ(copied.status, 2);
+  EXPECT_THAT(copied.err, HasSubstr("runs.samples-2-4.csv:2: sample "));
+  EXPECT_THAT(copied.err, HasSubstr("(its seed or drawn values differ): a shard of another study"));
+  EXPECT_FALSE(fs::exists(dir / "a" / "runs.csv")) << "a refused merge writes nothing";
+}
+
+TEST(MonteCarlo, ShardSlurmCountsArrayTasksFromTheArraysFirstId) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 6);
+  ScopedEnvironment env;
+  // sbatch --array=4-6: the second task (id 5) is shard 2/3, samples 2 and 3.
+  env.Set("SLURM_ARRAY_TASK_ID", "5");
+  env.Set("SLURM_ARRAY_TASK_MIN", "4");
+  env.Set("SLURM_ARRAY_TASK_COUNT", "3");
+  env.Unset("SLURM_ARRAY_TASK_STEP");
+  const Outcome task = Recap({"montecarlo", study.string(), "--out", (dir / "out").string(),
+                              "--shard", "slurm"}, dir);
+  ASSERT_EQ(task.status, 0) << task.err;
+  EXPECT_EQ(RowsOf(dir / "out" / "runs.samples-2-4.csv").size(), 2u);
+  // --array=0-10:5 (ids 0, 5, 10): id 10 is shard 3/3.
+  env.Set("SLURM_ARRAY_TASK_ID", "10");
+  env.Set("SLURM_ARRAY_TASK_MIN", "0");
+  env.Set("SLURM_ARRAY_TASK_STEP", "5");
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", (dir / "out").string(), "--shard",
+                   "slurm"}, dir).status,
+            0);
+  EXPECT_EQ(RowsOf(dir / "out" / "runs.samples-4-6.csv").size(), 2u);
+  // Outside a job array: a usage error that says what to do.
+  env.Unset("SLURM_ARRAY_TASK_ID");
+  const Outcome outside = Recap({"montecarlo", study.string(), "--out", (dir / "out").string(),
+                                 "--shard", "slurm"}, dir);
+  EXPECT_EQ(outside.status, 2);
+  EXPECT_THAT(outside.err, HasSubstr("sbatch --array"));
+  const Outcome bad = Recap({"montecarlo", study.string(), "--out", (dir / "out").string(),
+                             "--shard", "4/3"}, dir);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_THAT(bad.err, HasSubstr("1 <= K <= N"));
+}
+
+// The first CPU this process may run on, for taskset.
+int FirstAllowedCpu() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return 0;
+  for (int cpu = 0; cpu < CPU_SETSIZE; ++cpu) {
+    if (CPU_ISSET(cpu, &set)) return cpu;
+  }
+  return 0;
+}
+
+TEST(MonteCarlo, DefaultThreadsFollowTheCpuAffinityAndTheBatchEnvironment) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 2);
+  ScopedEnvironment env;
+  env.Unset("OMP_NUM_THREADS");
+  env.Unset("SLURM_CPUS_PER_TASK");
+  // taskset (util-linux) pins recap to one CPU: one worker thread.
+  const Outcome pinned =
+      RunProgram({"/usr/bin/taskset", "-c", std::to_string(FirstAllowedCpu()), RECAP_EXECUTABLE,
+                  "montecarlo", study.string(), "--out", (dir / "pinned").string()},
+                 dir);
+  ASSERT_EQ(pinned.status, 0) << pinned.err;
+  EXPECT_THAT(pinned.out, HasSubstr("on 1 thread (the CPUs it may run on)"));
+
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
+  const int cpus = CPU_COUNT(&set);
+  const Outcome free = Recap({"montecarlo", study.string(), "--out", (dir / "free").string()}, dir);
+  ASSERT_EQ(free.status, 0) << free.err;
+  EXPECT_THAT(free.out, HasSubstr("on " + std::to_string(cpus) + " thread"));
+  if (cpus >= 2) {
+    env.Set("SLURM_CPUS_PER_TASK", "1");
+    const Outcome slurm =
+        Recap({"montecarlo", study.string(), "--out", (dir / "slurm").string()}, dir);
+    EXPECT_THAT(slurm.out, HasSubstr("on 1 thread (SLURM_CPUS_PER_TASK=1)"));
+    env.Unset("SLURM_CPUS_PER_TASK");
+    env.Set("OMP_NUM_THREADS", "1,1");
+    const Outcome omp = Recap({"montecarlo", study.string(), "--out", (dir / "omp").string()}, dir);
+    EXPECT_THAT(omp.out, HasSubstr("on 1 thread (OMP_NUM_THREADS=1)"));
+    // --threads wins over all of them.
+    const Outcome given = Recap({"montecarlo", study.string(), "--out", (dir / "given").string(),
+                                 "--threads", "2"}, dir);
+    EXPECT_THAT(given.out, HasSubstr("on 2 threads (--threads)"));
+  }
+}
+
+TEST(MonteCarlo, ProgressLinesInALogCountTheResumedSamples) {
+  const fs::path dir = TestDir();
+  const int samples = 4;
+  const fs::path study = WriteStudy(dir, samples);
+  const fs::path out = dir / "out";
+  ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", out.string()}, dir).status, 0);
+  // Keep the header and two rows: a study interrupted after two samples.
+  std::istringstream in(ReadFile(out / "runs.csv"));
+  std::string kept, line;
+  for (int i = 0; i < 3 && std::getline(in, line); ++i) kept += line + "\n";
+  WriteFile(out / "runs.csv", kept);
+  const Outcome resumed = Recap({"montecarlo", study.string(), "--out", out.string(),
+                                 "--threads", "1", "--progress-interval", "0.000001"},
+                                dir);
+  ASSERT_EQ(resumed.status, 0) << resumed.err;
+  // stderr is a file here: plain lines, one per finished sample at this interval, with the
+  // totals of the whole study.
+  EXPECT_THAT(resumed.err, HasSubstr("recap montecarlo: 3/4 samples (75.0%, 2 resumed), "));
+  EXPECT_THAT(resumed.err, HasSubstr("recap montecarlo: 4/4 samples (100.0%, 2 resumed), "));
+  EXPECT_THAT(resumed.err, HasSubstr("ETA"));
+  EXPECT_EQ(resumed.err.find('\r'), std::string::npos);
+  const Outcome bad = Recap({"montecarlo", study.string(), "--out", out.string(),
+                             "--progress-interval", "0"}, dir);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_THAT(bad.err, HasSubstr("--progress-interval 0: allowed > 0"));
 }
 
 }  // namespace

@@ -11,9 +11,10 @@
 // Locks. A result folder is written by one process at a time: ResultDirectory (and the
 // study folders of recap::studies) hold a FileLock on `.NAME.lock` beside the folder while
 // they write. The lock is flock(2) on that file, so it belongs to the open file and dies
-// with the process, however it ends (SIGKILL included): a lock file left behind is harmless
-// and never blocks the next run. The file holds the holder's host, pid, start time and
-// command line, for the message that refuses a second writer:
+// with the process, however it ends (SIGKILL included). The last holder removes the file
+// when it is done; one left behind by a killed holder is harmless and never blocks the next
+// run. The file holds the holder's host, pid, start time and command line, for the message
+// that refuses a second writer:
 //
 //   FileLock lock(FileLock::For("results/x"), FileLock::Mode::kExclusive, "results/x");
 //   // throws FolderInUse (a std::invalid_argument: exit status 2) naming the holder, or,
@@ -63,7 +64,7 @@ class FileLock {
   // ("results/x"). Throws FolderInUse when held (unless WaitForLocks()), std::runtime_error
   // when the file cannot be created.
   FileLock(std::filesystem::path lock_path, Mode mode, std::string subject);
-  ~FileLock();  // clears the holder line, unlocks
+  ~FileLock();  // the last holder removes the lock file; unlocks
   FileLock(const FileLock&) = delete;
   FileLock& operator=(const FileLock&) = delete;
 
@@ -76,6 +77,7 @@ class FileLock {
   static std::string ThisProcess();
 
  private:
+  std::filesystem::path path_;
   int fd_ = -1;
   Mode mode_ = Mode::kExclusive;
 };

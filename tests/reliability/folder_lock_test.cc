@@ -1,0 +1,158 @@
+// One writer per result folder (docs/reliability.md, "One writer per folder"): a second
+// `recap montecarlo` into a folder in use is refused with status 2 and the holder's host and
+// pid, and the first one's runs.csv stays whole; a SIGKILLed holder leaves no lock behind;
+// --wait-lock queues behind the holder instead; `recap simulate` takes the same lock.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "recap_process.h"
+
+namespace recap::reliability {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const std::string kScenario = std::string(RECAP_SOURCE_DIR) + "/scenarios/paper-simulation.toml";
+
+// A study of `samples` short runs (t_max = 30 s, about half a second each).
+fs::path WriteStudy(const fs::path& dir, int samples) {
+  const fs::path path = dir / "lock.study.toml";
+  WriteFile(path, "[study]\nscenario = \"" + kScenario + "\"\nsamples = " +
+                      std::to_string(samples) +
+                      "\nseed = 3\nset = [\"run.t_max=30\"]\n\n[distributions]\n"
+                      "\"target.spin_deg_s\" = { dist = \"uniform\", min = 8, max = 12 }\n");
+  return path;
+}
+
+std::string Hostname() {
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  return host;
+}
+
+// The samples of runs.csv, each once: fails the test on a repeated sample or a torn line.
+std::set<long> Samples(const fs::path& runs) {
+  std::istringstream in(ReadFile(runs));
+  std::string line;
+  std::getline(in, line);  // header
+  std::set<long> samples;
+  while (std::getline(in, line)) {
+    const long sample = std::stol(line.substr(0, line.find(',')));
+    EXPECT_TRUE(samples.insert(sample).second) << "sample " << sample << " appears twice";
+  }
+  return samples;
+}
+
+// Waits (up to a minute) until `ready` holds; false if the time ran out.
+template <typename Predicate>
+bool WaitFor(Predicate ready) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (ready()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+// The lock file beside `folder` names a holder (the lock is taken and described).
+bool HolderRecorded(const fs::path& folder) {
+  std::string name = ".";
+  name += folder.filename().string();
+  name += ".lock";
+  const fs::path lock = folder.parent_path() / name;
+  return ReadFile(lock).find("pid ") != std::string::npos;
+}
+
+TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
+  const fs::path dir = FreshDirectory("lock_refused");
+  const int samples = 4;
+  const fs::path study = WriteStudy(dir, samples);
+  const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
+                                 dir, dir / "first.err");
+  ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
+
+  const Outcome second =
+      RunRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"}, dir);
+  EXPECT_EQ(second.status, 2) << second.err;
+  EXPECT_THAT(second.err, HasSubstr("study folder out is in use by host " + Hostname()));
+  EXPECT_THAT(second.err, HasSubstr("pid " + std::to_string(first) + ", since "));
+  EXPECT_THAT(second.err, HasSubstr("--wait-lock"));
+
+  ASSERT_EQ(WaitStatus(first), 0) << ReadFile(dir / "first.err");
+  // Every sample exactly once: the refused run appended nothing.
+  EXPECT_EQ(Samples(dir / "out" / "runs.csv").size(), static_cast<size_t>(samples));
+  const std::string csv = ReadFile(dir / "out" / "runs.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), samples + 1);
+}
+
+TEST(FolderLock, SigkilledHolderDoesNotBlockTheNextRun) {
+  const fs::path dir = FreshDirectory("lock_sigkill");
+  const int samples = 4;
+  const fs::path study = WriteStudy(dir, samples);
+  const pid_t holder = StartRecap(
+      {"montecarlo", study.string(), "--out", "out", "--threads", "1"}, dir, dir / "holder.err");
+  ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
+  kill(holder, SIGKILL);
+  ASSERT_EQ(WaitStatus(holder), 128 + SIGKILL);
+  // The lock file stays (with the dead holder's line): it must not matter.
+  ASSERT_TRUE(fs::exists(dir / ".out.lock"));
+
+  const Outcome next = RunRecap({"montecarlo", study.string(), "--out", "out"}, dir);
+  ASSERT_EQ(next.status, 0) << next.err;
+  EXPECT_EQ(Samples(dir / "out" / "runs.csv").size(), static_cast<size_t>(samples));
+  EXPECT_TRUE(fs::exists(dir / "out" / "summary.json"));
+}
+
+TEST(FolderLock, WaitLockQueuesBehindTheHolderAndThenResumes) {
+  const fs::path dir = FreshDirectory("lock_wait");
+  const int samples = 3;
+  const fs::path study = WriteStudy(dir, samples);
+  const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
+                                 dir, dir / "first.err");
+  ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
+  const Outcome second = RunRecap({"montecarlo", study.string(), "--out", "out", "--wait-lock"},
+                                  dir);
+  EXPECT_EQ(second.status, 0) << second.err;
+  EXPECT_THAT(second.err, HasSubstr("waiting for study folder out, in use by host"));
+  EXPECT_EQ(WaitStatus(first), 0);
+  // The second started only after the first had finished every sample: nothing left to run.
+  EXPECT_EQ(Samples(dir / "out" / "runs.csv").size(), static_cast<size_t>(samples));
+}
+
+TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHolds) {
+  const fs::path dir = FreshDirectory("lock_simulate");
+  // Another process's lock, as recap takes it: flock on .NAME.lock with its holder line.
+  const int fd = open((dir / ".paper.lock").c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);
+  const std::string line = "host elsewhere, pid 4242, since 2026-01-01 00:00:00 UTC: recap tune\n";
+  ASSERT_EQ(write(fd, line.data(), line.size()), static_cast<ssize_t>(line.size()));
+
+  const Outcome refused = RunRecap({"simulate", kScenario, "--out", "paper", "--quiet"}, dir);
+  EXPECT_EQ(refused.status, 2);
+  EXPECT_THAT(refused.err,
+              HasSubstr("output folder 'paper' is in use by host elsewhere, pid 4242"));
+  EXPECT_FALSE(fs::exists(dir / "paper"));
+  close(fd);  // the holder ends
+
+  const Outcome after = RunRecap({"simulate", kScenario, "--out", "paper", "--quiet",
+                                  "--set", "run.t_max=5"}, dir);
+  EXPECT_EQ(after.status, 0) << after.err;
+  EXPECT_TRUE(fs::exists(dir / "paper" / "summary.json"));
+}
+
+}  // namespace
+}  // namespace recap::reliability
