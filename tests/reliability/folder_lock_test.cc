@@ -1,7 +1,8 @@
 // One writer per result folder (docs/reliability.md, "One writer per folder"): a second
 // `recap montecarlo` into a folder in use is refused with status 2 and the holder's host and
 // pid, and the first one's runs.csv stays whole; a SIGKILLed holder leaves no lock behind;
-// --wait-lock queues behind the holder instead; `recap simulate` takes the same lock.
+// --wait-lock queues behind the holder instead; `recap simulate` takes the same lock. And
+// `recap tune`, like `recap montecarlo`, tells a batch log how far it got.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/file.h>
@@ -152,6 +153,20 @@ TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHolds) {
                                   "--set", "run.t_max=5"}, dir);
   EXPECT_EQ(after.status, 0) << after.err;
   EXPECT_TRUE(fs::exists(dir / "paper" / "summary.json"));
+}
+
+TEST(BatchLog, TuneWritesPlainProgressLinesWhenStderrIsAFile) {
+  const fs::path dir = FreshDirectory("tune_progress");
+  // Short evaluations (every run faults within 50 steps); a line after every one.
+  const Outcome run = RunRecap({"tune", kScenario, "--set", "contact.stiffness=1e12", "--set",
+                                "integrator.max_steps=50", "--max-evals", "3", "--threads", "1",
+                                "--out", "t", "--progress-interval", "0.000001"},
+                               dir);
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.err, HasSubstr("recap tune: 1/3 evaluations (33.3%), "));
+  EXPECT_THAT(run.err, HasSubstr("ETA"));
+  EXPECT_THAT(run.err, HasSubstr("best "));
+  EXPECT_EQ(run.err.find('\r'), std::string::npos) << "no terminal redraws in a log";
 }
 
 }  // namespace
