@@ -9,6 +9,8 @@
 #include <stdio.h>  // renameat2, RENAME_EXCHANGE (glibc >= 2.28)
 
 #include <atomic>
+#include <chrono>
+#include <thread>
 #include <cerrno>
 #include <charconv>
 #include <cstring>
@@ -120,7 +122,17 @@ FileLock::FileLock(fs::path lock_path, Mode mode, std::string subject)
   for (;;) {
     fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd_ < 0) Fail("create the lock file", path_, errno);
-    if (::flock(fd_, operation | LOCK_NB) != 0) {
+    int locked = ::flock(fd_, operation | LOCK_NB);
+    // A shared lock is refused only by an exclusive holder, and for a moment by the last
+    // shared holder leaving (it takes the lock exclusively to remove the file): try a few
+    // more times before calling the folder busy.
+    for (int retry = 0; locked != 0 && errno == EWOULDBLOCK && mode == Mode::kShared &&
+                        retry < 10;
+         ++retry) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      locked = ::flock(fd_, operation | LOCK_NB);
+    }
+    if (locked != 0) {
       const int err = errno;
       if (LocksUnsupported(err)) {
         fmt::print(stderr,

@@ -79,7 +79,7 @@ bool HolderRecorded(const fs::path& folder) {
 
 TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
   const fs::path dir = FreshDirectory("lock_refused");
-  const int samples = 4;
+  const int samples = 12;  // a second or more: time to start the second one meanwhile
   const fs::path study = WriteStudy(dir, samples);
   const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
                                  dir, dir / "first.err");
@@ -119,7 +119,7 @@ TEST(FolderLock, SigkilledHolderDoesNotBlockTheNextRun) {
 
 TEST(FolderLock, WaitLockQueuesBehindTheHolderAndThenResumes) {
   const fs::path dir = FreshDirectory("lock_wait");
-  const int samples = 3;
+  const int samples = 8;
   const fs::path study = WriteStudy(dir, samples);
   const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
                                  dir, dir / "first.err");
@@ -153,6 +153,44 @@ TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHolds) {
                                   "--set", "run.t_max=5"}, dir);
   EXPECT_EQ(after.status, 0) << after.err;
   EXPECT_TRUE(fs::exists(dir / "paper" / "summary.json"));
+}
+
+TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
+  const fs::path dir = FreshDirectory("lock_shards");
+  const fs::path study = WriteStudy(dir, 16);
+  const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--shard", "1/2",
+                                  "--threads", "1"},
+                                 dir, dir / "first.err");
+  ASSERT_TRUE(WaitFor([&] {
+    return ReadFile(dir / "out" / ".runs.samples-0-8.csv.lock").find("pid ") != std::string::npos;
+  }));
+  const Outcome again = RunRecap(
+      {"montecarlo", study.string(), "--out", "out", "--shard", "1/2", "--threads", "1"}, dir);
+  EXPECT_EQ(again.status, 2);
+  EXPECT_THAT(again.err, HasSubstr("shard runs.samples-0-8.csv of study folder out is in use by "
+                                   "host " + Hostname() + ", pid " + std::to_string(first)));
+  const Outcome whole = RunRecap({"montecarlo", study.string(), "--out", "out"}, dir);
+  EXPECT_EQ(whole.status, 2);
+  EXPECT_THAT(whole.err, HasSubstr("shards running in it:"));
+  EXPECT_THAT(whole.err, HasSubstr("runs.samples-0-8.csv: host " + Hostname()));
+  const Outcome merge = RunRecap({"montecarlo", study.string(), "--out", "out", "--merge"}, dir);
+  EXPECT_EQ(merge.status, 2);
+  EXPECT_THAT(merge.err, HasSubstr("shards running in it:"));
+  // The other shard runs beside the first one.
+  const Outcome other = RunRecap(
+      {"montecarlo", study.string(), "--out", "out", "--shard", "2/2", "--threads", "1"}, dir);
+  EXPECT_EQ(other.status, 0) << other.err;
+  ASSERT_EQ(WaitStatus(first), 0) << ReadFile(dir / "first.err");
+  EXPECT_EQ(Samples(dir / "out" / "runs.samples-0-8.csv"),
+            (std::set<long>{0, 1, 2, 3, 4, 5, 6, 7}));
+  EXPECT_EQ(Samples(dir / "out" / "runs.samples-8-16.csv").size(), 8u);
+  EXPECT_FALSE(fs::exists(dir / "out" / "runs.csv")) << "the refused runs wrote nothing";
+  // Every holder has ended: no lock file is left.
+  EXPECT_FALSE(fs::exists(dir / ".out.lock"));
+  EXPECT_FALSE(fs::exists(dir / "out" / ".runs.samples-0-8.csv.lock"));
+  const Outcome merged = RunRecap({"montecarlo", study.string(), "--out", "out", "--merge"}, dir);
+  EXPECT_EQ(merged.status, 0) << merged.err;
+  EXPECT_EQ(Samples(dir / "out" / "runs.csv").size(), 16u);
 }
 
 TEST(BatchLog, TuneWritesPlainProgressLinesWhenStderrIsAFile) {
