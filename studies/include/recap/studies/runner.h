@@ -4,7 +4,7 @@
 //   Study study = Study::FromFile("scenarios/paper-robustness.study.toml");
 //   StudyFolder folder(study, "results/robustness", /*force=*/false);  // creates or resumes
 //   RunOptions options;
-//   options.threads = 2;                             // 0: every core
+//   options.threads = 2;                             // 0: AvailableCpus()
 //   RunStudy(study, folder, options);                // runs folder.Pending()
 //   WriteSummaries(study, folder);                   // summary.json, summary.md (summary.h)
 //
@@ -13,6 +13,8 @@
 //   study.toml       the study file as it was read
 //   scenario.toml    the resolved base scenario (defaults and [study] set applied)
 //   runs.csv         a header and one row per finished sample, in the order they finished
+//                    (after MergeShards: sorted by sample)
+//   runs.samples-A-B.csv   a shard's rows (see Shards below)
 //   summary.json, summary.md   written at the end (and again on every resume)
 //
 // Crash safety: every row is formatted first and written with one write(2) on a file
