@@ -19,9 +19,9 @@
 
 #include <algorithm>
 #include <charconv>
-#include <cstdio>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -109,13 +109,13 @@ class Progress {
       const int filled = static_cast<int>(fraction * kWidth);
       fmt::print(stderr, "\r[{}{}] {:5.1f}%  {}/{} {}{}  {:.2f}/s  ETA {}{}   ",
                  std::string(static_cast<size_t>(filled), '#'),
-                 std::string(static_cast<size_t>(kWidth - filled), '-'), 100 * fraction,
-                 finished, total_, unit_, resumed, rate, eta, extra);
+                 std::string(static_cast<size_t>(kWidth - filled), '-'), 100 * fraction, finished,
+                 total_, unit_, resumed, rate, eta, extra);
       shown_ = true;
     } else {
-      fmt::print(stderr, "recap {}: {}/{} {} ({:.1f}%{}), {:.2f}/s, elapsed {}, ETA {}{}\n",
-                 what_, finished, total_, unit_, 100 * fraction, resumed, rate,
-                 Duration(elapsed), eta, extra);
+      fmt::print(stderr, "recap {}: {}/{} {} ({:.1f}%{}), {:.2f}/s, elapsed {}, ETA {}{}\n", what_,
+                 finished, total_, unit_, 100 * fraction, resumed, rate, Duration(elapsed), eta,
+                 extra);
     }
     std::fflush(stderr);
   }

@@ -4,12 +4,11 @@
 // --wait-lock queues behind the holder instead; `recap simulate` takes the same lock. And
 // `recap tune`, like `recap montecarlo`, tells a batch log how far it got.
 #include <fcntl.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <unistd.h>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <chrono>
@@ -31,8 +30,8 @@ const std::string kScenario = std::string(RECAP_SOURCE_DIR) + "/scenarios/paper-
 // A study of `samples` short runs (t_max = 30 s, about half a second each).
 fs::path WriteStudy(const fs::path& dir, int samples) {
   const fs::path path = dir / "lock.study.toml";
-  WriteFile(path, "[study]\nscenario = \"" + kScenario + "\"\nsamples = " +
-                      std::to_string(samples) +
+  WriteFile(path, "[study]\nscenario = \"" + kScenario +
+                      "\"\nsamples = " + std::to_string(samples) +
                       "\nseed = 3\nset = [\"run.t_max=30\"]\n\n[distributions]\n"
                       "\"target.spin_deg_s\" = { dist = \"uniform\", min = 8, max = 12 }\n");
   return path;
@@ -103,8 +102,8 @@ TEST(FolderLock, SigkilledHolderDoesNotBlockTheNextRun) {
   const fs::path dir = FreshDirectory("lock_sigkill");
   const int samples = 4;
   const fs::path study = WriteStudy(dir, samples);
-  const pid_t holder = StartRecap(
-      {"montecarlo", study.string(), "--out", "out", "--threads", "1"}, dir, dir / "holder.err");
+  const pid_t holder = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
+                                  dir, dir / "holder.err");
   ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
   kill(holder, SIGKILL);
   ASSERT_EQ(WaitStatus(holder), 128 + SIGKILL);
@@ -124,8 +123,8 @@ TEST(FolderLock, WaitLockQueuesBehindTheHolderAndThenResumes) {
   const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
                                  dir, dir / "first.err");
   ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
-  const Outcome second = RunRecap({"montecarlo", study.string(), "--out", "out", "--wait-lock"},
-                                  dir);
+  const Outcome second =
+      RunRecap({"montecarlo", study.string(), "--out", "out", "--wait-lock"}, dir);
   EXPECT_EQ(second.status, 0) << second.err;
   EXPECT_THAT(second.err, HasSubstr("waiting for study folder out, in use by host"));
   EXPECT_EQ(WaitStatus(first), 0);
@@ -149,8 +148,8 @@ TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHolds) {
   EXPECT_FALSE(fs::exists(dir / "paper"));
   close(fd);  // the holder ends
 
-  const Outcome after = RunRecap({"simulate", kScenario, "--out", "paper", "--quiet",
-                                  "--set", "run.t_max=5"}, dir);
+  const Outcome after =
+      RunRecap({"simulate", kScenario, "--out", "paper", "--quiet", "--set", "run.t_max=5"}, dir);
   EXPECT_EQ(after.status, 0) << after.err;
   EXPECT_TRUE(fs::exists(dir / "paper" / "summary.json"));
 }
@@ -158,9 +157,9 @@ TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHolds) {
 TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
   const fs::path dir = FreshDirectory("lock_shards");
   const fs::path study = WriteStudy(dir, 16);
-  const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--shard", "1/2",
-                                  "--threads", "1"},
-                                 dir, dir / "first.err");
+  const pid_t first =
+      StartRecap({"montecarlo", study.string(), "--out", "out", "--shard", "1/2", "--threads", "1"},
+                 dir, dir / "first.err");
   ASSERT_TRUE(WaitFor([&] {
     return ReadFile(dir / "out" / ".runs.samples-0-8.csv.lock").find("pid ") != std::string::npos;
   }));
@@ -168,7 +167,8 @@ TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
       {"montecarlo", study.string(), "--out", "out", "--shard", "1/2", "--threads", "1"}, dir);
   EXPECT_EQ(again.status, 2);
   EXPECT_THAT(again.err, HasSubstr("shard runs.samples-0-8.csv of study folder out is in use by "
-                                   "host " + Hostname() + ", pid " + std::to_string(first)));
+                                   "host " +
+                                   Hostname() + ", pid " + std::to_string(first)));
   const Outcome whole = RunRecap({"montecarlo", study.string(), "--out", "out"}, dir);
   EXPECT_EQ(whole.status, 2);
   EXPECT_THAT(whole.err, HasSubstr("shards running in it:"));
@@ -196,10 +196,10 @@ TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
 TEST(BatchLog, TuneWritesPlainProgressLinesWhenStderrIsAFile) {
   const fs::path dir = FreshDirectory("tune_progress");
   // Short evaluations (every run faults within 50 steps); a line after every one.
-  const Outcome run = RunRecap({"tune", kScenario, "--set", "contact.stiffness=1e12", "--set",
-                                "integrator.max_steps=50", "--max-evals", "3", "--threads", "1",
-                                "--out", "t", "--progress-interval", "0.000001"},
-                               dir);
+  const Outcome run = RunRecap(
+      {"tune", kScenario, "--set", "contact.stiffness=1e12", "--set", "integrator.max_steps=50",
+       "--max-evals", "3", "--threads", "1", "--out", "t", "--progress-interval", "0.000001"},
+      dir);
   ASSERT_EQ(run.status, 0) << run.err;
   EXPECT_THAT(run.err, HasSubstr("recap tune: 1/3 evaluations (33.3%), "));
   EXPECT_THAT(run.err, HasSubstr("ETA"));
