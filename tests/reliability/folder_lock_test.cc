@@ -132,10 +132,10 @@ TEST(FolderLock, WaitLockQueuesBehindTheHolderAndThenResumes) {
   EXPECT_EQ(Samples(dir / "out" / "runs.csv").size(), static_cast<size_t>(samples));
 }
 
-TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHolds) {
+TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHoldsOrWaitsWithRecapWaitLock) {
   const fs::path dir = FreshDirectory("lock_simulate");
   // Another process's lock, as recap takes it: flock on .NAME.lock with its holder line.
-  const int fd = open((dir / ".paper.lock").c_str(), O_RDWR | O_CREAT, 0644);
+  const int fd = open((dir / ".paper.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   ASSERT_GE(fd, 0);
   ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);
   const std::string line = "host elsewhere, pid 4242, since 2026-01-01 00:00:00 UTC: recap tune\n";
@@ -146,12 +146,24 @@ TEST(FolderLock, SimulateRefusesAnOutputFolderAnotherProcessHolds) {
   EXPECT_THAT(refused.err,
               HasSubstr("output folder 'paper' is in use by host elsewhere, pid 4242"));
   EXPECT_FALSE(fs::exists(dir / "paper"));
-  close(fd);  // the holder ends
 
-  const Outcome after =
-      RunRecap({"simulate", kScenario, "--out", "paper", "--quiet", "--set", "run.t_max=5"}, dir);
-  EXPECT_EQ(after.status, 0) << after.err;
+  // RECAP_WAIT_LOCK=1 (any command): it waits, and runs once the holder ends.
+  setenv("RECAP_WAIT_LOCK", "1", 1);
+  const pid_t waiting =
+      StartRecap({"simulate", kScenario, "--out", "paper", "--quiet", "--set", "run.t_max=5"}, dir,
+                 dir / "waiting.err");
+  unsetenv("RECAP_WAIT_LOCK");
+  EXPECT_TRUE(WaitFor([&] {
+    return ReadFile(dir / "waiting.err")
+               .find(
+                   "recap: waiting for output folder 'paper', in use by "
+                   "host elsewhere") != std::string::npos;
+  }));
+  EXPECT_FALSE(fs::exists(dir / "paper"));
+  close(fd);  // the holder ends
+  EXPECT_EQ(WaitStatus(waiting), 0) << ReadFile(dir / "waiting.err");
   EXPECT_TRUE(fs::exists(dir / "paper" / "summary.json"));
+  EXPECT_FALSE(fs::exists(dir / ".paper.lock")) << "the last holder removes the lock file";
 }
 
 TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
