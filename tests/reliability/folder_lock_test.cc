@@ -78,7 +78,7 @@ bool HolderRecorded(const fs::path& folder) {
 
 TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
   const fs::path dir = FreshDirectory("lock_refused");
-  const int samples = 12;  // a second or more: time to start the second one meanwhile
+  const int samples = 20;  // a second or more: time to start the second one meanwhile
   const fs::path study = WriteStudy(dir, samples);
   const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
                                  dir, dir / "first.err");
@@ -118,7 +118,7 @@ TEST(FolderLock, SigkilledHolderDoesNotBlockTheNextRun) {
 
 TEST(FolderLock, WaitLockQueuesBehindTheHolderAndThenResumes) {
   const fs::path dir = FreshDirectory("lock_wait");
-  const int samples = 8;
+  const int samples = 16;
   const fs::path study = WriteStudy(dir, samples);
   const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
                                  dir, dir / "first.err");
