@@ -195,7 +195,7 @@ void RunBench(const BenchOptions& opts) {
   report["tune"] = {{"wall_s", tune_wall}, {"quick", opts.quick}};
 
   TimeChild({"simulate", (tmp / "paper.toml").string(), "--out", (tmp / "log").string(),
-             "--observe", "100", "--noise-position", "0.001", "--noise-angle", "0.5", "--seed",
+             "--observe", "100", "--noise-position", "0.001", "--noise-angle-deg", "0.5", "--seed",
              "3", "--quiet"});
   const double est_wall = TimeChild({"estimate", (tmp / "log" / "observations.csv").string(),
                                      "--out", (tmp / "estimate").string(), "--quiet"});

@@ -31,9 +31,19 @@ struct SimulateOptions {
   int64_t sample = -1;  // --sample
   planner::ObservationOptions observe{.rate_hz = 0.0};  // --observe: observations.csv
   bool report = false;  // --report: also write DIR/report (recap report)
+  double noise_angle_deg = 0.0;  // --noise-angle-deg; observe.noise_angle is in radians
+  std::vector<std::string> old_noise_angle;  // --noise-angle (radians, removed): refused
 };
 
-void RunSimulate(const SimulateOptions& opts) {
+void RunSimulate(SimulateOptions opts) {
+  if (!opts.old_noise_angle.empty()) {
+    throw UsageError(fmt::format(
+        "--noise-angle {} is no longer accepted: it took radians, and every angle recap reads "
+        "is in degrees now; use --noise-angle-deg DEG (--noise-angle 0.0087266 is "
+        "--noise-angle-deg 0.5)",
+        opts.old_noise_angle.front()));
+  }
+  opts.observe.noise_angle = opts.noise_angle_deg * M_PI / 180.0;
   planner::ScenarioDocument doc;
   planner::Scenario scenario;
   std::string name = opts.scenario;  // names the default result folder
@@ -120,10 +130,13 @@ void RegisterSimulate(CLI::App& app) {
                   "Observed target position noise sigma [m]")
       ->needs(observe)
       ->check(NonNegative());
-  cmd->add_option("--noise-angle", opts->observe.noise_angle,
-                  "Observed target attitude noise sigma [rad]")
+  cmd->add_option("--noise-angle-deg", opts->noise_angle_deg,
+                  "Observed target attitude noise sigma [deg]")
       ->needs(observe)
       ->check(NonNegative());
+  // The radian flag of earlier versions: refused with a message (RunSimulate), never
+  // silently read as degrees.
+  cmd->add_option("--noise-angle", opts->old_noise_angle)->group("");
   cmd->add_option("--seed", opts->observe.seed, "Seed of the observation noise")->needs(observe);
   cmd->footer(
       "Exit status 0 whatever the outcome (CAPTURED, ESCAPED, TIMEOUT and FAULT are results,\n"

@@ -47,16 +47,33 @@ struct Section {
   void Paragraph(std::string text) { blocks.push_back(Block::Of(Block::Kind::kParagraph, std::move(text))); }
 };
 
+// The one-column versions of a figure (PDF and LaTeX): width and height [in], font [pt].
+struct PaperSize {
+  double width_in = 3.5, height_in = 2.6, font_pt = 7;
+};
+
+// gnuplot source of a single-quoted string ('it''s').
+std::string GnuplotString(const std::string& s);
+// gnuplot source of a label in two forms: `plain` (gnuplot's enhanced text, UTF-8: 't_c [s]',
+// 'θ_0') for SVG, PNG and PDF, `latex` ('$t_c$ [s]', '$\theta_0$') for the LaTeX version.
+// Figure scripts define L(plain, latex) (AddFigure).
+std::string L(const std::string& plain, const std::string& latex);
+// gnuplot code that runs `latex_code` for the LaTeX version and `plain_code` otherwise.
+std::string IfTex(const std::string& latex_code, const std::string& plain_code);
+
 // Writes figure and table files into the staging folder as they are added.
 class ReportContext {
  public:
   ReportContext(std::filesystem::path root, const ReportOptions& options, ReportSummary* summary);
 
-  // Writes figures/<name>.dat and .gp, runs gnuplot (SVG + PNG) and returns the figure with
+  // Writes figures/<name>.dat and .gp, runs gnuplot (SVG and PNG for screens, PDF and
+  // LaTeX (latex/<name>.tex + .pdf) of one column at `paper`) and returns the figure with
   // its SVG inlined. `plot` is gnuplot code that draws the figure (it may use multiplot); the
-  // script wraps it in a loop over the two terminals, with `datafile` set to the data.
+  // script wraps it in a loop over the four terminals, with `datafile` set to the data,
+  // `tex` true for the LaTeX version and `paper` for both one-column ones. Labels in `plot`
+  // use L(...) where their LaTeX form differs.
   Figure AddFigure(const std::string& name, const std::string& title, const std::string& caption,
-                   const std::string& data, const std::string& plot);
+                   const std::string& data, const std::string& plot, PaperSize paper = {});
   // Writes tables/<name>.csv, .md, .tex.
   void AddTable(const Table& table);
 
@@ -87,6 +104,10 @@ Section MonteCarloSection(const std::filesystem::path& folder, ReportContext& ct
 
 std::string RenderHtml(const std::string& title, const std::string& subtitle,
                        const std::vector<Section>& sections);
+// report.tex: a LaTeX document with every paragraph, table (\input{tables/NAME.tex}) and
+// figure (\input{figures/latex/NAME.tex}) in report order.
+std::string RenderLatex(const std::string& title, const std::string& subtitle,
+                        const std::vector<Section>& sections);
 std::string RenderMarkdown(const std::string& title, const std::string& subtitle,
                            const std::vector<Section>& sections);
 

@@ -1,6 +1,8 @@
 // report.html and report.md from the sections.
 #include <fmt/core.h>
 
+#include <cctype>
+
 #include "document.h"
 
 namespace recap::reports::internal {
@@ -122,8 +124,10 @@ std::string RenderHtml(const std::string& title, const std::string& subtitle,
   h += "<title>" + EscapeHtml(title) + "</title>\n<style>/*<![CDATA[*/" + kCss +
        "/*]]>*/</style>\n</head>\n<body>\n";
   h += "<header>\n<h1>" + EscapeHtml(title) + "</h1>\n<p>" + InlineHtml(subtitle) +
-       " Figures: figures/ (SVG, PNG, gnuplot script and data each); tables: tables/ (CSV, "
-       "Markdown, LaTeX).</p>\n</header>\n";
+       " Figures: figures/ (SVG and PNG for screens, PDF and LaTeX of one column for papers, "
+       "the gnuplot script and data each); tables: tables/ (CSV, Markdown, LaTeX); every "
+       "table and figure in one LaTeX document: <a href=\"report.tex\">report.tex</a>.</p>\n"
+       "</header>\n";
   h += "<nav>\n<ul>\n";
   for (const Section& s : sections) {
     h += "<li><a href=\"#" + EscapeHtml(s.id) + "\">" + EscapeHtml(s.title) + "</a></li>\n";
@@ -154,7 +158,9 @@ std::string RenderHtml(const std::string& title, const std::string& subtitle,
                "\n</div>\n<figcaption><strong>" + EscapeHtml(f.title) + ".</strong> " +
                InlineHtml(f.caption) + "<br/><span class=\"files\">Files: " +
                "<a href=\"figures/" + n + ".svg\">SVG</a><a href=\"figures/" + n +
-               ".png\">PNG</a><a href=\"figures/" + n + ".gp\">gnuplot script</a>" +
+               ".png\">PNG</a><a href=\"figures/" + n + ".pdf\">PDF</a>" +
+               "<a href=\"figures/latex/" + n + ".tex\">LaTeX</a>" +
+               "<a href=\"figures/" + n + ".gp\">gnuplot script</a>" +
                "<a href=\"figures/" + n + ".dat\">data</a></span></figcaption>\n</figure>\n";
           break;
         }
@@ -169,8 +175,10 @@ std::string RenderHtml(const std::string& title, const std::string& subtitle,
 std::string RenderMarkdown(const std::string& title, const std::string& subtitle,
                            const std::vector<Section>& sections) {
   std::string m = "# " + title + "\n\n" + subtitle +
-                  " Figures are in `figures/` (SVG, PNG, the gnuplot script and its data); "
-                  "tables in `tables/` (CSV, Markdown, LaTeX).\n";
+                  " Figures are in `figures/` (SVG, PNG, one-column PDF and LaTeX in "
+                  "`figures/latex/`, the gnuplot script and its data); tables in `tables/` (CSV, "
+                  "Markdown, LaTeX); `report.tex` puts every table and figure in one LaTeX "
+                  "document (`pdflatex report.tex`).\n";
   for (const Section& s : sections) {
     m += "\n## " + s.title + "\n";
     for (const Block& b : s.blocks) {
@@ -188,12 +196,134 @@ std::string RenderMarkdown(const std::string& title, const std::string& subtitle
         case Block::Kind::kFigure:
           m += "\n![" + b.figure.title + "](figures/" + b.figure.name + ".svg)\n\n**" +
                b.figure.title + ".** " + b.figure.caption + " (`figures/" + b.figure.name +
-               ".png`, `.gp`, `.dat`)\n";
+               ".png`, `.pdf`, `.gp`, `.dat`, `figures/latex/" + b.figure.name + ".tex`)\n";
           break;
       }
     }
   }
   return m;
+}
+
+namespace {
+
+// Paragraph text as LaTeX: `code` spans in \texttt, the few non-ASCII symbols the report
+// writes as math, everything else escaped.
+std::string LatexText(const std::string& text) {
+  static const std::pair<const char*, const char*> kSymbols[] = {
+      {"θ", "$\\theta$"}, {"ω", "$\\omega$"}, {"τ", "$\\tau$"}, {"ρ", "$\\rho$"},
+      {"σ", "$\\sigma$"}, {"μ", "$\\mu$"},    {"φ", "$\\phi$"}, {"±", "$\\pm$"},
+      {"×", "$\\times$"}, {"°", "$^\\circ$"}, {"≤", "$\\le$"},  {"≥", "$\\ge$"},
+      {"–", "--"},        {"—", "---"}};
+  std::string out, run;
+  bool code = false;
+  auto flush = [&] {
+    if (code) {
+      out += fmt::format("\\texttt{{{}}}", EscapeLatex(run));
+    } else {
+      // A symbol with a subscript (t_c, t_max, k_h: one or two letters, '_', letters or
+      // digits) is set as math, $t_{c}$; the rest is escaped text.
+      size_t done = 0;
+      for (size_t u = run.find('_'); u != std::string::npos; u = run.find('_', u + 1)) {
+        size_t a = u;
+        while (a > done && std::isalpha(static_cast<unsigned char>(run[a - 1]))) --a;
+        size_t b = u + 1;
+        while (b < run.size() && std::isalnum(static_cast<unsigned char>(run[b]))) ++b;
+        const bool word_start = a == 0 || !std::isalnum(static_cast<unsigned char>(run[a - 1]));
+        if (u - a < 1 || u - a > 2 || b == u + 1 || !word_start || a < done) continue;
+        out += EscapeLatex(run.substr(done, a - done));
+        const std::string sub = run.substr(u + 1, b - u - 1);
+        out += fmt::format("${}_{{{}}}$", run.substr(a, u - a),
+                           sub.size() > 1 ? fmt::format("\\mathrm{{{}}}", sub) : sub);
+        done = b;
+      }
+      out += EscapeLatex(run.substr(done));
+    }
+    run.clear();
+  };
+  for (size_t i = 0; i < text.size();) {
+    if (text[i] == '`') {
+      flush();
+      code = !code;
+      ++i;
+      continue;
+    }
+    if (static_cast<unsigned char>(text[i]) >= 0x80) {
+      bool known = false;
+      for (const auto& [utf8, tex] : kSymbols) {
+        const size_t n = std::char_traits<char>::length(utf8);
+        if (text.compare(i, n, utf8) == 0) {
+          flush();
+          out += tex;
+          i += n;
+          known = true;
+          break;
+        }
+      }
+      if (!known) {  // a byte of a character LaTeX would not know: skipped
+        ++i;
+      }
+      continue;
+    }
+    run += text[i++];
+  }
+  flush();
+  return out;
+}
+
+// "Figure 9: time histories" -> "Time histories": the document numbers its own figures (the
+// caption says which of the paper's it is).
+std::string WithoutFigureNumber(const std::string& title) {
+  if (title.rfind("Figure ", 0) != 0 || title.find(": ") == std::string::npos) return title;
+  std::string t = title.substr(title.find(": ") + 2);
+  if (!t.empty()) t[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(t[0])));
+  return t;
+}
+
+}  // namespace
+
+std::string RenderLatex(const std::string& title, const std::string& subtitle,
+                        const std::vector<Section>& sections) {
+  std::string t =
+      "% recap report: every table and figure of the report in one LaTeX document.\n"
+      "% Compile in this folder: pdflatex report.tex (twice for the references). It needs\n"
+      "% booktabs, siunitx and rotating (Debian: texlive-latex-recommended, texlive-science;\n"
+      "% scripts/install-deps --with-latex). In a paper of your own, copy the preamble lines\n"
+      "% and \\input the tables/*.tex and figures/latex/*.tex you want.\n"
+      "\\documentclass{article}\n"
+      "\\usepackage{graphicx}\n"
+      "\\usepackage{booktabs}\n"
+      "\\usepackage{siunitx}\n"
+      "\\usepackage{rotating}\n"
+      "\\graphicspath{{figures/latex/}}\n"
+      "\\sisetup{per-mode=symbol}\n"
+      "\\sloppy\n"
+      "\\title{" + LatexText(title) + "}\n\\date{}\n"
+      "\\begin{document}\n\\maketitle\n\n" + LatexText(subtitle) + "\n";
+  for (const Section& s : sections) {
+    t += fmt::format("\n\\section{{{}}}\n", LatexText(s.title));
+    for (const Block& b : s.blocks) {
+      switch (b.kind) {
+        case Block::Kind::kParagraph:
+          t += fmt::format("\n{}\n", LatexText(b.text));
+          break;
+        case Block::Kind::kHtml:
+          if (!b.markdown.empty()) t += fmt::format("\n{}\n", LatexText(b.markdown));
+          break;
+        case Block::Kind::kTable:
+          t += "\n\\input{tables/" + b.table->name() + ".tex}\n";
+          break;
+        case Block::Kind::kFigure:
+          t += "\n\\begin{figure}[htbp]\n\\centering\n\\input{figures/latex/" + b.figure.name +
+               ".tex}\n\\caption{" + LatexText(WithoutFigureNumber(b.figure.title)) + ". " +
+               LatexText(b.figure.caption) + "}\n\\label{fig:" + b.figure.name +
+               "}\n\\end{figure}\n";
+          break;
+      }
+    }
+    t += "\n\\clearpage\n";
+  }
+  t += "\\end{document}\n";
+  return t;
 }
 
 }  // namespace recap::reports::internal

@@ -81,27 +81,71 @@ ReportContext::ReportContext(fs::path root, const ReportOptions& options, Report
   fs::create_directories(root_ / "tables");
 }
 
+std::string GnuplotString(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) {
+    if (c == '\'') out += '\'';
+    out += c;
+  }
+  return out + "'";
+}
+
+std::string L(const std::string& plain, const std::string& latex) {
+  return "L(" + GnuplotString(plain) + ", " + GnuplotString(latex) + ")";
+}
+
+std::string IfTex(const std::string& latex_code, const std::string& plain_code) {
+  return "  if (tex) {\n" + latex_code + "\n  } else {\n" + plain_code + "\n  }\n";
+}
+
 Figure ReportContext::AddFigure(const std::string& name, const std::string& title,
                                 const std::string& caption, const std::string& data,
-                                const std::string& plot) {
+                                const std::string& plot, PaperSize paper) {
   const std::string full = prefix + name;
   const fs::path dir = root_ / "figures";
+  const std::string size = fmt::format("{}in,{}in", Num(paper.width_in), Num(paper.height_in));
   std::string script = fmt::format(
-      "# recap report: {}\n"
-      "# Restyle it and rerun here: gnuplot {}.gp (writes {}.svg and {}.png from {}.dat).\n"
-      "datafile = '{}.dat'\n"
-      "do for [format in \"svg png\"] {{\n"
+      "# recap report: {title}\n"
+      "# Restyle it and rerun here (in figures/): gnuplot {n}.gp. From {n}.dat it writes\n"
+      "#   {n}.svg, {n}.png   800 x 600, for screens and the HTML report\n"
+      "#   {n}.pdf            one column ({size}), vector (pdfcairo)\n"
+      "#   latex/{n}.tex      the same for LaTeX (cairolatex, with latex/{n}.pdf): its text is\n"
+      "#                      set by the document, in its fonts and math. In the paper:\n"
+      "#                      \\graphicspath{{{{figures/latex/}}}} ... \\input{{figures/latex/{n}.tex}}\n"
+      "# While `tex` is 1, L(plain, latex) gives each label its LaTeX form; `paper` is 1 for\n"
+      "# both one-column versions (their caption carries the title). The LaTeX text is\n"
+      "# \\footnotesize (cairolatex's header), its font size here only the spacing gnuplot plans for.\n"
+      "L(plain, latex) = tex ? latex : plain\n"
+      "do for [format in \"svg png pdf tex\"] {{\n"
       "  reset\n"
+      "  tex = (format eq \"tex\")\n"
+      "  paper = (format eq \"pdf\" || tex)\n"
+      "  datafile = tex ? '../{n}.dat' : '{n}.dat'\n"
       "  if (format eq \"svg\") {{\n"
       "    set terminal svg size 800,600 dynamic font 'sans,12' background 'white'\n"
-      "  }} else {{\n"
+      "  }}\n"
+      "  if (format eq \"png\") {{\n"
       "    set terminal pngcairo size 800,600 font 'sans,12' background 'white'\n"
       "  }}\n"
-      "  set output '{}.'.format\n"
-      "{}\n"
+      "  if (format eq \"pdf\") {{\n"
+      "    set terminal pdfcairo size {size} font 'sans,{font}' linewidth 0.7\n"
+      "  }}\n"
+      "  if (tex) {{\n"
+      "    set terminal cairolatex pdf size {size} font ',{texfont}' linewidth 0.7 "
+      "header '\\footnotesize'\n"
+      "    cd 'latex'\n"
+      "  }}\n"
+      "  set output '{n}.'.(tex ? 'tex' : format)\n"
+      "{plot}\n"
       "  unset output\n"
+      "  if (tex) {{\n"
+      "    cd '..'\n"
+      "  }}\n"
       "}}\n",
-      title, full, full, full, full, full, full, plot);
+      fmt::arg("title", title), fmt::arg("n", full), fmt::arg("size", size),
+      fmt::arg("font", Num(paper.font_pt)), fmt::arg("texfont", Num(paper.font_pt + 1)),
+      fmt::arg("plot", plot));
+  fs::create_directories(dir / "latex");
   planner::WriteFileAtomically(dir / (full + ".dat"), data);
   planner::WriteFileAtomically(dir / (full + ".gp"), script);
   RunGnuplot(full + ".gp", dir, options_.gnuplot);
@@ -226,6 +270,8 @@ ReportSummary WriteReport(const ReportOptions& options) {
                                internal::RenderHtml(title, subtitle, sections));
   planner::WriteFileAtomically(out.Path("report.md"),
                                internal::RenderMarkdown(title, subtitle, sections));
+  planner::WriteFileAtomically(out.Path("report.tex"),
+                               internal::RenderLatex(title, subtitle, sections));
   out.Commit();
   summary.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

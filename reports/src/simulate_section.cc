@@ -125,10 +125,11 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
     x0 = std::min(x0, p.x() - r), x1 = std::max(x1, p.x() + r);
     y0 = std::min(y0, p.y() - r), y1 = std::max(y1, p.y() + r);
   };
-  std::string titles;
+  std::string titles, tex_titles;
   for (size_t i = 0; i < times.size(); ++i) {
     const Pose p = poses.At(poses.RowAt(times[i]));
     titles += fmt::format("{}\"t = {:.1f} s\"", i ? ", " : "", p.t);
+    tex_titles += fmt::format("{}'$t = {:.1f}$\\,s'", i ? ", " : "", p.t);
     data += fmt::format("# snapshot {} at t = {} s\n", i, Num(p.t));
     for (int c = 0; c <= 4; ++c) {
       const auto& v = p.chaser.base_corners[c % 4];
@@ -158,10 +159,12 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
   const int rows = (n + cols - 1) / cols;
   const std::string plot = fmt::format(
       "  array T[{n}] = [{titles}]\n"
-      "  set multiplot layout {rows},{cols} title 'Snapshots of chaser and target'\n"
+      "  if (tex) {{\n    array T[{n}] = [{tex_titles}]\n  }}\n"
+      "  set multiplot layout {rows},{cols} title (paper ? '' : 'Snapshots of chaser and target')\n"
       "  set size ratio -1\n"
       "  set xrange [{x0}:{x1}]\n  set yrange [{y0}:{y1}]\n"
-      "  set xlabel 'x [m]'\n  set ylabel 'y [m]'\n  set tics out nomirror\n"
+      "  set xlabel L('x [m]', '$x$ [m]')\n  set ylabel L('y [m]', '$y$ [m]')\n"
+      "  set tics out nomirror\n"
       "  set xtics {xt}\n  set ytics {yt}\n"
       "  set style fill transparent solid 0.35 border\n"
       "  do for [i=0:{nm1}] {{\n"
@@ -173,7 +176,8 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
       "notitle\n"
       "  }}\n"
       "  unset multiplot",
-      fmt::arg("n", n), fmt::arg("titles", titles), fmt::arg("rows", rows),
+      fmt::arg("n", n), fmt::arg("titles", titles), fmt::arg("tex_titles", tex_titles),
+      fmt::arg("rows", rows),
       fmt::arg("cols", cols), fmt::arg("xt", Num(x_tick)), fmt::arg("yt", Num(y_tick)),
       fmt::arg("x0", Num(x0 - pad)), fmt::arg("x1", Num(x1 + pad)),
       fmt::arg("y0", Num(y0 - pad)), fmt::arg("y1", Num(y1 + pad)), fmt::arg("nm1", n - 1));
@@ -182,24 +186,70 @@ Figure SnapshotFigure(ReportContext& ctx, const PoseReader& poses, const std::ve
       "The chaser's base (rectangle), links (segments between the joints, recomputed from the "
       "recorded base pose and joint angles) and tips (red), and the target disc (blue) with a "
       "radial mark that turns with it, at the times shown (the paper's Figure 8).",
-      data, plot);
+      data, plot, PaperSize{3.5, 0.4 + 1.45 * rows, 7});
 }
 
 // A multi-panel time-history figure: each panel plots some columns against t_s.
 struct Series {
-  std::string column, label;
+  std::string column, label;  // label: gnuplot enhanced text (θ_0, v_x)
 };
 struct Panel {
-  std::string title, ylabel;
+  std::string title, ylabel;  // ylabel: a unit in brackets, [deg/s]
   std::vector<Series> series;
 };
+
+// The LaTeX form of a short symbolic label: θ_0 -> $\theta_0$, v_x -> $v_x$; words without
+// a symbol stay text ("chaser").
+std::string SymbolLatex(const std::string& label) {
+  static const std::pair<const char*, const char*> kGreek[] = {
+      {"θ", "\\theta"}, {"ω", "\\omega"}, {"τ", "\\tau"}, {"φ", "\\phi"},
+      {"ρ", "\\rho"},   {"σ", "\\sigma"}, {"μ", "\\mu"}};
+  std::string out = label;
+  bool math = label.find('_') != std::string::npos;
+  for (const auto& [utf8, tex] : kGreek) {
+    for (size_t p; (p = out.find(utf8)) != std::string::npos;) {
+      out.replace(p, std::char_traits<char>::length(utf8), tex);
+      math = true;
+    }
+  }
+  return math ? "$" + out + "$" : out;
+}
+
+// An axis unit in LaTeX: [deg/s] -> [$^\circ$/s], [N m] -> [N\,m].
+std::string UnitLatex(const std::string& unit) {
+  // cairolatex reads a label that starts with '[' as \makebox options: "{}" stops that.
+  std::string out = unit.rfind('[', 0) == 0 ? "{}" : "";
+  for (size_t i = 0; i < unit.size(); ++i) {
+    if (unit.compare(i, 3, "deg") == 0) {
+      out += "$^\\circ$";
+      i += 2;
+    } else if (unit[i] == ' ') {
+      out += "\\,";
+    } else if (unit[i] == '%') {
+      out += "\\%";
+    } else {
+      out += unit[i];
+    }
+  }
+  return out;
+}
 
 Figure TimeFigure(ReportContext& ctx, const CsvTable& ts, const std::string& name,
                   const std::string& title, const std::string& caption,
                   const std::vector<Panel>& panels, int rows, int cols,
                   const std::vector<double>& marks) {
-  std::vector<std::string> columns = {"t_s"};
+  // Columns the time series lacks are left out (with their panel if it has none left).
+  std::vector<Panel> present;
   for (const Panel& p : panels) {
+    Panel q = p;
+    q.series.clear();
+    for (const Series& s : p.series) {
+      if (ts.Has(s.column)) q.series.push_back(s);
+    }
+    if (!q.series.empty()) present.push_back(q);
+  }
+  std::vector<std::string> columns = {"t_s"};
+  for (const Panel& p : present) {
     for (const Series& s : p.series) {
       if (std::find(columns.begin(), columns.end(), s.column) == columns.end()) {
         columns.push_back(s.column);
@@ -219,10 +269,16 @@ Figure TimeFigure(ReportContext& ctx, const CsvTable& ts, const std::string& nam
     data += "\n";
   }
   std::string plot = fmt::format(
-      "  set multiplot layout {},{} title '{}'\n  set grid\n"
-      "  set key outside right top vertical samplen 1.5\n"
-      "  set xlabel 't [s]'\n",
-      rows, cols, title.substr(title.find(':') + 2));
+      "  set multiplot layout {},{} title (paper ? '' : {})\n  set grid\n"
+      "  if (paper) {{\n"
+      "    set key inside top right samplen 1 spacing (tex ? 1.3 : 0.8)\n"
+      "    set lmargin 9\n"
+
+      "  }} else {{\n"
+      "    set key outside right top vertical samplen 1.5\n"
+      "  }}\n"
+      "  set xlabel L('t [s]', '$t$ [s]')\n",
+      rows, cols, GnuplotString(title.substr(title.find(':') + 2)));
   // Vertical marks (impact onsets) as light arrows drawn in graph coordinates.
   for (size_t i = 0; i < marks.size(); ++i) {
     plot += fmt::format(
@@ -233,7 +289,7 @@ Figure TimeFigure(ReportContext& ctx, const CsvTable& ts, const std::string& nam
   double t_end = 0.0;
   for (size_t r = 0; r < ts.rows.size(); ++r) t_end = std::max(t_end, ts.Number(r, idx[0]));
   plot += fmt::format("  set xrange [0:{}]\n  set xtics {}\n", Num(t_end), Num(TickStep(t_end)));
-  for (const Panel& p : panels) {
+  for (const Panel& p : present) {
     double lo = INFINITY, hi = -INFINITY;
     for (const Series& s : p.series) {
       const int c = ts.Column(s.column);
@@ -242,18 +298,21 @@ Figure TimeFigure(ReportContext& ctx, const CsvTable& ts, const std::string& nam
         if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
       }
     }
-    plot += fmt::format("  set title '{}'\n  set ylabel '{}'\n  set ytics {}\n  plot ", p.title,
-                        p.ylabel, Num(TickStep(hi - lo)));
+    plot += fmt::format("  set title {}\n  set ylabel {} offset (tex ? -1 : 0),0\n  set ytics {}\n  plot ",
+                        GnuplotString(p.title), L(p.ylabel, UnitLatex(p.ylabel)),
+                        Num(TickStep(hi - lo)));
     for (size_t s = 0; s < p.series.size(); ++s) {
       const int col = static_cast<int>(
           std::find(columns.begin(), columns.end(), p.series[s].column) - columns.begin() + 1);
-      plot += fmt::format("{}datafile using 1:{} with lines lw 1.5 lc rgb '{}' title '{}'",
-                          s ? ", \\\n       " : "", col, kColours[s % 4], p.series[s].label);
+      plot += fmt::format("{}datafile using 1:{} with lines lw 1.5 lc rgb '{}' title {}",
+                          s ? ", \\\n       " : "", col, kColours[s % 4],
+                          L(p.series[s].label, SymbolLatex(p.series[s].label)));
     }
     plot += "\n";
   }
   plot += "  unset multiplot";
-  return ctx.AddFigure(name, title, caption, data, plot);
+  return ctx.AddFigure(name, title, caption, data, plot,
+                       PaperSize{3.5, 0.35 + 1.5 * rows, 7});
 }
 
 std::string FramesJson(const PoseReader& poses, const CsvTable& ts, int frames, double end) {
@@ -336,62 +395,74 @@ std::string PlayerHtml(const std::string& id, const PoseReader& poses, const Csv
 }
 
 Table SummaryTable(const nlohmann::json& s, const std::string& name) {
-  Table t(name, "Outcome and metrics of the run (summary.json)");
+  // Physics only: the run's wall time is bookkeeping (summary.json keeps it).
+  Table t(name, "Outcome and metrics of the run (summary.json)",
+          "Outcome and metrics of the run (\\texttt{summary.json})");
   t.AddColumn("quantity");
   t.AddColumn("value");
   t.AddColumn("unit");
-  auto row = [&](const char* label, Cell value, const char* unit) {
-    t.AddRow({Cell::Text(label), value, Cell::Text(unit)});
+  auto row = [&](const char* label, const char* latex, Cell value, const char* unit) {
+    t.AddRow({Cell::Text(label, latex), value, Cell::Text(unit, LatexUnit(unit))});
   };
-  row("outcome", Cell::Text(s.value("outcome", "?")), "");
-  row("capture time t_c", Cell::Number(JsonNumber(s, "capture_time_s"), 3), "s");
-  row("end time", Cell::Number(JsonNumber(s, "end_time_s"), 3), "s");
+  row("outcome", "", Cell::Text(s.value("outcome", "?")), "");
+  row("capture time t_c", "capture time $t_c$", Cell::Number(JsonNumber(s, "capture_time_s"), 3),
+      "s");
+  row("end time", "", Cell::Number(JsonNumber(s, "end_time_s"), 3), "s");
   if (s.contains("impacts")) {
-    row("impacts, arm 1", Cell::Int(s["impacts"].value("arm_1", 0)), "");
-    row("impacts, arm 2", Cell::Int(s["impacts"].value("arm_2", 0)), "");
+    row("impacts, arm 1", "", Cell::Int(s["impacts"].value("arm_1", 0)), "");
+    row("impacts, arm 2", "", Cell::Int(s["impacts"].value("arm_2", 0)), "");
   }
-  row("peak contact force", Cell::Number(JsonNumber(s, "peak_contact_force_N"), 3), "N");
-  row("peak joint torque", Cell::Number(JsonNumber(s, "peak_joint_torque_Nm"), 3), "N m");
-  row("peak base attitude", Cell::Number(JsonNumber(s, "peak_base_attitude_deg"), 3), "deg");
-  row("final target spin", Cell::Number(JsonNumber(s, "final_target_spin_deg_s"), 3), "deg/s");
-  row("final relative speed", Cell::Number(JsonNumber(s, "final_relative_speed_m_s"), 5), "m/s");
+  row("peak contact force", "peak contact force $\\max|F|$",
+      Cell::Number(JsonNumber(s, "peak_contact_force_N"), 3), "N");
+  row("peak joint torque", "peak joint torque $\\max|\\tau|$",
+      Cell::Number(JsonNumber(s, "peak_joint_torque_Nm"), 3), "N m");
+  row("peak base attitude", "peak base attitude $\\max|\\theta_0|$",
+      Cell::Number(JsonNumber(s, "peak_base_attitude_deg"), 3), "deg");
+  row("final target spin", "final target spin $\\omega_t$",
+      Cell::Number(JsonNumber(s, "final_target_spin_deg_s"), 3), "deg/s");
+  row("final relative speed", "", Cell::Number(JsonNumber(s, "final_relative_speed_m_s"), 5),
+      "m/s");
   if (s.contains("momentum_drift")) {
-    row("momentum drift, linear", Cell::Scientific(JsonNumber(s["momentum_drift"], "linear"), 2),
-        "");
-    row("momentum drift, angular",
+    row("momentum drift, linear", "",
+        Cell::Scientific(JsonNumber(s["momentum_drift"], "linear"), 2), "");
+    row("momentum drift, angular", "",
         Cell::Scientific(JsonNumber(s["momentum_drift"], "angular"), 2), "");
   }
-  row("energy dissipated", Cell::Number(JsonNumber(s, "energy_dissipated_J"), 4), "J");
-  row("wall time", Cell::Number(JsonNumber(s, "wall_time_s"), 3), "s");
+  row("energy dissipated", "", Cell::Number(JsonNumber(s, "energy_dissipated_J"), 4), "J");
   return t;
 }
 
 Table ImpactTable(const CsvTable& ev, const std::string& name) {
-  Table t(name, "Impacts: onset, release, peak force, impulses and the change of the target's "
-                "spin and speed (events.csv)");
+  Table t(name,
+          "Impacts: onset, release, peak force, impulses and the change of the target's "
+          "spin and speed (events.csv)",
+          "Impacts: onset and release, peak contact force $F_\\mathrm{max}$, normal and "
+          "friction impulses $J_n$, $J_t$, the target's spin $\\omega_t$ before and after, and "
+          "the change $\\Delta v$ of its speed (\\texttt{events.csv})");
   struct Col {
     const char* csv;
     const char* header;
     const char* unit;
     int decimals;
+    const char* latex;
   };
   static const Col kCols[] = {
-      {"impact", "impact", "", 0},
-      {"arm", "arm", "", 0},
-      {"onset_s", "onset", "s", 3},
-      {"release_s", "release", "s", 3},
-      {"duration_s", "duration", "s", 3},
-      {"peak_force_N", "peak force", "N", 3},
-      {"normal_impulse_Ns", "normal impulse", "N s", 4},
-      {"friction_impulse_Ns", "friction impulse", "N s", 4},
-      {"spin_before_deg_s", "spin before", "deg/s", 3},
-      {"spin_after_deg_s", "spin after", "deg/s", 3},
-      {"speed_change_m_s", "speed change", "m/s", 5},
+      {"impact", "impact", "", 0, "impact"},
+      {"arm", "arm", "", 0, "arm"},
+      {"onset_s", "onset", "s", 3, "onset"},
+      {"release_s", "release", "s", 3, "release"},
+      {"duration_s", "duration", "s", 3, "duration"},
+      {"peak_force_N", "peak force", "N", 3, "$F_\\mathrm{max}$"},
+      {"normal_impulse_Ns", "normal impulse", "N s", 4, "$J_n$"},
+      {"friction_impulse_Ns", "friction impulse", "N s", 4, "$J_t$"},
+      {"spin_before_deg_s", "spin before", "deg/s", 3, "$\\omega_t$ before"},
+      {"spin_after_deg_s", "spin after", "deg/s", 3, "$\\omega_t$ after"},
+      {"speed_change_m_s", "speed change", "m/s", 5, "$\\Delta v$"},
   };
   std::vector<int> idx;
   for (const Col& c : kCols) {
     if (ev.Has(c.csv)) {
-      t.AddColumn(c.header, c.unit);
+      t.AddColumn(c.header, c.unit, c.latex);
       idx.push_back(ev.Column(c.csv));
     } else {
       idx.push_back(-1);
@@ -524,6 +595,34 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
         {{"chaser_L_Nms", "chaser"}, {"target_L_Nms", "target"}, {"total_L_Nms", "total"}}}},
       3, 1, onsets);
   sec.blocks.push_back(f10);
+
+  // The paper's Figure 14 (its test-bed experiment): the joint angles of each arm next to
+  // the chaser's and the target's motion.
+  std::array<Panel, dynamics::kNumArms> joints;
+  for (int k = 0; k < dynamics::kNumArms; ++k) {
+    joints[k] = {fmt::format("{}: joint angles, arm {}", k == 0 ? "A" : "B", k + 1), "[deg]", {}};
+    for (int j = 1; ts.Has(fmt::format("joint_{}_{}_deg", k + 1, j)); ++j) {
+      joints[k].series.push_back(
+          {fmt::format("joint_{}_{}_deg", k + 1, j), fmt::format("φ_{{{}{}}}", k + 1, j)});
+    }
+  }
+  if (joints[0].series.empty() && joints[1].series.empty()) {
+    ctx.notes().push_back(folder.string() + ": timeseries.csv has no joint_*_deg: no Figure 14");
+  } else {
+    Block f14 = Block::Of(Block::Kind::kFigure);
+    f14.figure = TimeFigure(
+        ctx, ts, "fig14-joints-and-motion", "Figure 14: joint angles and motion",
+        "The joint angles of arm 1 and of arm 2, the chaser base's position and attitude, and "
+        "the target's linear and angular velocity (the panels of the paper's Figure 14, its "
+        "test-bed experiment). Dashed lines: impact onsets (events.csv).",
+        {joints[0], joints[1],
+         {"C: chaser position", "[m]", {{"base_x_m", "x_0"}, {"base_y_m", "y_0"}}},
+         {"D: chaser attitude", "[deg]", {{"base_attitude_deg", "θ_0"}}},
+         {"E: target velocity", "[m/s]", {{"target_vx_m_s", "v_x"}, {"target_vy_m_s", "v_y"}}},
+         {"F: target angular velocity", "[deg/s]", {{"target_spin_deg_s", "ω_t"}}}},
+        3, 2, onsets);
+    sec.blocks.push_back(f14);
+  }
 
   if (ev.rows.empty()) {
     sec.Paragraph("No impact happened (events.csv is empty).");

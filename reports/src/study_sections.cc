@@ -65,28 +65,73 @@ std::string AxisLabel(const std::string& column) {
   return column;
 }
 
+std::string AxisLatex(const std::string& column) {
+  if (column == "theta_h_deg") return "$\\theta_h$ [$^\\circ$]";
+  if (column == "theta_p_deg") return "$\\theta_p$ [$^\\circ$]";
+  if (column == "k_h") return "$k_h$";
+  if (column == "approach_speed_m_s") return "approach speed [m/s]";
+  return "\\texttt{" + EscapeLatex(column) + "}";
+}
+
+// A sampled key as an axis label: as written (no enhanced text) and in \texttt for LaTeX.
+std::string KeyLabel(const std::string& key) {
+  return L(key, "\\texttt{" + EscapeLatex(key) + "}") + " noenhanced";
+}
+
+// The objective of every evaluation on a log axis. Evaluations that did not capture carry a
+// penalty above t_max that would squash the scale: they are marked at the top of the plot
+// instead (off scale), and the line is the best captured objective so far.
 Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
-  std::string data = "# index objective_s best_so_far_s capture_time_s\n";
-  double best = INFINITY;
-  const int ci = h.Column("index"), co = h.Column("objective"), ct = h.Column("capture_time");
+  std::string data =
+      "# index objective_s best_so_far_s capture_time_s captured best_captured_so_far_s\n";
+  double best = INFINITY, best_captured = INFINITY, lo = INFINITY, hi = -INFINITY;
+  const int ci = h.Column("index"), co = h.Column("objective"), ct = h.Column("capture_time"),
+            cout = h.Column("outcome");
+  int penalties = 0;
   for (size_t r = 0; r < h.rows.size(); ++r) {
     const double obj = h.Number(r, co);
+    const bool captured = std::isfinite(h.Number(r, ct)) && std::isfinite(obj) && obj > 0 &&
+                          (cout < 0 || h.Text(r, cout) == "CAPTURED");
     if (std::isfinite(obj)) best = std::min(best, obj);
-    data += fmt::format("{} {} {} {}\n", Num(h.Number(r, ci)), Num(obj), Num(best),
-                        Num(h.Number(r, ct)));
+    if (captured) {
+      best_captured = std::min(best_captured, obj);
+      lo = std::min(lo, obj);
+      hi = std::max(hi, obj);
+    } else {
+      ++penalties;
+    }
+    data += fmt::format("{} {} {} {} {} {}\n", Num(h.Number(r, ci)), Num(obj), Num(best),
+                        Num(h.Number(r, ct)), captured ? 1 : 0, Num(best_captured));
   }
-  const std::string plot =
+  std::string plot =
       "  set grid\n  set key top right\n  set offsets 0.5, 0.5, 0, 0\n"
       "  set xlabel 'evaluation'\n"
-      "  set ylabel 'objective [s] (t_c when captured)'\n"
-      "  set title 'Tuning: convergence'\n"
-      "  plot datafile using 1:2 with points pt 7 ps 0.6 lc rgb '#9db4d9' title 'evaluation', \\\n"
-      "       datafile using 1:3 with steps lw 2 lc rgb '#c44e52' title 'best so far'";
-  return ctx.AddFigure("tune-convergence", "Tuning: convergence history",
-                       "The objective of every evaluation in the order the optimiser made them "
-                       "(history.csv) and the best so far. A captured run's objective is its "
-                       "capture time t_c; failures rank above t_max.",
-                       data, plot);
+      "  set ylabel " + L("objective [s] (t_c when captured)", "objective [s] ($t_c$ when captured)") +
+      "\n  set title 'Tuning: convergence'\n  set logscale y\n";
+  if (std::isfinite(lo)) {
+    // A decade-aligned log range around the captured objectives, with room for the marks.
+    const double top = hi * 1.25, bottom = lo / 1.15;
+    plot += fmt::format("  set yrange [{}:{}]\n  marks = {}\n", Num(bottom), Num(top * 1.12),
+                        Num(top));
+    plot +=
+        "  plot datafile using 1:($5 == 1 ? $2 : NaN) with points pt 7 ps 0.6 lc rgb '#4c72b0' "
+        "title 'captured', \\\n"
+        "       datafile using 1:($5 == 1 ? NaN : marks) with points pt 2 ps 0.8 lc rgb '#c44e52' "
+        "title " + L("not captured (penalty, off scale)", "not captured (penalty, off scale)") +
+        ", \\\n"
+        "       datafile using 1:6 with steps lw 2 lc rgb '#333333' title 'best so far'";
+  } else {
+    plot +=
+        "  plot datafile using 1:2 with points pt 2 lc rgb '#c44e52' title 'not captured (penalty)'";
+  }
+  return ctx.AddFigure(
+      "tune-convergence", "Tuning: convergence history",
+      fmt::format("The objective of every evaluation in the order the optimiser made them "
+                  "(history.csv), on a log axis, and the best so far. A captured run's objective "
+                  "is its capture time t_c; the {} evaluations that did not capture carry a "
+                  "penalty above t_max and are marked (x) at the top, off scale.",
+                  penalties),
+      data, plot);
 }
 
 // The range of a grid axis and half its smallest step between distinct values.
@@ -141,14 +186,14 @@ Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string&
   const AxisExtent ex = Extent(l, cx), ey = Extent(l, cy);
   const std::string plot = fmt::format(
       "  set palette rgb 33,13,10\n  set style fill solid 1.0 noborder\n"
-      "  set xlabel '{}'\n  set ylabel '{}'\n  set cblabel 'objective [s]'\n"
+      "  set xlabel {}\n  set ylabel {}\n  set cblabel 'objective [s]'\n"
       "  set title 'Tuning landscape (best point marked)'\n  set tics out\n  set key below\n"
       "  set xrange [{}:{}]\n  set yrange [{}:{}]\n"
       "  plot datafile index 0 using 1:2:({}):({}):3 with boxxyerror fc palette notitle, \\\n"
       "       datafile index 1 using 1:2 with points pt 6 ps 2.6 lw 3 lc rgb 'black' "
       "title 'best grid point', \\\n"
       "       datafile index 1 using 1:2 with points pt 6 ps 2.2 lw 1.5 lc rgb 'white' notitle",
-      AxisLabel(ax), AxisLabel(ay), Num(ex.lo - ex.half_step), Num(ex.hi + ex.half_step),
+      L(AxisLabel(ax), AxisLatex(ax)), L(AxisLabel(ay), AxisLatex(ay)), Num(ex.lo - ex.half_step), Num(ex.hi + ex.half_step),
       Num(ey.lo - ey.half_step), Num(ey.hi + ey.half_step), Num(ex.half_step), Num(ey.half_step));
   return ctx.AddFigure(
       "tune-landscape", "Tuning: objective landscape",
@@ -165,6 +210,15 @@ std::string ParameterUnit(const std::string& name) {
   } catch (const std::exception&) {
     return "";
   }
+}
+
+// A tuning parameter's symbol in LaTeX: theta_h -> $\theta_h$.
+std::string ParameterLatex(const std::string& name) {
+  if (name == "theta_p") return "$\\theta_p$";
+  if (name == "theta_h") return "$\\theta_h$";
+  if (name == "k_h") return "$k_h$";
+  if (name == "approach_speed") return "approach speed";
+  return "";
 }
 
 // Before (tune.json "nominal": the scenario's own parameters) and after ("best") for an
@@ -197,7 +251,8 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
   }
   for (const std::string& p : params) {
     if (std::find(present.begin(), present.end(), p) == present.end()) continue;
-    std::vector<Cell> row = {Cell::Text(p), Cell::Text(ParameterUnit(p))};
+    std::vector<Cell> row = {Cell::Text(p, ParameterLatex(p)),
+                             Cell::Text(ParameterUnit(p), LatexUnit(ParameterUnit(p)))};
     for (const auto& c : cols) {
       row.push_back(
           Cell::Number(JNum(c.second->value("parameters", nlohmann::json::object()), p), 4));
@@ -209,18 +264,21 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
     const char* key;
     const char* unit;
     int decimals;
+    const char* latex;
   };
-  static const Metric kMetrics[] = {{"capture time t_c", "capture_time", "s", 3},
-                                    {"objective", "objective", "s", 3},
-                                    {"surrogate objective", "surrogate", "s", 3},
-                                    {"peak contact force", "peak_contact_force", "N", 3},
-                                    {"peak joint torque", "peak_joint_torque", "N m", 3},
-                                    {"peak base attitude", "peak_base_attitude_deg", "deg", 3}};
+  static const Metric kMetrics[] = {
+      {"capture time t_c", "capture_time", "s", 3, "capture time $t_c$"},
+      {"objective", "objective", "s", 3, ""},
+      {"surrogate objective", "surrogate", "s", 3, ""},
+      {"peak contact force", "peak_contact_force", "N", 3, "peak contact force $\\max|F|$"},
+      {"peak joint torque", "peak_joint_torque", "N m", 3, "peak joint torque $\\max|\\tau|$"},
+      {"peak base attitude", "peak_base_attitude_deg", "deg", 3,
+       "peak base attitude $\\max|\\theta_0|$"}};
   for (const Metric& m : kMetrics) {
     bool any = false;
     for (const auto& c : cols) any = any || c.second->contains(m.key);
     if (!any) continue;  // the surrogate exists for Ipopt runs only
-    std::vector<Cell> row = {Cell::Text(m.label), Cell::Text(m.unit)};
+    std::vector<Cell> row = {Cell::Text(m.label, m.latex), Cell::Text(m.unit, LatexUnit(m.unit))};
     for (const auto& c : cols) row.push_back(Cell::Number(JNum(*c.second, m.key), m.decimals));
     t.AddRow(row);
   }
@@ -228,6 +286,105 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
   for (const auto& c : cols) row.push_back(Cell::Text(c.second->value("outcome", "-")));
   t.AddRow(row);
   return t;
+}
+
+// The sampled keys of runs.csv: the columns between "seed" and "outcome".
+std::vector<std::string> SampledKeys(const CsvTable& runs) {
+  std::vector<std::string> keys;
+  const int a = runs.Column("seed"), b = runs.Column("outcome");
+  if (a < 0 || b < 0) return keys;
+  for (int c = a + 1; c < b; ++c) keys.push_back(runs.header[c]);
+  return keys;
+}
+
+// A key as part of a file name: control.theta_h_deg -> control-theta-h-deg.
+std::string Slug(const std::string& key) {
+  std::string s;
+  for (char c : key) s += std::isalnum(static_cast<unsigned char>(c)) ? c : '-';
+  return s;
+}
+
+struct OutcomeStyle {
+  const char* outcome;
+  const char* colour;
+  int point;
+};
+constexpr OutcomeStyle kOutcomeStyles[] = {{"CAPTURED", "#55a868", 7},
+                                           {"ESCAPED", "#c44e52", 5},
+                                           {"TIMEOUT", "#dd8452", 9},
+                                           {"FAULT", "#8172b2", 13},
+                                           {"INVALID", "#999999", 2}};
+
+// Where in the sampled space the capture fails: every run at its values of two keys,
+// coloured by outcome (one gnuplot index per outcome that occurs).
+Figure SuccessMapFigure(ReportContext& ctx, const CsvTable& runs, const std::string& kx,
+                        const std::string& ky) {
+  const int cx = runs.Column(kx), cy = runs.Column(ky), co = runs.Column("outcome");
+  std::string data = "# " + kx + " " + ky + " sample; one index per outcome, in the order:";
+  std::string blocks, plot_items;
+  int index = 0;
+  for (const OutcomeStyle& o : kOutcomeStyles) {
+    std::string block;
+    int count = 0;
+    for (size_t r = 0; r < runs.rows.size(); ++r) {
+      if (runs.Text(r, co) != o.outcome) continue;
+      const double x = runs.Number(r, cx), y = runs.Number(r, cy);
+      if (!std::isfinite(x) || !std::isfinite(y)) continue;
+      block += fmt::format("{} {} {}\n", Num(x), Num(y), runs.Text(r, runs.Column("sample")));
+      ++count;
+    }
+    if (count == 0) continue;
+    data += std::string(" ") + o.outcome;
+    blocks += (index ? "\n\n" : "") + block;
+    plot_items += fmt::format(
+        "{}datafile index {} using 1:2 with points pt {} ps 0.7 lc rgb '{}' title '{} ({})'",
+        index ? ", \\\n       " : "", index, o.point, o.colour, o.outcome, count);
+    ++index;
+  }
+  data += "\n" + blocks;
+  const std::string plot = fmt::format(
+      "  set grid\n  set key outside top center horizontal samplen 1\n"
+      "  set xlabel {}\n  set ylabel {}\n  set offsets graph 0.03, graph 0.03, graph 0.03, "
+      "graph 0.03\n  set title 'Outcome of every run'\n  plot {}",
+      KeyLabel(kx), KeyLabel(ky), plot_items.empty() ? "NaN notitle" : plot_items);
+  return ctx.AddFigure("mc-map-" + Slug(kx) + "-vs-" + Slug(ky),
+                       "Monte-Carlo: outcome over " + kx + " and " + ky,
+                       "Every run of runs.csv at its sampled values of `" + kx + "` and `" + ky +
+                           "`, coloured by outcome: where in the sampled space the capture "
+                           "succeeds and where it fails.",
+                       data, plot);
+}
+
+// t_c of the captured runs against each sampled key, one panel a key.
+Figure CaptureTimeByKeyFigure(ReportContext& ctx, const CsvTable& runs,
+                              const std::vector<std::string>& keys) {
+  const int co = runs.Column("outcome"), ct = runs.Column("capture_time_s");
+  std::string data = "# captured runs: capture_time_s sample, then one column per key:";
+  for (const std::string& k : keys) data += " " + k;
+  data += "\n";
+  for (size_t r = 0; r < runs.rows.size(); ++r) {
+    if (runs.Text(r, co) != "CAPTURED" || !std::isfinite(runs.Number(r, ct))) continue;
+    data += fmt::format("{} {}", Num(runs.Number(r, ct)), runs.Text(r, runs.Column("sample")));
+    for (const std::string& k : keys) data += fmt::format(" {}", Num(runs.Number(r, runs.Column(k))));
+    data += "\n";
+  }
+  const int n = static_cast<int>(keys.size());
+  const int cols = n == 1 ? 1 : 2, rows = (n + cols - 1) / cols;
+  std::string plot = fmt::format(
+      "  set multiplot layout {},{} title (paper ? '' : 'Capture time against each sampled key')\n"
+      "  set grid\n  set ylabel {}\n  set offsets graph 0.03, graph 0.03, graph 0.05, graph 0.05\n",
+      rows, cols, L("t_c [s]", "$t_c$ [s]"));
+  for (int i = 0; i < n; ++i) {
+    plot += fmt::format(
+        "  set xlabel {}\n  plot datafile using {}:1 with points pt 7 ps 0.5 lc rgb '#4c72b0' "
+        "notitle\n",
+        KeyLabel(keys[i]), i + 3);
+  }
+  plot += "  unset multiplot";
+  return ctx.AddFigure("mc-capture-time-by-key", "Monte-Carlo: capture time against each key",
+                       "The capture time t_c of every captured run against each sampled key "
+                       "(runs.csv): how each key moves t_c.",
+                       data, plot, PaperSize{3.5, 0.35 + 1.6 * rows, 7});
 }
 
 }  // namespace
@@ -323,7 +480,7 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
   t.AddColumn("truth");
   t.AddColumn("error", "%");
   std::string data = "# k estimate/truth sd/truth  (parameters with a truth, in table order)\n";
-  std::string names;
+  std::string names, tex_names;
   int k = 0;
   if (est.contains("parameters") && est["parameters"].is_object()) {
     const nlohmann::json& params = est["parameters"];
@@ -342,7 +499,7 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
       const auto& p = params[name];
       const double v = JNum(p, "value"), sd = JNum(p, "sd"), truth = JNum(p, "truth");
       const bool identifiable = p.value("identifiable", true);
-      t.AddRow({Cell::Text(name), Cell::Text(p.value("unit", "")),
+      t.AddRow({Cell::Text(name), Cell::Text(p.value("unit", ""), LatexUnit(p.value("unit", ""))),
                 identifiable ? Cell::Number(v, 5)
                              : Cell::Text("not identifiable: " + p.value("reason", "")),
                 identifiable ? Cell::Number(sd, 5) : Cell::Missing(), Cell::Number(truth, 5),
@@ -350,19 +507,26 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
       if (identifiable && std::isfinite(v) && std::isfinite(truth) && truth != 0) {
         data +=
             fmt::format("{} {} {}\n", k, Num(v / truth), Num(std::isfinite(sd) ? sd / truth : 0));
-        names += fmt::format("{}'{}' {}", k ? ", " : "", name, k);
+        names += fmt::format("{}{} {}", k ? ", " : "", GnuplotString(name), k);
+        tex_names += fmt::format("{}{} {}", k ? ", " : "", GnuplotString(EscapeLatex(name)), k);
         ++k;
       }
     }
   }
   AddTableBlock(sec, ctx, t);
   if (k > 0) {
-    const std::string plot = fmt::format(
-        "  set grid ytics\n  set xtics noenhanced ({})\n  set xrange [-0.5:{}]\n"
-        "  set ylabel 'estimate / truth'\n  set title 'Estimates ± 1 sd, relative to the truth'\n"
-        "  set arrow 1 from graph 0, first 1 to graph 1, first 1 nohead lc rgb '#55a868' lw 2\n"
-        "  plot datafile using 1:2:3 with yerrorbars pt 7 lc rgb '#4c72b0' title 'estimate ± sd'",
-        names, k - 0.5);
+    const std::string plot =
+        IfTex(fmt::format("    set xtics ({})", tex_names),
+              fmt::format("    set xtics noenhanced ({})", names)) +
+        fmt::format(
+            "  set grid ytics\n  set xrange [-0.5:{}]\n"
+            "  set ylabel 'estimate / truth'\n  set title {}\n"
+            "  set arrow 1 from graph 0, first 1 to graph 1, first 1 nohead lc rgb '#55a868' lw 2\n"
+            "  plot datafile using 1:2:3 with yerrorbars pt 7 lc rgb '#4c72b0' title {}",
+            k - 0.5,
+            L("Estimates ± 1 sd, relative to the truth",
+              "Estimates $\\pm 1$ sd, relative to the truth"),
+            L("estimate ± sd", "estimate $\\pm$ sd"));
     AddFigureBlock(sec, ctx.AddFigure("estimate-vs-truth", "Estimation: estimates against truth",
                                       "Each identified parameter divided by its true value, "
                                       "with its standard deviation (estimate.json); the green "
@@ -392,16 +556,18 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
       std::string plot = fmt::format(
           "  set grid\n  set key top right\n  set xlabel {}\n  set ylabel {}\n"
           "  set title 'Normalized residuals of the fit'\n  plot ",
-          r.header[0] == "t_s" ? "'t [s]'" : "'" + r.header[0] + "' noenhanced",
-          sigma_units ? "'residual [σ]'" : "'residual'");
+          r.header[0] == "t_s" ? L("t [s]", "$t$ [s]") : KeyLabel(r.header[0]),
+          sigma_units ? L("residual [σ]", "residual [$\\sigma$]") : "'residual'");
       static const char* kLabels[] = {"x", "y", "θ"};
+      static const char* kLatexLabels[] = {"$x$", "$y$", "$\\theta$"};
       static const char* kColours[] = {"#4c72b0", "#c44e52", "#55a868", "#8172b2"};
       for (size_t c = 1; c < r.header.size(); ++c) {
         plot += fmt::format(
-            "{}datafile using 1:{} with points pt 7 ps 0.3 lc rgb '{}' title '{}' "
+            "{}datafile using 1:{} with points pt 7 ps 0.3 lc rgb '{}' title {} "
             "noenhanced",
             c > 1 ? ", \\\n       " : "", c + 1, kColours[(c - 1) % 4],
-            sigma_units ? kLabels[c - 1] : r.header[c]);
+            sigma_units ? L(kLabels[c - 1], kLatexLabels[c - 1])
+                        : L(r.header[c], EscapeLatex(r.header[c])));
       }
       AddFigureBlock(
           sec,
@@ -460,7 +626,8 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
   AddTableBlock(sec, ctx, success);
 
   if (s.contains("capture_time_s")) {
-    Table t(ctx.prefix + "mc-capture-time", "Capture time over the captured runs (summary.json)");
+    Table t(ctx.prefix + "mc-capture-time", "Capture time over the captured runs (summary.json)",
+            "Capture time $t_c$ over the captured runs (\\texttt{summary.json})");
     for (const char* c : {"mean", "min", "median", "p90", "p99", "max"}) t.AddColumn(c, "s");
     std::vector<Cell> row;
     for (const char* c : {"mean", "min", "median", "p90", "p99", "max"}) {
@@ -488,9 +655,10 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
       data += fmt::format("{} {}\n", Num(tc[i]), Num(static_cast<double>(i + 1) / n));
     }
     const std::string plot = fmt::format(
-        "  set multiplot layout 1,2 title 'Capture time over the captured runs'\n  set grid\n"
+        "  set multiplot layout 1,2 title (paper ? '' : 'Capture time over the captured runs')\n"
+        "  set grid\n"
         "  set style fill solid 0.6 border\n  set boxwidth {} absolute\n"
-        "  set xlabel 't_c [s]'\n  set ylabel 'runs'\n  set title 'histogram'\n"
+        "  set xlabel L('t_c [s]', '$t_c$ [s]')\n  set ylabel 'runs'\n  set title 'histogram'\n"
         "  plot datafile index 0 using 1:2 with boxes lc rgb '#4c72b0' notitle\n"
         "  set ylabel 'fraction of all runs'\n  set yrange [0:1]\n  set title 'CDF'\n"
         "  plot datafile index 1 using 1:2 with steps lw 2 lc rgb '#c44e52' notitle\n"
@@ -507,14 +675,40 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
                               tc.size() == 1 ? "" : "s"));
   }
 
+  // Where in the sampled space the capture fails, and how t_c moves with each key.
+  constexpr size_t kMaxMapKeys = 6;  // 15 maps
+  const std::vector<std::string> keys = SampledKeys(runs);
+  if (keys.size() >= 2 && n > 0) {
+    std::vector<std::string> mapped = keys;
+    if (mapped.size() > kMaxMapKeys) {
+      mapped.resize(kMaxMapKeys);
+      sec.Paragraph(fmt::format("The study samples {} keys: the outcome maps show the pairs of "
+                                "the first {} (runs.csv has them all).",
+                                keys.size(), kMaxMapKeys));
+      ctx.notes().push_back(folder.string() + ": outcome maps of the first 6 sampled keys only");
+    }
+    for (size_t i = 0; i < mapped.size(); ++i) {
+      for (size_t j = i + 1; j < mapped.size(); ++j) {
+        AddFigureBlock(sec, SuccessMapFigure(ctx, runs, mapped[i], mapped[j]));
+      }
+    }
+  }
+  if (!keys.empty() && !tc.empty()) {
+    std::vector<std::string> shown = keys;
+    if (shown.size() > 8) shown.resize(8);
+    AddFigureBlock(sec, CaptureTimeByKeyFigure(ctx, runs, shown));
+  }
+
   if (s.contains("correlations") && s["correlations"].is_array() && !s["correlations"].empty()) {
     Table t(ctx.prefix + "mc-sensitivity",
-            "Sensitivity: Spearman correlation of each sampled key with t_c and with success");
+            "Sensitivity: Spearman correlation of each sampled key with t_c and with success",
+            "Sensitivity: Spearman's rank correlation $\\rho$ of each sampled key with the "
+            "capture time $t_c$ (captured runs) and with success (all runs)");
     t.AddColumn("key");
     t.AddColumn("distribution");
-    t.AddColumn("rho with t_c");
-    t.AddColumn("rho with success");
-    std::string data = "# k rho_capture_time rho_success\n", tics;
+    t.AddColumn("rho with t_c", "", "$\\rho$ with $t_c$");
+    t.AddColumn("rho with success", "", "$\\rho$ with success");
+    std::string data = "# k rho_capture_time rho_success\n", tics, tex_tics;
     int k = 0;
     for (const auto& c : s["correlations"]) {
       const double a = JNum(c, "with_capture_time"), b = JNum(c, "with_success");
@@ -522,19 +716,24 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
                 Cell::Number(a, 3), Cell::Number(b, 3)});
       data += fmt::format("{} {} {}\n", k, std::isfinite(a) ? Num(a) : "0",
                           std::isfinite(b) ? Num(b) : "0");
-      tics += fmt::format("{}'{}' {}", k ? ", " : "", c.value("key", "?"), k);
+      tics += fmt::format("{}{} {}", k ? ", " : "", GnuplotString(c.value("key", "?")), k);
+      tex_tics += fmt::format("{}{} {}", k ? ", " : "",
+                              GnuplotString("\\texttt{" + EscapeLatex(c.value("key", "?")) + "}"), k);
       ++k;
     }
     AddTableBlock(sec, ctx, t);
-    const std::string plot = fmt::format(
-        "  set style fill solid 0.7 border\n  set yrange [-1:1]\n  set grid ytics\n"
-        "  set xrange [-0.6:{}]\n"
-        "  set xtics noenhanced rotate by -30 ({})\n  set ylabel 'Spearman rho'\n"
-        "  set title 'Sensitivity of capture time and success to each sampled key'\n"
-        "  set boxwidth 0.35\n"
-        "  plot datafile using ($1-0.18):2 with boxes lc rgb '#4c72b0' title 'with t_c', \\\n"
-        "       datafile using ($1+0.18):3 with boxes lc rgb '#c44e52' title 'with success'",
-        Num(k - 0.4), tics);
+    const std::string plot =
+        IfTex(fmt::format("    set xtics rotate by -30 ({})", tex_tics),
+              fmt::format("    set xtics noenhanced rotate by -30 ({})", tics)) +
+        fmt::format(
+            "  set style fill solid 0.7 border\n  set yrange [-1:1]\n  set grid ytics\n"
+            "  set xrange [-0.6:{}]\n"
+            "  set ylabel {}\n"
+            "  set title 'Sensitivity of capture time and success to each sampled key'\n"
+            "  set boxwidth 0.35\n"
+            "  plot datafile using ($1-0.18):2 with boxes lc rgb '#4c72b0' title {}, \\\n"
+            "       datafile using ($1+0.18):3 with boxes lc rgb '#c44e52' title 'with success'",
+            Num(k - 0.4), L("Spearman ρ", "Spearman $\\rho$"), L("with t_c", "with $t_c$"));
     AddFigureBlock(sec, ctx.AddFigure("mc-sensitivity", "Monte-Carlo: sensitivity",
                                       "Spearman's rank correlation of each sampled key with "
                                       "t_c (captured runs) and with success (all runs), from "

@@ -2,6 +2,7 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -9,10 +10,11 @@
 
 namespace recap::reports {
 
-Cell Cell::Text(std::string s) {
+Cell Cell::Text(std::string s, std::string latex) {
   Cell c;
   c.kind = Kind::kText;
   c.text = std::move(s);
+  c.latex = std::move(latex);
   return c;
 }
 
@@ -66,9 +68,10 @@ std::string Cell::Display() const {
   return s;
 }
 
-void Table::AddColumn(std::string header, std::string unit) {
+void Table::AddColumn(std::string header, std::string unit, std::string latex_header) {
   headers_.push_back(std::move(header));
   units_.push_back(std::move(unit));
+  latex_headers_.push_back(std::move(latex_header));
 }
 
 void Table::AddRow(std::vector<Cell> row) {
@@ -156,39 +159,89 @@ std::string Table::ToMarkdown() const {
 
 namespace {
 
-std::string LatexCell(const Cell& cell) {
-  if (cell.kind == Cell::Kind::kText) return EscapeLatex(cell.text);
-  if (cell.kind == Cell::Kind::kMissing) return "--";
-  if (cell.scientific) {
-    const std::string s = cell.Display();  // d.dde[+-]xx
-    const size_t e = s.find('e');
-    const int exponent = std::stoi(s.substr(e + 1));
-    return fmt::format("${}\\times10^{{{}}}$", s.substr(0, e), exponent);
+// The siunitx S column of numbers: digits before and after the point, and a sign, over the
+// fixed-point numbers of the column.
+struct NumberFormat {
+  int integer = 1, decimals = 0;
+  bool sign = false, any = false;
+};
+
+NumberFormat ColumnFormat(const std::vector<std::vector<Cell>>& rows, size_t column) {
+  NumberFormat f;
+  for (const auto& row : rows) {
+    const Cell& cell = row[column];
+    if (cell.kind != Cell::Kind::kNumber) continue;
+    f.any = true;
+    if (cell.scientific) continue;  // braced: set by \num, outside the alignment
+    std::string d = cell.Display();
+    if (d[0] == '-') {
+      f.sign = true;
+      d.erase(0, 1);
+    }
+    const size_t dot = d.find('.');
+    f.integer = std::max<int>(f.integer, static_cast<int>(dot == std::string::npos ? d.size() : dot));
+    f.decimals = std::max(f.decimals, cell.decimals);
   }
+  return f;
+}
+
+std::string LatexCell(const Cell& cell, bool s_column) {
+  auto brace = [&](const std::string& t) { return s_column ? "{" + t + "}" : t; };
+  if (cell.kind == Cell::Kind::kText) {
+    return brace(cell.latex.empty() ? EscapeLatex(cell.text) : cell.latex);
+  }
+  if (cell.kind == Cell::Kind::kMissing) return brace("--");
   const std::string s = cell.Display();
-  return s[0] == '-' ? "$" + s + "$" : s;
+  if (cell.scientific) return brace("\\num{" + s + "}");
+  return s_column ? s : "\\num{" + s + "}";
 }
 
 }  // namespace
 
 std::string Table::ToLatex() const {
+  std::vector<bool> s_column(headers_.size(), false);
   std::string spec;
-  for (size_t c = 0; c < headers_.size(); ++c) spec += NumericColumn(c) ? 'r' : 'l';
-  std::string out = "% recap report: table " + name_ + " (needs \\usepackage{booktabs})\n";
-  out += "\\begin{table}[htbp]\n\\centering\n";
-  out += "\\caption{" + EscapeLatex(caption_) + "}\n";
+  bool any_unit = false;
+  for (size_t c = 0; c < headers_.size(); ++c) {
+    const NumberFormat f = ColumnFormat(rows_, c);
+    s_column[c] = c > 0 && f.any;
+    if (s_column[c]) {
+      spec += fmt::format("S[table-format={}{}{}]", f.sign ? "-" : "", f.integer,
+                          f.decimals > 0 ? fmt::format(".{}", f.decimals) : "");
+    } else {
+      spec += 'l';
+    }
+    any_unit = any_unit || !LatexUnit(units_[c]).empty();
+  }
+  const bool sideways = headers_.size() > kMaxColumnsUpright;
+  const std::string env = sideways ? "sidewaystable" : "table";
+  std::string out = "% recap report: table " + name_ + "\n";
+  out += "% needs \\usepackage{booktabs,siunitx}" +
+         std::string(sideways ? " and \\usepackage{rotating} (a sidewaystable: too wide for a "
+                                "page upright)" : "") + "\n";
+  out += "\\begin{" + env + "}" + (sideways ? "" : "[htbp]") + "\n\\centering\n";
+  out += "\\caption{" + (latex_caption_.empty() ? EscapeLatex(caption_) : latex_caption_) + "}\n";
   out += "\\label{tab:" + name_ + "}\n";
   out += "\\begin{tabular}{" + spec + "}\n\\toprule\n";
   for (size_t c = 0; c < headers_.size(); ++c) {
-    out += (c ? " & " : "") + EscapeLatex(headers_[c]);
-    if (!units_[c].empty()) out += " [" + EscapeLatex(units_[c]) + "]";
+    const std::string h = latex_headers_[c].empty() ? EscapeLatex(headers_[c]) : latex_headers_[c];
+    out += (c ? " & " : "") + (s_column[c] ? "{" + h + "}" : h);
   }
-  out += " \\\\\n\\midrule\n";
-  for (const auto& row : rows_) {
-    for (size_t c = 0; c < row.size(); ++c) out += (c ? " & " : "") + LatexCell(row[c]);
+  out += " \\\\\n";
+  if (any_unit) {
+    for (size_t c = 0; c < headers_.size(); ++c) {
+      const std::string u = LatexUnit(units_[c]);
+      const std::string cell = u.empty() ? "" : "[" + u + "]";
+      out += (c ? " & " : "") + (s_column[c] && !cell.empty() ? "{" + cell + "}" : cell);
+    }
     out += " \\\\\n";
   }
-  out += "\\bottomrule\n\\end{tabular}\n\\end{table}\n";
+  out += "\\midrule\n";
+  for (const auto& row : rows_) {
+    for (size_t c = 0; c < row.size(); ++c) out += (c ? " & " : "") + LatexCell(row[c], s_column[c]);
+    out += " \\\\\n";
+  }
+  out += "\\bottomrule\n\\end{tabular}\n\\end{" + env + "}\n";
   return out;
 }
 
@@ -227,7 +280,11 @@ std::string EscapeHtml(const std::string& s) {
 
 std::string EscapeLatex(const std::string& s) {
   std::string out;
-  for (char c : s) {
+  for (size_t i = 0; i < s.size(); ++i) {
+    const char c = s[i];
+    // A quote opens after the start, a space or an opening bracket; else it closes.
+    const bool opening =
+        i == 0 || s[i - 1] == ' ' || s[i - 1] == '(' || s[i - 1] == '[' || s[i - 1] == '\n';
     switch (c) {
       case '_': case '%': case '&': case '#': case '$': case '{': case '}':
         out += '\\';
@@ -236,10 +293,36 @@ std::string EscapeLatex(const std::string& s) {
       case '\\': out += "\\textbackslash{}"; break;
       case '^': out += "\\^{}"; break;
       case '~': out += "\\~{}"; break;
+      case '"': out += opening ? "``" : "''"; break;
+      case '\'': out += opening ? "`" : "'"; break;
+      case '<': out += "\\textless{}"; break;
+      case '>': out += "\\textgreater{}"; break;
+      case '|': out += "\\textbar{}"; break;
       default: out += c;
     }
   }
   return out;
+}
+
+std::string LatexUnit(const std::string& unit) {
+  static const std::pair<const char*, const char*> kUnits[] = {
+      {"s", "\\second"},          {"m", "\\metre"},
+      {"N", "\\newton"},          {"N m", "\\newton\\metre"},
+      {"N s", "\\newton\\second"}, {"N m s", "\\newton\\metre\\second"},
+      {"deg", "\\degree"},        {"deg/s", "\\degree\\per\\second"},
+      {"m/s", "\\metre\\per\\second"}, {"rad", "\\radian"},
+      {"rad/s", "\\radian\\per\\second"}, {"J", "\\joule"},
+      {"kg", "\\kilogram"},       {"kg m^2", "\\kilogram\\metre\\squared"},
+      {"%", "\\percent"},         {"Hz", "\\hertz"},
+      {"N m s/rad", "\\newton\\metre\\second\\per\\radian"},
+      {"N m/rad", "\\newton\\metre\\per\\radian"}, {"N/m", "\\newton\\per\\metre"},
+      {"N s/m", "\\newton\\second\\per\\metre"},
+  };
+  if (unit.empty() || unit == "-") return "";
+  for (const auto& [plain, si] : kUnits) {
+    if (unit == plain) return std::string("\\si{") + si + "}";
+  }
+  return EscapeLatex(unit);
 }
 
 }  // namespace recap::reports

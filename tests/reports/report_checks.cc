@@ -116,6 +116,12 @@ int SpecColumns(const std::string& spec, std::string* error) {
     };
     if (c == 'l' || c == 'c' || c == 'r') {
       ++n;
+    } else if (c == 'S') {  // siunitx, with an optional [options] group
+      ++n;
+      if (i + 1 < spec.size() && spec[i + 1] == '[') {
+        const size_t close = spec.find(']', i + 1);
+        i = close == std::string::npos ? spec.size() : close;
+      }
     } else if (c == 'p' || c == 'm' || c == 'b') {
       ++n;
       skip_group();
@@ -408,6 +414,7 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
   }
   // The body: \toprule, header row(s), \midrule, rows, \bottomrule; one row a line.
   enum { kStart, kHeader, kBody, kDone } state = kStart;
+  int header_rows = 0;
   std::istringstream body(src.substr(tabular_begin, tabular_end - tabular_begin));
   std::string line;
   while (std::getline(body, line)) {
@@ -456,11 +463,19 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
       return false;
     }
     if (state == kHeader) {
-      if (!table->header.empty()) {
-        *error = "more than one header row";
+      // A second header row holds the units: each header cell is "name [unit]".
+      if (table->header.size() >= 1 && header_rows >= 2) {
+        *error = "more than two header rows";
         return false;
       }
-      table->header = std::move(cells);
+      if (table->header.empty()) {
+        table->header = std::move(cells);
+      } else {
+        for (size_t c = 0; c < cells.size(); ++c) {
+          if (!cells[c].empty()) table->header[c] += " " + cells[c];
+        }
+      }
+      ++header_rows;
     } else {
       table->rows.push_back(std::move(cells));
     }
@@ -472,6 +487,48 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
   }
   return true;
 }
+
+namespace {
+
+// The argument of a macro whose name ends at `p` (at its '{'), and the position after it.
+std::string BracedArgument(const std::string& s, size_t p, size_t* after) {
+  if (p >= s.size() || s[p] != '{') {
+    *after = p;
+    return "";
+  }
+  int depth = 0;
+  for (size_t q = p; q < s.size(); ++q) {
+    if (s[q] == '\\') {
+      ++q;
+    } else if (s[q] == '{') {
+      ++depth;
+    } else if (s[q] == '}' && --depth == 0) {
+      *after = q + 1;
+      return s.substr(p + 1, q - p - 1);
+    }
+  }
+  *after = s.size();
+  return s.substr(p + 1);
+}
+
+// \si{...} back to the units of the result files (the inverse of reports::LatexUnit).
+std::string PlainUnit(const std::string& si) {
+  static const std::pair<const char*, const char*> kUnits[] = {
+      {"\\second", "s"}, {"\\metre", "m"}, {"\\newton", "N"}, {"\\newton\\metre", "N m"},
+      {"\\newton\\second", "N s"}, {"\\newton\\metre\\second", "N m s"}, {"\\degree", "deg"},
+      {"\\degree\\per\\second", "deg/s"}, {"\\metre\\per\\second", "m/s"}, {"\\radian", "rad"},
+      {"\\radian\\per\\second", "rad/s"}, {"\\joule", "J"}, {"\\kilogram", "kg"},
+      {"\\kilogram\\metre\\squared", "kg m^2"}, {"\\percent", "%"}, {"\\hertz", "Hz"},
+      {"\\newton\\metre\\second\\per\\radian", "N m s/rad"},
+      {"\\newton\\metre\\per\\radian", "N m/rad"}, {"\\newton\\per\\metre", "N/m"},
+      {"\\newton\\second\\per\\metre", "N s/m"}};
+  for (const auto& [a, b] : kUnits) {
+    if (si == a) return b;
+  }
+  return "?" + si;
+}
+
+}  // namespace
 
 std::string UnescapeLatex(const std::string& s) {
   std::string out;
@@ -485,7 +542,34 @@ std::string UnescapeLatex(const std::string& s) {
     } else if (s[i] == '\\' && i + 1 < s.size() &&
                std::string("_%&#${}").find(s[i + 1]) != std::string::npos) {
       out += s[++i];
-    } else if (s[i] != '$') {
+    } else if (s[i] == '\\' && i + 1 < s.size() && s[i + 1] == ',') {
+      out += ' ';
+      ++i;
+    } else if (s[i] == '\\' && i + 1 < s.size() && std::isalpha(static_cast<unsigned char>(s[i + 1]))) {
+      size_t e = i + 1;
+      while (e < s.size() && std::isalpha(static_cast<unsigned char>(s[e]))) ++e;
+      const std::string name = s.substr(i + 1, e - i - 1);
+      if (name == "si") {
+        size_t after = e;
+        out += PlainUnit(BracedArgument(s, e, &after));
+        i = after - 1;
+      } else if (name == "textless" || name == "textgreater" || name == "textbar") {
+        out += name == "textless" ? "<" : (name == "textgreater" ? ">" : "|");
+        if (s.compare(e, 2, "{}") == 0) e += 2;
+        i = e - 1;
+      } else if (name == "mathrm" || name == "text" || name == "texttt" || name == "num" ||
+                 name == "textit" || name == "emph") {
+        i = e - 1;  // the braces of the argument are dropped below
+      } else {
+        out += name;  // \theta -> theta, \rho -> rho
+        i = e - 1;
+      }
+    } else if (s.compare(i, 2, "``") == 0 || s.compare(i, 2, "''") == 0) {
+      out += '"';
+      ++i;
+    } else if (s[i] == '`') {
+      out += '\'';
+    } else if (s[i] != '$' && s[i] != '{' && s[i] != '}') {
       out += s[i];
     }
   }
@@ -495,9 +579,13 @@ std::string UnescapeLatex(const std::string& s) {
 double LatexNumber(const std::string& cell, double* tolerance) {
   *tolerance = NAN;
   std::string s = Trim(cell);
+  // Braced (an S column's text or \num cell) and \num{...} as siunitx reads them.
+  while (s.size() >= 2 && s.front() == '{' && s.back() == '}') s = Trim(s.substr(1, s.size() - 2));
+  if (s.rfind("\\num{", 0) == 0 && s.back() == '}') s = s.substr(5, s.size() - 6);
   if (s.size() >= 2 && s.front() == '$' && s.back() == '$') s = s.substr(1, s.size() - 2);
   int exponent = 0;
   const size_t times = s.find("\\times10^{");
+  const size_t e_pos = s.find_first_of("eE");
   if (times != std::string::npos) {
     const size_t close = s.find('}', times);
     if (close == std::string::npos || close + 1 != s.size()) return NAN;
@@ -506,6 +594,12 @@ double LatexNumber(const std::string& cell, double* tolerance) {
     exponent = static_cast<int>(std::strtol(e.c_str(), &end, 10));
     if (e.empty() || *end != '\0') return NAN;
     s = s.substr(0, times);
+  } else if (e_pos != std::string::npos) {
+    const std::string e = s.substr(e_pos + 1);
+    char* end = nullptr;
+    exponent = static_cast<int>(std::strtol(e.c_str(), &end, 10));
+    if (e.empty() || *end != '\0') return NAN;
+    s = s.substr(0, e_pos);
   }
   if (s.empty()) return NAN;
   char* end = nullptr;
@@ -520,7 +614,7 @@ double LatexNumber(const std::string& cell, double* tolerance) {
 std::string CompareNumber(const std::string& what, const std::string& cell, double value) {
   double tol = 0;
   const double printed = LatexNumber(cell, &tol);
-  if (Trim(cell) == "--") {
+  if (Trim(cell) == "--" || Trim(cell) == "{--}") {
     return std::isfinite(value)
                ? what + ": the table shows no value, the result file has " + std::to_string(value)
                : "";

@@ -88,7 +88,7 @@ class Sections : public ::testing::Test {
             out.string());
     } else if (name == "observed") {
       Recap("simulate " + kScenario +
-            " --set run.t_max=20 --observe 100 --noise-position 0.001 --noise-angle 0.0087266"
+            " --set run.t_max=20 --observe 100 --noise-position 0.001 --noise-angle-deg 0.5"
             " --quiet --out " +
             out.string());
     } else if (name == "estimate") {
