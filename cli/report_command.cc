@@ -1,4 +1,4 @@
-// `recap report RESULT_DIR... [--out DIR] [--force] [--snapshots T,...] [--frames N]`
+// `recap report RESULT_DIR... [--out DIR] [--force] [--snapshots T,...] [--frames N] [--gif]`
 #include <fmt/core.h>
 
 #include <CLI/CLI.hpp>
@@ -20,6 +20,8 @@ struct ReportCommandOptions {
   bool quiet = false;
   std::vector<double> snapshots;
   int frames = 300;
+  bool gif = false;
+  int gif_frames = 120;
   std::string title;
   std::string gnuplot = "gnuplot";
   double timeout = 60.0;
@@ -35,6 +37,7 @@ void RunReport(const ReportCommandOptions& opts) {
   o.force = opts.force;
   o.snapshot_times = opts.snapshots;
   o.animation_frames = opts.frames;
+  o.gif_frames = opts.gif ? opts.gif_frames : 0;
   o.title = opts.title;
   o.gnuplot.program = opts.gnuplot;
   o.gnuplot.timeout_s = opts.timeout;
@@ -67,6 +70,9 @@ void RegisterReport(CLI::App& app) {
                   "(default: t = 0, round steps, the end)")
       ->delimiter(',');
   cmd->add_option("--frames", opts->frames, "Frames of the HTML animation (default 300)");
+  cmd->add_flag("--gif", opts->gif,
+                "Also an animated GIF of each capture for talks: animation/capture.gif");
+  cmd->add_option("--gif-frames", opts->gif_frames, "Frames of the GIF (default 120, 25 a second)");
   cmd->add_option("--title", opts->title, "Title of the report");
   cmd->add_option("--gnuplot", opts->gnuplot, "The gnuplot program (default: gnuplot in PATH)");
   cmd->add_option("--gnuplot-timeout", opts->timeout,

@@ -19,6 +19,7 @@
 
 #include "commands.h"
 #include "recap/planner/output.h"
+#include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/tuning.h"
 
@@ -178,6 +179,95 @@ std::string Describe(const std::vector<double>& values,
   return s;
 }
 
+// The scenario key that a tuning parameter sets (docs/scenarios.md).
+std::string ScenarioKey(TuningParameter p) {
+  switch (p) {
+    case TuningParameter::kThetaP: return "control.theta_p_deg";
+    case TuningParameter::kThetaH: return "control.theta_h_deg";
+    case TuningParameter::kKh: return "control.k_h";
+    case TuningParameter::kApproachSpeed: return "control.approach_speed";
+  }
+  return "?";
+}
+
+// tuned.toml: the base scenario (with its --set overrides) and the tuned values, resolved,
+// behind a header that says how it was made. `recap simulate tuned.toml` replays the point.
+std::string TunedToml(const planner::ScenarioDocument& base, const TuneOptions& opts,
+                      const std::vector<planner::ParameterRange>& params,
+                      const TuningEvaluation& best, const std::string& how) {
+  planner::ScenarioDocument doc = base;
+  std::string values;
+  for (size_t i = 0; i < params.size() && i < best.values.size(); ++i) {
+    const std::string key = ScenarioKey(params[i].parameter);
+    doc.Set(key + "=" + FormatNumber(best.values[i]));
+    values += fmt::format("{}{} = {}", i ? ", " : "", key, FormatNumber(best.values[i]));
+  }
+  std::string header = fmt::format(
+      "# tuned.toml: written by recap {} tune.\n"
+      "# Base scenario: {}",
+      planner::RecapVersion(), opts.scenario);
+  for (const std::string& o : opts.overrides) header += " --set " + o;
+  header += fmt::format("\n# {}.\n# Tuned values: {}.\n", how, values);
+  header += fmt::format(
+      "# The tuned point: {} (peak contact force {:.3f} N, peak joint torque {:.3f} N m).\n",
+      std::isfinite(best.capture_time)
+          ? fmt::format("{} at t_c = {} s", best.outcome, FormatNumber(best.capture_time))
+          : best.outcome,
+      best.peak_contact_force, best.peak_joint_torque);
+  header += opts.robust > 0
+                ? fmt::format("# Robust objective over {} sampled targets; `recap simulate "
+                              "tuned.toml` runs the nominal target.\n",
+                              opts.robust)
+                : "# `recap simulate tuned.toml` replays this point.\n";
+  return header + "\n" + doc.ToToml();
+}
+
+// What the user should know about the tuned point: an actuator or constraint limit that is
+// active, a parameter on a bound of the search box.
+std::vector<std::string> TuningWarnings(const planner::Scenario& scenario, const TuneOptions& opts,
+                                        const std::vector<planner::ParameterRange>& params,
+                                        const TuningEvaluation& point) {
+  std::vector<std::string> w;
+  const double tau_max = scenario.control.tau_max;
+  if (point.peak_joint_torque >= tau_max * (1 - 1e-6)) {
+    w.push_back(fmt::format(
+        "the tuned point saturates the joint servos: its peak joint torque {:.3f} N m is "
+        "chaser.servo.tau_max = {} N m (the commanded torque was clipped)",
+        point.peak_joint_torque, FormatNumber(tau_max)));
+  }
+  auto active = [&](double value, double limit, const std::string& what, const char* unit,
+                    const char* option) {
+    if (std::isfinite(limit) && value >= 0.99 * limit) {
+      w.push_back(fmt::format("constraint {} {} is active: the tuned point's {} is {:.4g} {} "
+                              "(within 1 % of the limit)",
+                              option, FormatNumber(limit), what, value, unit));
+    }
+  };
+  active(point.peak_contact_force, opts.max_force, "peak contact force", "N", "--max-force");
+  active(point.peak_joint_torque, opts.max_torque, "peak joint torque", "N m", "--max-torque");
+  active(point.peak_base_attitude * 180 / M_PI, opts.max_attitude_deg, "peak base attitude",
+         "deg", "--max-attitude-deg");
+  for (size_t i = 0; i < params.size() && i < point.values.size(); ++i) {
+    const planner::ParameterRange& r = params[i];
+    const double tol = 1e-3 * (r.upper - r.lower), v = point.values[i];
+    const bool lower = v <= r.lower + tol, upper = v >= r.upper - tol;
+    if (!lower && !upper) continue;
+    const std::string name = planner::ToString(r.parameter);
+    w.push_back(fmt::format(
+        "{} = {} sits on the {} bound of its box [{}, {}]: the optimum may lie outside it "
+        "(widen it with --bounds {}=LOW:HIGH)",
+        name, FormatNumber(v), lower ? "lower" : "upper", FormatNumber(r.lower),
+        FormatNumber(r.upper), name));
+  }
+  return w;
+}
+
+std::string PeaksText(const TuningEvaluation& e, const planner::Scenario& scenario) {
+  return fmt::format("peak contact force {:.3f} N, peak joint torque {:.3f} N m (tau_max {} N m)",
+                     e.peak_contact_force, e.peak_joint_torque,
+                     FormatNumber(scenario.control.tau_max));
+}
+
 std::string TimeText(const TuningEvaluation& e) {
   return std::isfinite(e.capture_time) ? fmt::format("t_c = {:.3f} s", e.capture_time)
                                        : std::string("no capture");
@@ -306,13 +396,24 @@ void RunTune(const TuneOptions& opts) {
       summary["best"] = EvaluationJson(*best, params);
       summary["wall_time"] =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      // The grid's own range is the box of a landscape.
+      const std::vector<std::string> warnings = TuningWarnings(scenario, opts, params, *best);
+      summary["warnings"] = warnings;
       planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
+      planner::WriteFileAtomically(
+          dir.Path("tuned.toml"),
+          TunedToml(doc, opts, params, *best,
+                    fmt::format("The best point of a landscape of {} grid points", grid.size())));
       dir.Commit();
       std::signal(SIGINT, previous);
-      if (!opts.quiet)
-        fmt::print("{}: {} grid points in {:.1f} s; best {}: {}\nresults in {}/\n", scenario.name,
-                   grid.size(), summary["wall_time"].get<double>(), Describe(best->values, params),
-                   TimeText(*best), out.string());
+      if (!opts.quiet) {
+        fmt::print("{}: {} grid points in {:.1f} s; best {}: {}\n", scenario.name, grid.size(),
+                   summary["wall_time"].get<double>(), Describe(best->values, params),
+                   TimeText(*best));
+        fmt::print("  peaks:   {}\n", PeaksText(*best, scenario));
+        for (const std::string& w : warnings) fmt::print("warning: {}\n", w);
+        fmt::print("results in {}/ (tuned.toml: the best point as a scenario)\n", out.string());
+      }
       return;
     }
 
@@ -354,8 +455,23 @@ void RunTune(const TuneOptions& opts) {
           {"value", shown.peak_base_attitude * 180 / M_PI}, {"limit", opts.max_attitude_deg}};
     summary["constraints"] = constraint_values;
     summary["nominal"] = EvaluationJson(r.nominal, t.parameters);
+    TuningEvaluation tuned = r.best;  // the point, with the true run's numbers (Ipopt)
+    if (r.best_true) {
+      const std::vector<double> values = tuned.values;
+      tuned = *r.best_true;
+      tuned.values = values;
+    }
+    const std::vector<std::string> warnings = TuningWarnings(scenario, opts, t.parameters, tuned);
+    summary["warnings"] = warnings;
     planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
     planner::WriteFileAtomically(dir.Path("history.csv"), HistoryCsv(r.history, t.parameters));
+    planner::WriteFileAtomically(
+        dir.Path("tuned.toml"),
+        TunedToml(doc, opts, t.parameters, tuned,
+                  fmt::format("Tuned {} by {} in {} evaluations ({}{})", opts.params,
+                              r.optimizer.algorithm, r.history.size(),
+                              summary["status"].get<std::string>(),
+                              r.feasible ? "" : ", no feasible point")));
     dir.Commit();
     std::signal(SIGINT, previous);
     if (!opts.quiet) {
@@ -364,9 +480,11 @@ void RunTune(const TuneOptions& opts) {
                  r.wall_time, r.feasible ? "" : ", no feasible point");
       fmt::print("  best:    {}: {}{}\n", Describe(r.best.values, t.parameters), TimeText(shown),
                  r.best_true ? fmt::format(" (surrogate {:.3f} s)", r.best.objective) : "");
+      fmt::print("  peaks:   {}\n", PeaksText(tuned, scenario));
       fmt::print("  nominal: {}: {}\n", Describe(r.nominal.values, t.parameters),
                  TimeText(r.nominal));
-      fmt::print("results in {}/\n", out.string());
+      for (const std::string& w : warnings) fmt::print("warning: {}\n", w);
+      fmt::print("results in {}/ (tuned.toml: the tuned scenario)\n", out.string());
     }
   } catch (...) {
     std::signal(SIGINT, previous);
@@ -418,9 +536,11 @@ void RegisterTune(CLI::App& app) {
   cmd->add_flag("--force", o->force, "Replace the result folder if it exists");
   cmd->add_flag("--quiet", o->quiet, "Print nothing on success");
   cmd->footer(
-      "Writes tune.json (best parameters, objective, t_c, constraints, evaluations, wall time,\n"
-      "options, the scenario's own parameters for comparison) and history.csv; Ctrl-C stops\n"
-      "and keeps the best so far. docs/tuning.md explains the objective and the options.");
+      "Writes tune.json (best parameters, objective, t_c, constraints, warnings, evaluations,\n"
+      "wall time, options, the scenario's own parameters for comparison), history.csv and\n"
+      "tuned.toml (the scenario with the tuned values: recap simulate tuned.toml replays it);\n"
+      "warns when the tuned point saturates tau_max, meets a constraint or sits on a bound.\n"
+      "Ctrl-C stops and keeps the best so far. docs/tuning.md explains the objective and options.");
   cmd->callback([o] { RunTune(*o); });
 }
 

@@ -218,7 +218,13 @@ std::string LatexText(const std::string& text) {
   bool code = false;
   auto flush = [&] {
     if (code) {
-      out += fmt::format("\\texttt{{{}}}", EscapeLatex(run));
+      // Paths and names may break after '/', '-' and '.'.
+      std::string code_text;
+      for (char c : EscapeLatex(run)) {
+        code_text += c;
+        if (c == '/' || c == '-' || c == '.') code_text += "\\allowbreak{}";
+      }
+      out += fmt::format("\\texttt{{{}}}", code_text);
     } else {
       // A symbol with a subscript (t_c, t_max, k_h: one or two letters, '_', letters or
       // digits) is set as math, $t_{c}$; the rest is escaped text.

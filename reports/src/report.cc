@@ -48,6 +48,9 @@ std::string ReportOptions::Validate() const {
     if (!std::isfinite(t) || t < 0) return fmt::format("snapshot time {} is not >= 0", t);
   }
   if (snapshot_times.size() > 12) return "at most 12 snapshot times";
+  if (gif_frames != 0 && (gif_frames < 2 || gif_frames > 2000)) {
+    return fmt::format("GIF frames {} outside [2, 2000] (0: no GIF)", gif_frames);
+  }
   if (!(gnuplot.timeout_s > 0)) return "gnuplot timeout must be > 0";
   return "";
 }

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "document.h"
+#include "recap/planner/output.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/reports/csv.h"
 
@@ -338,6 +339,85 @@ std::string FramesJson(const PoseReader& poses, const CsvTable& ts, int frames, 
   return out + "]";
 }
 
+// An animated GIF of the capture for slides (gnuplot's gif terminal): per frame the base,
+// the arms, the tips (dark while in contact) and the target with its rotation mark, in a
+// fixed frame that holds the whole run. Written to animation/, returns its file name.
+std::string WriteGif(ReportContext& ctx, const PoseReader& poses, const CsvTable& ts,
+                     double r_t, double r_e, int frames, double end) {
+  const fs::path dir = ctx.root() / "animation";
+  fs::create_directories(dir);
+  const std::string name = ctx.prefix + "capture";
+  const int n = std::max(2, std::min<int>(frames, static_cast<int>(ts.rows.size())));
+  const int t_col = ts.Column("t_s");
+  std::string data = "# recap report: the capture, per frame i (0-based) four gnuplot indices:\n"
+                     "# 4i: outlines (base rectangle, arm 1 joints..tip, arm 2), x_m y_m\n"
+                     "# 4i+1: target disc x_m y_m radius_m; 4i+2: tips x_m y_m radius_m "
+                     "in_contact\n# 4i+3: target rotation mark x_m y_m dx_m dy_m\n";
+  std::string times;
+  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  auto grow = [&](const Eigen::Vector2d& p, double r) {
+    x0 = std::min(x0, p.x() - r), x1 = std::max(x1, p.x() + r);
+    y0 = std::min(y0, p.y() - r), y1 = std::max(y1, p.y() + r);
+  };
+  size_t row = 0;
+  for (int f = 0; f < n; ++f) {
+    const double t = end * f / (n - 1);
+    while (row + 1 < ts.rows.size() && ts.Number(row + 1, t_col) <= t + 1e-9) ++row;
+    const Pose p = poses.At(row);
+    times += fmt::format("{}{}", f ? ", " : "", Num(p.t));
+    for (int c = 0; c <= 4; ++c) {
+      const auto& v = p.chaser.base_corners[c % 4];
+      data += fmt::format("{} {}\n", Num(v.x()), Num(v.y()));
+      grow(v, 0);
+    }
+    for (const auto& arm : p.chaser.arm_points) {
+      data += "\n";
+      for (const auto& v : arm) {
+        data += fmt::format("{} {}\n", Num(v.x()), Num(v.y()));
+        grow(v, 0);
+      }
+    }
+    data += fmt::format("\n\n{} {} {}\n\n\n", Num(p.target.x()), Num(p.target.y()), Num(r_t));
+    grow(p.target, r_t);
+    for (int k = 0; k < dynamics::kNumArms; ++k) {
+      const auto& tip = p.chaser.arm_points[k].back();
+      data += fmt::format("{} {} {} {}\n", Num(tip.x()), Num(tip.y()), Num(r_e),
+                          p.contact[k] ? 1 : 0);
+      grow(tip, r_e);
+    }
+    data += fmt::format("\n\n{} {} {} {}\n\n\n", Num(p.target.x()), Num(p.target.y()),
+                        Num(r_t * std::cos(p.target_angle)), Num(r_t * std::sin(p.target_angle)));
+  }
+  const double pad = 0.1;
+  const std::string script = fmt::format(
+      "# recap report: an animated GIF of the capture ({n} frames, 25 per second), for talks.\n"
+      "# Rerun here (in animation/): gnuplot {name}.gp (writes {name}.gif from {name}.dat).\n"
+      "datafile = '{name}.dat'\n"
+      "array T[{n}] = [{times}]\n"
+      "set terminal gif animate delay 4 loop 0 size 640,480 font 'sans,11' background 'white'\n"
+      "set output '{name}.gif'\n"
+      "set size ratio -1\nset xrange [{x0}:{x1}]\nset yrange [{y0}:{y1}]\n"
+      "set xlabel 'x [m]'\nset ylabel 'y [m]'\nset tics out nomirror\n"
+      "set style fill transparent solid 0.35 border\n"
+      "do for [i=0:{nm1}] {{\n"
+      "  set title sprintf('t = %.2f s', T[i+1])\n"
+      "  plot datafile index 4*i+1 using 1:2:3 with circles lc rgb '#4c72b0' notitle, \\\n"
+      "       datafile index 4*i using 1:2 with lines lw 3 lc rgb '#333333' notitle, \\\n"
+      "       datafile index 4*i+2 using 1:2:3:($4 > 0 ? 0x6b1d20 : 0xc44e52) with circles "
+      "lc rgb variable notitle, \\\n"
+      "       datafile index 4*i+3 using 1:2:3:4 with vectors nohead lw 3 lc rgb '#1a2e5a' "
+      "notitle\n"
+      "}}\n"
+      "unset output\n",
+      fmt::arg("n", n), fmt::arg("name", name), fmt::arg("times", times),
+      fmt::arg("x0", Num(x0 - pad)), fmt::arg("x1", Num(x1 + pad)), fmt::arg("y0", Num(y0 - pad)),
+      fmt::arg("y1", Num(y1 + pad)), fmt::arg("nm1", n - 1));
+  planner::WriteFileAtomically(dir / (name + ".dat"), data);
+  planner::WriteFileAtomically(dir / (name + ".gp"), script);
+  RunGnuplot(name + ".gp", dir, ctx.options().gnuplot);
+  return name;
+}
+
 // The capture player: an inline SVG whose elements the page's script moves frame by frame.
 std::string PlayerHtml(const std::string& id, const PoseReader& poses, const CsvTable& ts,
                        const dynamics::Robot& robot, double r_t, double r_e, int frames,
@@ -412,13 +492,13 @@ Table SummaryTable(const nlohmann::json& s, const std::string& name) {
     row("impacts, arm 1", "", Cell::Int(s["impacts"].value("arm_1", 0)), "");
     row("impacts, arm 2", "", Cell::Int(s["impacts"].value("arm_2", 0)), "");
   }
-  row("peak contact force", "peak contact force $\\max|F|$",
+  row("peak contact force", "",
       Cell::Number(JsonNumber(s, "peak_contact_force_N"), 3), "N");
-  row("peak joint torque", "peak joint torque $\\max|\\tau|$",
+  row("peak joint torque", "",
       Cell::Number(JsonNumber(s, "peak_joint_torque_Nm"), 3), "N m");
-  row("peak base attitude", "peak base attitude $\\max|\\theta_0|$",
+  row("peak base attitude", "",
       Cell::Number(JsonNumber(s, "peak_base_attitude_deg"), 3), "deg");
-  row("final target spin", "final target spin $\\omega_t$",
+  row("final target spin", "",
       Cell::Number(JsonNumber(s, "final_target_spin_deg_s"), 3), "deg/s");
   row("final relative speed", "", Cell::Number(JsonNumber(s, "final_relative_speed_m_s"), 5),
       "m/s");
@@ -560,6 +640,15 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
       player.markdown =
           "The HTML report (report.html) has a player of the capture (play/pause and a time "
           "slider) made from the same time series.";
+      if (ctx.options().gif_frames > 0) {
+        const std::string gif = WriteGif(ctx, poses, ts, r_t, r_e, ctx.options().gif_frames, t_end);
+        player.text += fmt::format(
+            "<p class=\"files\">For slides: an animated GIF of the capture ({} frames, plays "
+            "anywhere without a network): <a href=\"animation/{}.gif\">GIF</a><a "
+            "href=\"animation/{}.gp\">gnuplot script</a><a href=\"animation/{}.dat\">data</a></p>\n",
+            ctx.options().gif_frames, gif, gif, gif);
+        player.markdown += fmt::format(" For slides: an animated GIF, `animation/{}.gif`.", gif);
+      }
       sec.blocks.push_back(player);
     }
   } else {

@@ -8,6 +8,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 
 #include "document.h"
 #include "recap/planner/tuning.h"
@@ -270,10 +271,10 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
       {"capture time t_c", "capture_time", "s", 3, "capture time $t_c$"},
       {"objective", "objective", "s", 3, ""},
       {"surrogate objective", "surrogate", "s", 3, ""},
-      {"peak contact force", "peak_contact_force", "N", 3, "peak contact force $\\max|F|$"},
-      {"peak joint torque", "peak_joint_torque", "N m", 3, "peak joint torque $\\max|\\tau|$"},
+      {"peak contact force", "peak_contact_force", "N", 3, ""},
+      {"peak joint torque", "peak_joint_torque", "N m", 3, ""},
       {"peak base attitude", "peak_base_attitude_deg", "deg", 3,
-       "peak base attitude $\\max|\\theta_0|$"}};
+       ""}};
   for (const Metric& m : kMetrics) {
     bool any = false;
     for (const auto& c : cols) any = any || c.second->contains(m.key);
@@ -286,6 +287,31 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
   for (const auto& c : cols) row.push_back(Cell::Text(c.second->value("outcome", "-")));
   t.AddRow(row);
   return t;
+}
+
+// A distribution as the study file writes it (dist = "uniform", min = 6, max = 40), compact
+// for a LaTeX table: uniform, min 6, max 40.
+std::string DistributionLatex(const std::string& toml) {
+  std::string out;
+  std::stringstream in(toml);
+  for (std::string part; std::getline(in, part, ',');) {
+    const size_t eq = part.find('=');
+    std::string key = part.substr(0, eq), value = eq == std::string::npos ? "" : part.substr(eq + 1);
+    auto trim = [](std::string& x) {
+      while (!x.empty() && (x.front() == ' ' || x.front() == '"')) x.erase(0, 1);
+      while (!x.empty() && (x.back() == ' ' || x.back() == '"')) x.pop_back();
+    };
+    trim(key);
+    trim(value);
+    if (eq == std::string::npos) {  // a list continued ([1, 2, 3])
+      out += ", " + EscapeLatex(key);
+    } else if (key == "dist") {
+      out += (out.empty() ? "" : ", ") + EscapeLatex(value);
+    } else {
+      out += (out.empty() ? "" : ", ") + EscapeLatex(key) + " " + EscapeLatex(value);
+    }
+  }
+  return out;
 }
 
 // The sampled keys of runs.csv: the columns between "seed" and "outcome".
@@ -403,6 +429,15 @@ Section TuneSection(const fs::path& folder, ReportContext& ctx) {
   if (std::isfinite(JNum(tune, "wall_time")))
     lead += fmt::format(", {:.1f} s", JNum(tune, "wall_time"));
   sec.Paragraph(lead + ").");
+  if (fs::is_regular_file(folder / "tuned.toml")) {
+    sec.Paragraph("`tuned.toml` in the result folder is the scenario with the tuned values: `recap "
+                  "simulate " + (folder / "tuned.toml").string() + "` replays the tuned point.");
+  }
+  if (tune.contains("warnings") && tune["warnings"].is_array()) {
+    for (const auto& w : tune["warnings"]) {
+      if (w.is_string()) sec.Paragraph("Warning: " + w.get<std::string>() + ".");
+    }
+  }
   const bool landscape = tune.value("mode", "") == "landscape";
   AddTableBlock(sec, ctx,
                 EvaluationTable(tune, ctx.prefix + (landscape ? "tune-best" : "tune-before-after"),
@@ -706,13 +741,14 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
             "capture time $t_c$ (captured runs) and with success (all runs)");
     t.AddColumn("key");
     t.AddColumn("distribution");
-    t.AddColumn("rho with t_c", "", "$\\rho$ with $t_c$");
-    t.AddColumn("rho with success", "", "$\\rho$ with success");
+    t.AddColumn("rho with t_c", "", "$\\rho(t_c)$");
+    t.AddColumn("rho with success", "", "$\\rho(\\mathrm{success})$");
     std::string data = "# k rho_capture_time rho_success\n", tics, tex_tics;
     int k = 0;
     for (const auto& c : s["correlations"]) {
       const double a = JNum(c, "with_capture_time"), b = JNum(c, "with_success");
-      t.AddRow({Cell::Text(c.value("key", "?")), Cell::Text(c.value("distribution", "")),
+      t.AddRow({Cell::Text(c.value("key", "?"), "\\texttt{" + EscapeLatex(c.value("key", "?")) + "}"),
+                Cell::Text(c.value("distribution", ""), DistributionLatex(c.value("distribution", ""))),
                 Cell::Number(a, 3), Cell::Number(b, 3)});
       data += fmt::format("{} {} {}\n", k, std::isfinite(a) ? Num(a) : "0",
                           std::isfinite(b) ? Num(b) : "0");

@@ -231,8 +231,9 @@ std::string Table::ToLatex() const {
   if (any_unit) {
     for (size_t c = 0; c < headers_.size(); ++c) {
       const std::string u = LatexUnit(units_[c]);
-      const std::string cell = u.empty() ? "" : "[" + u + "]";
-      out += (c ? " & " : "") + (s_column[c] && !cell.empty() ? "{" + cell + "}" : cell);
+      // Braced: a row that starts with '[' would be read as the optional argument of \\.
+      const std::string cell = u.empty() ? "" : "{[" + u + "]}";
+      out += (c ? " & " : "") + cell;
     }
     out += " \\\\\n";
   }

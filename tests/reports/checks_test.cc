@@ -95,7 +95,7 @@ TEST(LatexCheck, ReadsATableOfTheReport) {
   LatexTable t;
   std::string error;
   ASSERT_TRUE(ParseLatexTable(GoodTable(), &t, &error)) << error << "\n" << GoodTable();
-  EXPECT_EQ(t.spec, "lrr");
+  EXPECT_EQ(t.spec, "lS[table-format=-1.3]S[table-format=1]");
   ASSERT_EQ(t.rows.size(), 2u);
   EXPECT_EQ(t.Column("value [m/s]"), 1);
   ASSERT_NE(t.Row("a_b"), nullptr);
@@ -132,11 +132,14 @@ TEST(LatexCheck, RejectsMalformedTables) {
       {"no \\midrule", replaced("\\midrule\n", "")},
       {"no \\bottomrule", replaced("\\bottomrule\n", "")},
       {"\\hline instead of \\midrule", replaced("\\midrule", "\\hline")},
-      {"a missing cell", replaced("c & -- & 7", "c & --")},
-      {"an extra cell", replaced("c & -- & 7", "c & -- & 7 & 8")},
+      {"a missing cell", replaced("c & {--} & 7", "c & {--}")},
+      {"an extra cell", replaced("c & {--} & 7", "c & {--} & 7 & 8")},
       {"an unescaped &", replaced("a\\_b", "a&b")},
-      {"a row without \\\\", replaced("c & -- & 7 \\\\", "c & -- & 7")},
-      {"a narrower spec", replaced("{lrr}", "{lr}")},
+      {"a row without \\\\", replaced("c & {--} & 7 \\\\", "c & {--} & 7")},
+      {"a narrower spec",
+       replaced("{lS[table-format=-1.3]S[table-format=1]}", "{lS[table-format=-1.3]}")},
+      {"an unknown column type", replaced("S[table-format=1]}", "X}")},
+      {"three header rows", replaced("\\midrule", "a & b & c \\\\\n\\midrule")},
       {"an unbalanced brace", replaced("\\label{tab:t}", "\\label{tab:t")},
       {"two tables in one", good + good},
   };

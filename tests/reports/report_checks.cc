@@ -259,14 +259,44 @@ std::vector<std::string> ReportFolderProblems(const fs::path& dir) {
     return std::find(linked.begin(), linked.end(), f) != linked.end();
   };
   const std::vector<std::pair<std::string, std::vector<std::string>>> kinds = {
-      {"figures", {".svg", ".png", ".gp", ".dat"}}, {"tables", {".csv", ".md", ".tex"}}};
+      {"figures", {".svg", ".png", ".pdf", ".gp", ".dat"}},
+      {"figures/latex", {".tex", ".pdf"}},
+      {"tables", {".csv", ".md", ".tex"}},
+      {"animation", {".gif", ".gp", ".dat"}}};
+  if (!fs::is_regular_file(dir / "report.tex")) problems.push_back("no report.tex");
+  if (!is_linked("report.tex")) problems.push_back("report.html does not link report.tex");
   for (const auto& [sub, exts] : kinds) {
     if (!fs::is_directory(dir / sub)) {
+      if (sub == "animation") continue;  // only with --gif
       problems.push_back("no " + sub + "/ folder");
       continue;
     }
     for (const auto& e : fs::directory_iterator(dir / sub)) {
       const std::string rel = sub + "/" + e.path().filename().string();
+      if (sub == "figures" && e.is_directory() && e.path().filename() == "latex") continue;
+      if (sub == "figures/latex") {
+        // The LaTeX version of figure NAME: NAME.tex (linked) and its graphic NAME.pdf.
+        fs::path other = e.path();
+        other.replace_extension(e.path().extension() == ".tex" ? ".pdf" : ".tex");
+        if (!fs::is_regular_file(other)) {
+          problems.push_back(rel + " has no " + other.filename().string() + " beside it");
+        }
+        if (e.path().extension() == ".tex") {
+          if (!is_linked(rel)) problems.push_back("report.html does not link " + rel);
+          const std::string stem = e.path().stem().string();
+          if (!fs::is_regular_file(dir / "figures" / (stem + ".svg"))) {
+            problems.push_back(rel + " is the LaTeX version of no figure");
+          }
+          const std::string tex = ReadFile(e.path());
+          if (tex.find("\\includegraphics[width={") == std::string::npos ||
+              tex.find("{" + stem + "}") == std::string::npos) {
+            problems.push_back(rel + " does not include its graphic " + stem + ".pdf by name");
+          }
+        } else if (e.path().extension() != ".pdf") {
+          problems.push_back("unexpected file " + rel);
+        }
+        continue;
+      }
       if (!is_linked(rel)) problems.push_back("report.html does not link " + rel);
       const std::string ext = e.path().extension().string();
       if (std::find(exts.begin(), exts.end(), ext) == exts.end()) {
@@ -305,6 +335,47 @@ std::vector<std::string> ReportFolderProblems(const fs::path& dir) {
       problems.push_back("report.md links a missing file " + f);
     }
   }
+  return problems;
+}
+
+bool PdflatexAvailable() {
+  int status = 0;
+  RunCommand("pdflatex --version > /dev/null 2>&1", &status);
+  return status == 0;
+}
+
+std::vector<std::string> PdflatexProblems(const fs::path& dir) {
+  std::vector<std::string> problems;
+  fs::remove(dir / "report.pdf");
+  int status = 0;
+  RunCommand("cd '" + dir.string() +
+                 "' && pdflatex -interaction=nonstopmode -halt-on-error report.tex "
+                 "> pdflatex.out 2>&1 < /dev/null",
+             &status);
+  const std::string log = ReadFile(dir / "report.log");
+  std::istringstream lines(log);
+  std::string error_lines, file = "report.tex";
+  for (std::string line; std::getline(lines, line);) {
+    // The file being read: the last "(./NAME" the log opened.
+    for (size_t p = line.find("(./"); p != std::string::npos; p = line.find("(./", p + 1)) {
+      const size_t end = line.find_first_of(" )\n", p + 1);
+      file = line.substr(p + 3, end == std::string::npos ? std::string::npos : end - p - 3);
+    }
+    if (line.rfind("!", 0) == 0 || line.rfind("l.", 0) == 0) error_lines += line + "\n";
+    if (line.find("Overfull \\hbox") != std::string::npos) {
+      std::string next;
+      std::getline(lines, next);
+      problems.push_back("too wide (in " + file + "): " + line + ": " + next);
+    }
+    if (line.find("Missing character") != std::string::npos ||
+        line.find("Undefined control sequence") != std::string::npos ||
+        (line.find("LaTeX Warning: Reference") != std::string::npos &&
+         line.find("undefined") != std::string::npos)) {
+      problems.push_back(line);
+    }
+  }
+  if (status != 0) problems.push_back("pdflatex failed (status " + std::to_string(status) + "): " + error_lines);
+  if (!fs::is_regular_file(dir / "report.pdf")) problems.push_back("no report.pdf");
   return problems;
 }
 

@@ -38,6 +38,14 @@ std::vector<std::string> LinkedFiles(const std::string& html);
 // file report.md names that does not exist. Empty when the folder is sound.
 std::vector<std::string> ReportFolderProblems(const std::filesystem::path& dir);
 
+// True when pdflatex can be run (Debian texlive-latex-base; scripts/install-deps --with-latex).
+bool PdflatexAvailable();
+// Compiles `dir`/report.tex with pdflatex (nonstop, halting on the first error) in `dir` and
+// returns everything wrong: a failed run (with the log's error lines), no report.pdf, an
+// Overfull \hbox (a table or figure wider than the text), a missing character or an
+// undefined reference or control sequence. Empty when it compiled cleanly.
+std::vector<std::string> PdflatexProblems(const std::filesystem::path& dir);
+
 // A LaTeX table written by Table::ToLatex, split into cells.
 struct LatexTable {
   std::string spec;                            // the tabular column spec, e.g. "lrr"
@@ -52,11 +60,13 @@ struct LatexTable {
 // spec, a row without \\) returns false and says why in *error.
 bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* error);
 
-// LaTeX text back to plain text: \_ -> _, \% -> %, \textbackslash{} -> \, $...$ dropped.
+// LaTeX text back to plain text: \_ -> _, \% -> %, \textbackslash{} -> \, ``x'' -> "x", $ and
+// braces dropped, \si{\newton\metre} -> N m (the result files' units), \mathrm{x} -> x,
+// other macros -> their names (\theta_h -> theta_h).
 std::string UnescapeLatex(const std::string& s);
 
-// A number cell as printed: "12.345", "$-0.125$", "$1.23\times10^{-5}$"; NaN for "--" or
-// text. *tolerance is half a unit of the last printed digit (the rounding the table did).
+// A number cell as printed: "12.345", "-0.125" (an S column), "\num{0.5}", "{\num{1.23e-5}}",
+// "$-0.125$", "$1.23\times10^{-5}$"; NaN for "--", "{--}" or text. *tolerance is half a unit of the last printed digit (the rounding the table did).
 double LatexNumber(const std::string& cell, double* tolerance);
 
 // "" when |printed - value| is within the printed precision (a missing cell matches a

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "recap/planner/output.h"
@@ -14,6 +16,7 @@
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
 #include "recap/reports/csv.h"
+#include "recap/reports/table.h"
 #include "report_checks.h"
 
 namespace fs = std::filesystem;
@@ -75,10 +78,18 @@ recap::reports::ReportSummary* ShortRunReport::summary_ = nullptr;
 
 TEST_F(ShortRunReport, HasEveryFileIsWellFormedAndLoadsNothingExternal) {
   for (const char* f : {"report.html", "report.md"}) EXPECT_TRUE(fs::exists(Out() / f)) << f;
-  for (const char* f : {"fig8-snapshots", "fig9-time-histories", "fig10-momentum"}) {
-    for (const char* ext : {".svg", ".png", ".gp", ".dat"}) {
+  for (const char* f :
+       {"fig8-snapshots", "fig9-time-histories", "fig10-momentum", "fig14-joints-and-motion"}) {
+    for (const char* ext : {".svg", ".png", ".pdf", ".gp", ".dat"}) {
       EXPECT_TRUE(fs::exists(Out() / "figures" / (std::string(f) + ext))) << f << ext;
     }
+    for (const char* ext : {".tex", ".pdf"}) {
+      EXPECT_TRUE(fs::exists(Out() / "figures" / "latex" / (std::string(f) + ext))) << f << ext;
+    }
+    // The PDF is a vector PDF of one column: 3.5 in = 252 bp wide.
+    const std::string pdf = ReadFile(Out() / "figures" / (std::string(f) + ".pdf"));
+    EXPECT_EQ(pdf.rfind("%PDF-", 0), 0u) << f;
+    EXPECT_NE(pdf.find("/MediaBox [ 0 0 252 "), std::string::npos) << f;
   }
   for (const char* t : {"summary", "impacts"}) {
     for (const char* ext : {".csv", ".md", ".tex"}) {
@@ -86,7 +97,8 @@ TEST_F(ShortRunReport, HasEveryFileIsWellFormedAndLoadsNothingExternal) {
     }
   }
   EXPECT_EQ(summary_->figures,
-            (std::vector<std::string>{"fig8-snapshots", "fig9-time-histories", "fig10-momentum"}));
+            (std::vector<std::string>{"fig8-snapshots", "fig9-time-histories", "fig10-momentum",
+                                      "fig14-joints-and-motion"}));
   EXPECT_EQ(summary_->tables, (std::vector<std::string>{"summary", "impacts"}));
   // Well-formed (xmllint), nothing external, every linked file exists, every file linked.
   for (const std::string& p : ReportFolderProblems(Out())) ADD_FAILURE() << p;
@@ -119,9 +131,11 @@ TEST_F(ShortRunReport, SummaryTableHoldsTheNumbersOfSummaryJson) {
       {"momentum drift, linear", number(s["momentum_drift"], "linear")},
       {"momentum drift, angular", number(s["momentum_drift"], "angular")},
       {"energy dissipated", number(s, "energy_dissipated_J")},
-      {"wall time", number(s, "wall_time_s")},
   };
   EXPECT_EQ(t.rows.size(), expected.size() + 1);  // and the outcome
+  // Physics only: the run's wall time is bookkeeping, in summary.json but not in the table.
+  EXPECT_EQ(t.Row("wall time"), nullptr);
+  EXPECT_EQ(ReadFile(Out() / "tables" / "summary.md").find("wall time"), std::string::npos);
   for (const auto& [label, value] : expected) {
     const auto* row = t.Row(label);
     ASSERT_NE(row, nullptr) << label;
@@ -152,12 +166,12 @@ TEST_F(ShortRunReport, ImpactTableHoldsTheNumbersOfEventsCsv) {
       {"onset [s]", "onset_s"},
       {"release [s]", "release_s"},
       {"duration [s]", "duration_s"},
-      {"peak force [N]", "peak_force_N"},
-      {"normal impulse [N s]", "normal_impulse_Ns"},
-      {"friction impulse [N s]", "friction_impulse_Ns"},
-      {"spin before [deg/s]", "spin_before_deg_s"},
-      {"spin after [deg/s]", "spin_after_deg_s"},
-      {"speed change [m/s]", "speed_change_m_s"},
+      {"F_max [N]", "peak_force_N"},
+      {"J_n [N s]", "normal_impulse_Ns"},
+      {"J_t [N s]", "friction_impulse_Ns"},
+      {"omega_t before [deg/s]", "spin_before_deg_s"},
+      {"omega_t after [deg/s]", "spin_after_deg_s"},
+      {"Delta v [m/s]", "speed_change_m_s"},
   };
   EXPECT_EQ(t.header.size(), columns.size());
   for (const auto& [header, csv_column] : columns) {
@@ -170,6 +184,78 @@ TEST_F(ShortRunReport, ImpactTableHoldsTheNumbersOfEventsCsv) {
                 "");
     }
   }
+}
+
+TEST_F(ShortRunReport, LatexTablesTypesetNumbersWithSiunitxAndSymbolsInMath) {
+  const std::string summary = ReadFile(Out() / "tables" / "summary.tex");
+  const std::string impacts = ReadFile(Out() / "tables" / "impacts.tex");
+  // Numbers in siunitx S columns sized to them, decimal points aligned.
+  const LatexTable s = Tex("summary"), i = Tex("impacts");
+  EXPECT_EQ(s.spec.rfind("lS[table-format=", 0), 0u) << s.spec;
+  EXPECT_NE(i.spec.find("S[table-format=2.3]"), std::string::npos) << i.spec;  // onset 45.362
+  // Symbols in math mode, units by \si.
+  EXPECT_NE(summary.find("capture time $t_c$"), std::string::npos);
+  EXPECT_NE(summary.find("\\si{\\degree\\per\\second}"), std::string::npos);
+  EXPECT_NE(impacts.find("$\\omega_t$ before"), std::string::npos);
+  EXPECT_EQ(summary.find("t\\_c"), std::string::npos) << "t_c as text";
+  EXPECT_EQ(summary.find("deg/s"), std::string::npos) << "a unit as text";
+  // The 11-column impact table is too wide for a column: it is set sideways.
+  EXPECT_EQ(i.header.size(), 11u);
+  EXPECT_NE(impacts.find("\\begin{sidewaystable}"), std::string::npos);
+  EXPECT_NE(summary.find("\\begin{table}"), std::string::npos);
+  // No straight double quote survives (it prints as a closing quote).
+  EXPECT_EQ(summary.find('"'), std::string::npos);
+  EXPECT_EQ(recap::reports::EscapeLatex("the \"paper\" and 'its' data"),
+            "the ``paper'' and `its' data");
+}
+
+TEST_F(ShortRunReport, FigureFourteenHasTheJointAnglesAndMotionOfTheTimeSeries) {
+  // The paper's Figure 14 panels: joints of arm 1 and arm 2, chaser position and attitude,
+  // target velocity and spin, every one the time series' own column.
+  const auto ts = recap::reports::ReadCsvFile(dir_ / "timeseries.csv");
+  const std::string dat = ReadFile(Out() / "figures" / "fig14-joints-and-motion.dat");
+  std::istringstream in(dat);
+  std::string header;
+  std::getline(in, header);
+  std::vector<std::string> columns;
+  {
+    std::istringstream h(header.substr(1));
+    for (std::string c; h >> c;) columns.push_back(c);
+  }
+  const std::vector<std::string> expected = {
+      "t_s",       "joint_1_1_deg", "joint_1_2_deg", "joint_1_3_deg",     "joint_2_1_deg",
+      "joint_2_2_deg", "joint_2_3_deg", "base_x_m", "base_y_m", "base_attitude_deg",
+      "target_vx_m_s", "target_vy_m_s", "target_spin_deg_s"};
+  EXPECT_EQ(columns, expected);
+  size_t row = 0;
+  for (std::string line; std::getline(in, line); ++row) {
+    ASSERT_LT(row, ts.rows.size());
+    std::istringstream l(line);
+    for (const std::string& c : columns) {
+      double v = 0;
+      l >> v;
+      const double truth = ts.Number(row, ts.Column(c));
+      EXPECT_NEAR(v, truth, 1e-5 * (1 + std::fabs(truth))) << c << " row " << row;
+    }
+  }
+  EXPECT_EQ(row, ts.rows.size());
+  // Joint angles move during the capture (the figure is not of constants).
+  const auto j = ts.NumberColumn("joint_1_1_deg");
+  EXPECT_GT(*std::max_element(j.begin(), j.end()) - *std::min_element(j.begin(), j.end()), 0.1);
+}
+
+TEST_F(ShortRunReport, ReportTexWithEveryTableAndFigureCompilesWithPdflatex) {
+  const std::string tex = ReadFile(Out() / "report.tex");
+  for (const std::string& f : summary_->figures) {
+    EXPECT_NE(tex.find("\\input{figures/latex/" + f + ".tex}"), std::string::npos) << f;
+  }
+  for (const std::string& t : summary_->tables) {
+    EXPECT_NE(tex.find("\\input{tables/" + t + ".tex}"), std::string::npos) << t;
+  }
+  if (!PdflatexAvailable()) {
+    GTEST_SKIP() << "pdflatex not found: scripts/install-deps --with-latex installs it";
+  }
+  for (const std::string& p : PdflatexProblems(Out())) ADD_FAILURE() << p;
 }
 
 }  // namespace

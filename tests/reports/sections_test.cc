@@ -7,6 +7,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
+#include <memory>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -81,6 +83,12 @@ class Sections : public ::testing::Test {
     if (fs::exists(out)) return out;
     if (name == "tune") {
       Recap("tune " + kScenario + " --max-evals 8 --quiet --out " + out.string());
+    } else if (name == "tune-bounded") {
+      // k_h in [1, 3] (the scenario's own is 10): the optimum is the upper bound; the peak
+      // force of every such run (3.04 N, the first impact's) is within 1 % of --max-force.
+      Recap("tune " + kScenario +
+            " --params k_h --bounds k_h=1:3 --max-force 3.05 --max-evals 10 --quiet --out " +
+            out.string());
     } else if (name == "landscape") {
       Recap("tune " + kScenario +
             " --landscape theta_h=10:60:3,k_h=5:20:3 --set run.t_max=30 --threads 1 --quiet"
@@ -140,7 +148,9 @@ class Sections : public ::testing::Test {
           << "report.html does not link " << rel;
     };
     for (const std::string& f : figures) {
-      for (const char* ext : {".svg", ".png", ".gp", ".dat"}) expect("figures/" + f + ext);
+      for (const char* ext : {".svg", ".png", ".pdf", ".gp", ".dat"}) expect("figures/" + f + ext);
+      expect("figures/latex/" + f + ".tex");
+      EXPECT_TRUE(fs::is_regular_file(report / "figures" / "latex" / (f + ".pdf"))) << f;
       EXPECT_NE(html.find("<figure id=\"figure-" + f + "\">"), std::string::npos) << f;
     }
     for (const std::string& t : tables) {
@@ -178,6 +188,17 @@ TEST_F(Sections, TuneReportHasTheConvergenceHistoryAndABeforeAfterTable) {
   EXPECT_DOUBLE_EQ(best, tune["best"]["objective"].get<double>());
   const std::string gp = ReadFile(report / "figures" / "tune-convergence.gp");
   EXPECT_NE(gp.find("best so far"), std::string::npos);
+  // A log axis, and the evaluations that did not capture (penalties above t_max) marked
+  // apart from the captured ones: column 5 says which, column 6 is the best captured so far.
+  EXPECT_NE(gp.find("set logscale y"), std::string::npos);
+  double best_captured = INFINITY;
+  for (size_t r = 0; r < rows.size(); ++r) {
+    const bool captured = history.Text(r, history.Column("outcome")) == "CAPTURED";
+    EXPECT_EQ(rows[r][4], captured ? 1.0 : 0.0) << r;
+    if (captured) best_captured = std::min(best_captured, rows[r][1]);
+    if (std::isfinite(best_captured)) EXPECT_DOUBLE_EQ(rows[r][5], best_captured) << r;
+    else EXPECT_TRUE(std::isnan(rows[r][5])) << r;
+  }
 
   // Before (the scenario's own parameters) and after (the tuned ones), from tune.json.
   const LatexTable t = Tex(report, "tune-before-after");
@@ -208,6 +229,53 @@ TEST_F(Sections, TuneReportHasTheConvergenceHistoryAndABeforeAfterTable) {
   }
   ASSERT_NE(t.Row("outcome"), nullptr);
   EXPECT_EQ(UnescapeLatex((*t.Row("outcome"))[after]), tune["best"]["outcome"].get<std::string>());
+}
+
+TEST_F(Sections, TunedTomlLoadsAndReproducesTheTunedCaptureTime) {
+  const fs::path tune_dir = Result("tune");
+  const nlohmann::json tune = Json(tune_dir / "tune.json");
+  const std::string toml = ReadFile(tune_dir / "tuned.toml");
+  // A header that says how it was made, then the resolved scenario with the tuned values.
+  EXPECT_EQ(toml.rfind("# tuned.toml: written by recap", 0), 0u);
+  EXPECT_NE(toml.find("# Base scenario: " + kScenario), std::string::npos);
+  EXPECT_NE(toml.find("evaluations"), std::string::npos);
+  const fs::path replay = dir_ / "tuned-replay";
+  Recap("simulate " + (tune_dir / "tuned.toml").string() + " --quiet --out " + replay.string());
+  const nlohmann::json s = Json(replay / "summary.json");
+  const nlohmann::json& c = s["scenario"]["control"];
+  EXPECT_DOUBLE_EQ(c["theta_h_deg"].get<double>(), Num(tune["best"]["parameters"], "theta_h"));
+  EXPECT_DOUBLE_EQ(c["k_h"].get<double>(), Num(tune["best"]["parameters"], "k_h"));
+  ASSERT_EQ(s["outcome"], tune["best"]["outcome"]);
+  EXPECT_NEAR(Num(s, "capture_time_s"), Num(tune["best"], "capture_time"), 1e-9);
+  EXPECT_NEAR(Num(s, "peak_contact_force_N"), Num(tune["best"], "peak_contact_force"), 1e-9);
+  EXPECT_NEAR(Num(s, "peak_joint_torque_Nm"), Num(tune["best"], "peak_joint_torque"), 1e-9);
+}
+
+TEST_F(Sections, TuneWarnsOfSaturatedServosActiveConstraintsAndBoundsOnlyWhenTheyHold) {
+  // The unconstrained tuning: its warning of saturation holds exactly when the tuned peak
+  // torque reaches tau_max (50 N m in paper-simulation), and it has no constraint.
+  const nlohmann::json free_tune = Json(Result("tune") / "tune.json");
+  const std::vector<std::string> w = free_tune["warnings"];
+  const bool saturated = Num(free_tune["best"], "peak_joint_torque") >= 50.0 * (1 - 1e-6);
+  auto mentions = [](const std::vector<std::string>& ws, const std::string& what) {
+    return std::any_of(ws.begin(), ws.end(),
+                       [&](const std::string& x) { return x.find(what) != std::string::npos; });
+  };
+  EXPECT_EQ(mentions(w, "tau_max"), saturated);
+  EXPECT_FALSE(mentions(w, "constraint"));
+
+  // k_h in [1, 3] under --max-force 3.05: k_h = 3 on the upper bound, the force constraint
+  // active, the servos far from tau_max.
+  const nlohmann::json bounded = Json(Result("tune-bounded") / "tune.json");
+  const std::vector<std::string> b = bounded["warnings"];
+  EXPECT_DOUBLE_EQ(Num(bounded["best"]["parameters"], "k_h"), 3.0);
+  EXPECT_TRUE(mentions(b, "k_h = 3 sits on the upper bound of its box [1, 3]"));
+  EXPECT_TRUE(mentions(b, "constraint --max-force 3.05 is active"));
+  EXPECT_LT(Num(bounded["best"], "peak_joint_torque"), 49.0);
+  EXPECT_FALSE(mentions(b, "tau_max"));
+  // The report shows them.
+  const std::string html = ReadFile(Report("tune-bounded") / "report.html");
+  EXPECT_NE(html.find("Warning: k_h = 3 sits on the upper bound"), std::string::npos);
 }
 
 TEST_F(Sections, LandscapeReportHasTheThetaHByKhHeatMap) {
@@ -311,8 +379,12 @@ TEST_F(Sections, EstimateReportHasEstimatesAgainstTruthAndResiduals) {
 
 TEST_F(Sections, MonteCarloReportHasSuccessTableCaptureTimeSensitivityAndFailureModes) {
   const fs::path report = Report("montecarlo");
-  ExpectFiguresAndTables(report, {"mc-capture-time", "mc-sensitivity"},
-                         {"mc-success", "mc-capture-time", "mc-sensitivity"});
+  ExpectFiguresAndTables(
+      report,
+      {"mc-capture-time", "mc-sensitivity", "mc-capture-time-by-key",
+       "mc-map-control-k-h-vs-control-theta-h-deg", "mc-map-control-k-h-vs-target-mass",
+       "mc-map-control-theta-h-deg-vs-target-mass"},
+      {"mc-success", "mc-capture-time", "mc-sensitivity"});
   const CsvTable runs = ReadCsvFile(Result("montecarlo") / "runs.csv");
   const nlohmann::json s = Json(Result("montecarlo") / "summary.json");
   ASSERT_EQ(runs.rows.size(), 8u);
@@ -380,15 +452,72 @@ TEST_F(Sections, MonteCarloReportHasSuccessTableCaptureTimeSensitivityAndFailure
     const auto* row = sens.Row(c["key"].get<std::string>());
     ASSERT_NE(row, nullptr) << c["key"];
     EXPECT_EQ(
-        CompareNumber("rho t_c", (*row)[sens.Column("rho with t_c")], Num(c, "with_capture_time")),
+        CompareNumber("rho t_c", (*row)[sens.Column("rho(t_c)")], Num(c, "with_capture_time")),
         "");
-    EXPECT_EQ(CompareNumber("rho success", (*row)[sens.Column("rho with success")],
+    EXPECT_EQ(CompareNumber("rho success", (*row)[sens.Column("rho(success)")],
                             Num(c, "with_success")),
               "");
   }
   const std::string svg = ReadFile(report / "figures" / "mc-sensitivity.svg");
   for (const char* key : {"control.theta_h_deg", "control.k_h", "target.mass"}) {
     EXPECT_NE(svg.find(key), std::string::npos) << key;
+  }
+}
+
+TEST_F(Sections, MonteCarloOutcomeMapsPlaceEveryRunAtItsSampledValues) {
+  const fs::path report = Report("montecarlo");
+  const CsvTable runs = ReadCsvFile(Result("montecarlo") / "runs.csv");
+  const std::vector<std::pair<std::string, std::string>> pairs = {
+      {"control.k_h", "control.theta_h_deg"},
+      {"control.k_h", "target.mass"},
+      {"control.theta_h_deg", "target.mass"}};
+  for (const auto& [kx, ky] : pairs) {
+    auto slug = [](std::string k) {
+      for (char& c : k) c = std::isalnum(static_cast<unsigned char>(c)) ? c : '-';
+      return k;
+    };
+    const fs::path dat = report / "figures" / ("mc-map-" + slug(kx) + "-vs-" + slug(ky) + ".dat");
+    // The header names the outcome of each index block, in order.
+    std::string header;
+    std::getline(*std::make_unique<std::istringstream>(ReadFile(dat)), header);
+    const std::string order = header.substr(header.find("in the order:") + 13);
+    std::vector<std::string> outcomes;
+    std::istringstream o(order);
+    for (std::string w; o >> w;) outcomes.push_back(w);
+    const auto blocks = DatBlocks(dat);
+    ASSERT_EQ(blocks.size(), outcomes.size()) << dat;
+    // Every run once, in the block of its outcome, at its values of the two keys.
+    size_t points = 0;
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      for (const auto& row : blocks[b]) {
+        ++points;
+        const size_t sample = static_cast<size_t>(row[2]);
+        size_t r = 0;
+        while (r < runs.rows.size() && runs.Number(r, runs.Column("sample")) != sample) ++r;
+        ASSERT_LT(r, runs.rows.size()) << "sample " << sample;
+        EXPECT_EQ(runs.Text(r, runs.Column("outcome")), outcomes[b]) << sample;
+        EXPECT_DOUBLE_EQ(row[0], runs.Number(r, runs.Column(kx))) << sample;
+        EXPECT_DOUBLE_EQ(row[1], runs.Number(r, runs.Column(ky))) << sample;
+      }
+    }
+    EXPECT_EQ(points, runs.rows.size()) << dat;
+    EXPECT_GE(outcomes.size(), 2u) << "the study has captures and failures";
+  }
+  // t_c against each key: one row per captured run, its t_c and its three sampled values.
+  const auto by_key = DatBlocks(report / "figures" / "mc-capture-time-by-key.dat");
+  ASSERT_EQ(by_key.size(), 1u);
+  size_t captured = 0;
+  for (size_t r = 0; r < runs.rows.size(); ++r) {
+    if (runs.Text(r, runs.Column("outcome")) == "CAPTURED") ++captured;
+  }
+  ASSERT_EQ(by_key[0].size(), captured);
+  for (const auto& row : by_key[0]) {
+    size_t r = 0;
+    while (runs.Number(r, runs.Column("sample")) != row[1]) ++r;
+    EXPECT_DOUBLE_EQ(row[0], runs.Number(r, runs.Column("capture_time_s")));
+    EXPECT_DOUBLE_EQ(row[2], runs.Number(r, runs.Column("control.k_h")));
+    EXPECT_DOUBLE_EQ(row[3], runs.Number(r, runs.Column("control.theta_h_deg")));
+    EXPECT_DOUBLE_EQ(row[4], runs.Number(r, runs.Column("target.mass")));
   }
 }
 
@@ -402,6 +531,8 @@ TEST_F(Sections, OneReportOfEveryKindIsWellFormedWithDistinctNames) {
   ExpectFiguresAndTables(
       out,
       {"observed-fig8-snapshots", "observed-fig9-time-histories", "observed-fig10-momentum",
+       "observed-fig14-joints-and-motion", "montecarlo-mc-capture-time-by-key",
+       "montecarlo-mc-map-control-k-h-vs-target-mass",
        "estimate-estimate-vs-truth", "estimate-estimate-residuals", "tune-tune-convergence",
        "landscape-tune-landscape", "montecarlo-mc-capture-time", "montecarlo-mc-sensitivity"},
       {"observed-summary", "observed-impacts", "estimate-estimates", "tune-tune-before-after",
@@ -420,6 +551,26 @@ TEST_F(Sections, OneReportOfEveryKindIsWellFormedWithDistinctNames) {
     ++ids[html.substr(p + 5, end - p - 5)];
   }
   for (const auto& [id, n] : ids) EXPECT_EQ(n, 1) << "id " << id << " appears " << n << " times";
+  // One LaTeX document with every table and figure of every kind compiles, nothing too wide.
+  const std::string tex = ReadFile(out / "report.tex");
+  for (const auto& e : fs::directory_iterator(out / "tables")) {
+    if (e.path().extension() == ".tex") {
+      EXPECT_NE(tex.find("\\input{tables/" + e.path().filename().string() + "}"),
+                std::string::npos)
+          << e.path();
+    }
+  }
+  for (const auto& e : fs::directory_iterator(out / "figures" / "latex")) {
+    if (e.path().extension() == ".tex") {
+      EXPECT_NE(tex.find("\\input{figures/latex/" + e.path().filename().string() + "}"),
+                std::string::npos)
+          << e.path();
+    }
+  }
+  if (!PdflatexAvailable()) {
+    GTEST_SKIP() << "pdflatex not found: scripts/install-deps --with-latex installs it";
+  }
+  for (const std::string& p : PdflatexProblems(out)) ADD_FAILURE() << p;
 }
 
 }  // namespace

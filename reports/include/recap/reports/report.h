@@ -13,7 +13,11 @@
 //   report.md     the same text, tables in Markdown, figures as links to figures/*.svg
 //   figures/      per figure NAME: NAME.svg, NAME.png, NAME.gp (the gnuplot script that
 //                 made both; rerun it there to restyle) and NAME.dat (its data)
-//   tables/       per table NAME: NAME.csv (full precision), NAME.md, NAME.tex (booktabs)
+//                 NAME.pdf (one column, vector), latex/NAME.tex + latex/NAME.pdf (cairolatex)
+//   tables/       per table NAME: NAME.csv (full precision), NAME.md, NAME.tex (booktabs,
+//                 siunitx)
+//   report.tex    every paragraph, table and figure in one LaTeX document (pdflatex)
+//   animation/    with gif_frames > 0: an animated GIF of each capture (for talks)
 //
 // The kind of each input folder is detected from the files in it (DetectResultKind). Figures
 // are drawn by gnuplot (gnuplot.h), one child process per figure; a missing gnuplot is a
@@ -47,6 +51,9 @@ struct ReportOptions {
   // Times of the snapshots of Figure 8 [s]; empty: t = 0, round steps, and the end.
   std::vector<double> snapshot_times;
   int animation_frames = 300;  // frames of the HTML player (decimated from the time series)
+  // Frames of an animated GIF of each capture for talks (animation/NAME.gif, drawn by
+  // gnuplot's gif terminal, with its .gp and .dat); 0: none.
+  int gif_frames = 0;
   GnuplotOptions gnuplot;
   std::string Validate() const;  // "" when valid
 };
