@@ -112,8 +112,19 @@ Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
   if (std::isfinite(lo)) {
     // A decade-aligned log range around the captured objectives, with room for the marks.
     const double top = hi * 1.25, bottom = lo / 1.15;
+    // Labelled ticks at 1, 2, 3, 5 times the powers of ten inside the range: a log axis over
+    // less than a decade has no labelled decade otherwise.
+    std::string tics;
+    for (double decade = std::pow(10.0, std::floor(std::log10(bottom))); decade <= top * 1.12;
+         decade *= 10) {
+      for (double m : {1.0, 1.5, 2.0, 3.0, 5.0, 7.0}) {
+        const double v = m * decade;
+        if (v >= bottom && v <= top * 1.12) tics += fmt::format("{}{}", tics.empty() ? "" : ", ", Num(v));
+      }
+    }
     plot += fmt::format("  set yrange [{}:{}]\n  marks = {}\n", Num(bottom), Num(top * 1.12),
                         Num(top));
+    if (!tics.empty()) plot += "  set ytics (" + tics + ")\n";
     plot +=
         "  plot datafile using 1:($5 == 1 ? $2 : NaN) with points pt 7 ps 0.6 lc rgb '#4c72b0' "
         "title 'captured', \\\n"
@@ -371,7 +382,7 @@ Figure SuccessMapFigure(ReportContext& ctx, const CsvTable& runs, const std::str
   const std::string plot = fmt::format(
       "  set grid\n  set key outside top center horizontal samplen 1\n"
       "  set xlabel {}\n  set ylabel {}\n  set offsets graph 0.03, graph 0.03, graph 0.03, "
-      "graph 0.03\n  set title 'Outcome of every run'\n  plot {}",
+      "graph 0.03\n  set title (paper ? '' : 'Outcome of every run')\n  plot {}",
       KeyLabel(kx), KeyLabel(ky), plot_items.empty() ? "NaN notitle" : plot_items);
   return ctx.AddFigure("mc-map-" + Slug(kx) + "-vs-" + Slug(ky),
                        "Monte-Carlo: outcome over " + kx + " and " + ky,

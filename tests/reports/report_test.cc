@@ -244,6 +244,33 @@ TEST_F(ShortRunReport, FigureFourteenHasTheJointAnglesAndMotionOfTheTimeSeries) 
   EXPECT_GT(*std::max_element(j.begin(), j.end()) - *std::min_element(j.begin(), j.end()), 0.1);
 }
 
+TEST_F(ShortRunReport, GifForTalksIsAnAnimatedLoopOfTheRequestedFrames) {
+  recap::reports::ReportOptions o;
+  o.inputs = {dir_};
+  o.out = dir_ / "report-gif";
+  o.force = true;
+  o.gif_frames = 12;
+  recap::reports::WriteReport(o);
+  const std::string gif = ReadFile(o.out / "animation" / "capture.gif");
+  ASSERT_GT(gif.size(), 1000u);
+  EXPECT_EQ(gif.substr(0, 6), "GIF89a");
+  EXPECT_NE(gif.find("NETSCAPE2.0"), std::string::npos) << "no looping extension";
+  // One graphic control extension (21 F9 04) per frame.
+  size_t frames = 0;
+  for (size_t p = 0; (p = gif.find("\x21\xF9\x04", p)) != std::string::npos; p += 3) ++frames;
+  EXPECT_EQ(frames, 12u);
+  // Its data: 4 gnuplot indices per frame; the page links the GIF, script and data, and the
+  // folder stays sound.
+  const std::string dat = ReadFile(o.out / "animation" / "capture.dat");
+  size_t blocks = 0;  // each index block ends with two blank lines
+  for (size_t p = 0; (p = dat.find("\n\n\n", p)) != std::string::npos; p += 3) ++blocks;
+  EXPECT_EQ(blocks, 4u * 12);
+  for (const std::string& p : ReportFolderProblems(o.out)) ADD_FAILURE() << p;
+  recap::reports::ReportOptions bad = o;
+  bad.gif_frames = 1;
+  EXPECT_NE(bad.Validate(), "");
+}
+
 TEST_F(ShortRunReport, ReportTexWithEveryTableAndFigureCompilesWithPdflatex) {
   const std::string tex = ReadFile(Out() / "report.tex");
   for (const std::string& f : summary_->figures) {

@@ -278,6 +278,24 @@ TEST_F(Sections, TuneWarnsOfSaturatedServosActiveConstraintsAndBoundsOnlyWhenThe
   EXPECT_NE(html.find("Warning: k_h = 3 sits on the upper bound"), std::string::npos);
 }
 
+TEST_F(Sections, SimulateTakesTheObservationAngleNoiseInDegreesAndRefusesTheRadianFlag) {
+  // --noise-angle-deg 0.5 (the "observed" recipe) is 0.5 deg in the sidecar's radians.
+  const nlohmann::json side = Json(Result("observed") / "observations.json");
+  EXPECT_DOUBLE_EQ(side["noise"]["angle_rad"].get<double>(), 0.5 * M_PI / 180.0);
+  // The old radian flag is refused (exit status 2) with a message naming the new one, and
+  // writes nothing.
+  const fs::path out = dir_ / "old-flag";
+  int status = 0;
+  const std::string msg = RunCommand(std::string(RECAP_BINARY) + " simulate " + kScenario +
+                                         " --set run.t_max=1 --observe 100 --noise-angle 0.0087 "
+                                         "--out " + out.string() + " 2>&1",
+                                     &status);
+  EXPECT_EQ(status, 2) << msg;
+  EXPECT_NE(msg.find("--noise-angle-deg"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("radians"), std::string::npos) << msg;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 TEST_F(Sections, LandscapeReportHasTheThetaHByKhHeatMap) {
   const fs::path report = Report("landscape");
   ExpectFiguresAndTables(report, {"tune-landscape"}, {"tune-best"});
