@@ -116,6 +116,12 @@ int SpecColumns(const std::string& spec, std::string* error) {
     };
     if (c == 'l' || c == 'c' || c == 'r') {
       ++n;
+    } else if (c == 'S') {  // siunitx, with an optional [options] group
+      ++n;
+      if (i + 1 < spec.size() && spec[i + 1] == '[') {
+        const size_t close = spec.find(']', i + 1);
+        i = close == std::string::npos ? spec.size() : close;
+      }
     } else if (c == 'p' || c == 'm' || c == 'b') {
       ++n;
       skip_group();
@@ -253,14 +259,44 @@ std::vector<std::string> ReportFolderProblems(const fs::path& dir) {
     return std::find(linked.begin(), linked.end(), f) != linked.end();
   };
   const std::vector<std::pair<std::string, std::vector<std::string>>> kinds = {
-      {"figures", {".svg", ".png", ".gp", ".dat"}}, {"tables", {".csv", ".md", ".tex"}}};
+      {"figures", {".svg", ".png", ".pdf", ".gp", ".dat"}},
+      {"figures/latex", {".tex", ".pdf"}},
+      {"tables", {".csv", ".md", ".tex"}},
+      {"animation", {".gif", ".gp", ".dat"}}};
+  if (!fs::is_regular_file(dir / "report.tex")) problems.push_back("no report.tex");
+  if (!is_linked("report.tex")) problems.push_back("report.html does not link report.tex");
   for (const auto& [sub, exts] : kinds) {
     if (!fs::is_directory(dir / sub)) {
+      if (sub == "animation") continue;  // only with --gif
       problems.push_back("no " + sub + "/ folder");
       continue;
     }
     for (const auto& e : fs::directory_iterator(dir / sub)) {
       const std::string rel = sub + "/" + e.path().filename().string();
+      if (sub == "figures" && e.is_directory() && e.path().filename() == "latex") continue;
+      if (sub == "figures/latex") {
+        // The LaTeX version of figure NAME: NAME.tex (linked) and its graphic NAME.pdf.
+        fs::path other = e.path();
+        other.replace_extension(e.path().extension() == ".tex" ? ".pdf" : ".tex");
+        if (!fs::is_regular_file(other)) {
+          problems.push_back(rel + " has no " + other.filename().string() + " beside it");
+        }
+        if (e.path().extension() == ".tex") {
+          if (!is_linked(rel)) problems.push_back("report.html does not link " + rel);
+          const std::string stem = e.path().stem().string();
+          if (!fs::is_regular_file(dir / "figures" / (stem + ".svg"))) {
+            problems.push_back(rel + " is the LaTeX version of no figure");
+          }
+          const std::string tex = ReadFile(e.path());
+          if (tex.find("\\includegraphics[width={") == std::string::npos ||
+              tex.find("{" + stem + "}") == std::string::npos) {
+            problems.push_back(rel + " does not include its graphic " + stem + ".pdf by name");
+          }
+        } else if (e.path().extension() != ".pdf") {
+          problems.push_back("unexpected file " + rel);
+        }
+        continue;
+      }
       if (!is_linked(rel)) problems.push_back("report.html does not link " + rel);
       const std::string ext = e.path().extension().string();
       if (std::find(exts.begin(), exts.end(), ext) == exts.end()) {
@@ -299,6 +335,47 @@ std::vector<std::string> ReportFolderProblems(const fs::path& dir) {
       problems.push_back("report.md links a missing file " + f);
     }
   }
+  return problems;
+}
+
+bool PdflatexAvailable() {
+  int status = 0;
+  RunCommand("pdflatex --version > /dev/null 2>&1", &status);
+  return status == 0;
+}
+
+std::vector<std::string> PdflatexProblems(const fs::path& dir) {
+  std::vector<std::string> problems;
+  fs::remove(dir / "report.pdf");
+  int status = 0;
+  RunCommand("cd '" + dir.string() +
+                 "' && pdflatex -interaction=nonstopmode -halt-on-error report.tex "
+                 "> pdflatex.out 2>&1 < /dev/null",
+             &status);
+  const std::string log = ReadFile(dir / "report.log");
+  std::istringstream lines(log);
+  std::string error_lines, file = "report.tex";
+  for (std::string line; std::getline(lines, line);) {
+    // The file being read: the last "(./NAME" the log opened.
+    for (size_t p = line.find("(./"); p != std::string::npos; p = line.find("(./", p + 1)) {
+      const size_t end = line.find_first_of(" )\n", p + 1);
+      file = line.substr(p + 3, end == std::string::npos ? std::string::npos : end - p - 3);
+    }
+    if (line.rfind("!", 0) == 0 || line.rfind("l.", 0) == 0) error_lines += line + "\n";
+    if (line.find("Overfull \\hbox") != std::string::npos) {
+      std::string next;
+      std::getline(lines, next);
+      problems.push_back("too wide (in " + file + "): " + line + ": " + next);
+    }
+    if (line.find("Missing character") != std::string::npos ||
+        line.find("Undefined control sequence") != std::string::npos ||
+        (line.find("LaTeX Warning: Reference") != std::string::npos &&
+         line.find("undefined") != std::string::npos)) {
+      problems.push_back(line);
+    }
+  }
+  if (status != 0) problems.push_back("pdflatex failed (status " + std::to_string(status) + "): " + error_lines);
+  if (!fs::is_regular_file(dir / "report.pdf")) problems.push_back("no report.pdf");
   return problems;
 }
 
@@ -408,6 +485,7 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
   }
   // The body: \toprule, header row(s), \midrule, rows, \bottomrule; one row a line.
   enum { kStart, kHeader, kBody, kDone } state = kStart;
+  int header_rows = 0;
   std::istringstream body(src.substr(tabular_begin, tabular_end - tabular_begin));
   std::string line;
   while (std::getline(body, line)) {
@@ -456,11 +534,19 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
       return false;
     }
     if (state == kHeader) {
-      if (!table->header.empty()) {
-        *error = "more than one header row";
+      // A second header row holds the units: each header cell is "name [unit]".
+      if (table->header.size() >= 1 && header_rows >= 2) {
+        *error = "more than two header rows";
         return false;
       }
-      table->header = std::move(cells);
+      if (table->header.empty()) {
+        table->header = std::move(cells);
+      } else {
+        for (size_t c = 0; c < cells.size(); ++c) {
+          if (!cells[c].empty()) table->header[c] += " " + cells[c];
+        }
+      }
+      ++header_rows;
     } else {
       table->rows.push_back(std::move(cells));
     }
@@ -472,6 +558,48 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
   }
   return true;
 }
+
+namespace {
+
+// The argument of a macro whose name ends at `p` (at its '{'), and the position after it.
+std::string BracedArgument(const std::string& s, size_t p, size_t* after) {
+  if (p >= s.size() || s[p] != '{') {
+    *after = p;
+    return "";
+  }
+  int depth = 0;
+  for (size_t q = p; q < s.size(); ++q) {
+    if (s[q] == '\\') {
+      ++q;
+    } else if (s[q] == '{') {
+      ++depth;
+    } else if (s[q] == '}' && --depth == 0) {
+      *after = q + 1;
+      return s.substr(p + 1, q - p - 1);
+    }
+  }
+  *after = s.size();
+  return s.substr(p + 1);
+}
+
+// \si{...} back to the units of the result files (the inverse of reports::LatexUnit).
+std::string PlainUnit(const std::string& si) {
+  static const std::pair<const char*, const char*> kUnits[] = {
+      {"\\second", "s"}, {"\\metre", "m"}, {"\\newton", "N"}, {"\\newton\\metre", "N m"},
+      {"\\newton\\second", "N s"}, {"\\newton\\metre\\second", "N m s"}, {"\\degree", "deg"},
+      {"\\degree\\per\\second", "deg/s"}, {"\\metre\\per\\second", "m/s"}, {"\\radian", "rad"},
+      {"\\radian\\per\\second", "rad/s"}, {"\\joule", "J"}, {"\\kilogram", "kg"},
+      {"\\kilogram\\metre\\squared", "kg m^2"}, {"\\percent", "%"}, {"\\hertz", "Hz"},
+      {"\\newton\\metre\\second\\per\\radian", "N m s/rad"},
+      {"\\newton\\metre\\per\\radian", "N m/rad"}, {"\\newton\\per\\metre", "N/m"},
+      {"\\newton\\second\\per\\metre", "N s/m"}};
+  for (const auto& [a, b] : kUnits) {
+    if (si == a) return b;
+  }
+  return "?" + si;
+}
+
+}  // namespace
 
 std::string UnescapeLatex(const std::string& s) {
   std::string out;
@@ -485,7 +613,34 @@ std::string UnescapeLatex(const std::string& s) {
     } else if (s[i] == '\\' && i + 1 < s.size() &&
                std::string("_%&#${}").find(s[i + 1]) != std::string::npos) {
       out += s[++i];
-    } else if (s[i] != '$') {
+    } else if (s[i] == '\\' && i + 1 < s.size() && s[i + 1] == ',') {
+      out += ' ';
+      ++i;
+    } else if (s[i] == '\\' && i + 1 < s.size() && std::isalpha(static_cast<unsigned char>(s[i + 1]))) {
+      size_t e = i + 1;
+      while (e < s.size() && std::isalpha(static_cast<unsigned char>(s[e]))) ++e;
+      const std::string name = s.substr(i + 1, e - i - 1);
+      if (name == "si") {
+        size_t after = e;
+        out += PlainUnit(BracedArgument(s, e, &after));
+        i = after - 1;
+      } else if (name == "textless" || name == "textgreater" || name == "textbar") {
+        out += name == "textless" ? "<" : (name == "textgreater" ? ">" : "|");
+        if (s.compare(e, 2, "{}") == 0) e += 2;
+        i = e - 1;
+      } else if (name == "mathrm" || name == "text" || name == "texttt" || name == "num" ||
+                 name == "textit" || name == "emph") {
+        i = e - 1;  // the braces of the argument are dropped below
+      } else {
+        out += name;  // \theta -> theta, \rho -> rho
+        i = e - 1;
+      }
+    } else if (s.compare(i, 2, "``") == 0 || s.compare(i, 2, "''") == 0) {
+      out += '"';
+      ++i;
+    } else if (s[i] == '`') {
+      out += '\'';
+    } else if (s[i] != '$' && s[i] != '{' && s[i] != '}') {
       out += s[i];
     }
   }
@@ -495,9 +650,13 @@ std::string UnescapeLatex(const std::string& s) {
 double LatexNumber(const std::string& cell, double* tolerance) {
   *tolerance = NAN;
   std::string s = Trim(cell);
+  // Braced (an S column's text or \num cell) and \num{...} as siunitx reads them.
+  while (s.size() >= 2 && s.front() == '{' && s.back() == '}') s = Trim(s.substr(1, s.size() - 2));
+  if (s.rfind("\\num{", 0) == 0 && s.back() == '}') s = s.substr(5, s.size() - 6);
   if (s.size() >= 2 && s.front() == '$' && s.back() == '$') s = s.substr(1, s.size() - 2);
   int exponent = 0;
   const size_t times = s.find("\\times10^{");
+  const size_t e_pos = s.find_first_of("eE");
   if (times != std::string::npos) {
     const size_t close = s.find('}', times);
     if (close == std::string::npos || close + 1 != s.size()) return NAN;
@@ -506,6 +665,12 @@ double LatexNumber(const std::string& cell, double* tolerance) {
     exponent = static_cast<int>(std::strtol(e.c_str(), &end, 10));
     if (e.empty() || *end != '\0') return NAN;
     s = s.substr(0, times);
+  } else if (e_pos != std::string::npos) {
+    const std::string e = s.substr(e_pos + 1);
+    char* end = nullptr;
+    exponent = static_cast<int>(std::strtol(e.c_str(), &end, 10));
+    if (e.empty() || *end != '\0') return NAN;
+    s = s.substr(0, e_pos);
   }
   if (s.empty()) return NAN;
   char* end = nullptr;
@@ -520,7 +685,7 @@ double LatexNumber(const std::string& cell, double* tolerance) {
 std::string CompareNumber(const std::string& what, const std::string& cell, double value) {
   double tol = 0;
   const double printed = LatexNumber(cell, &tol);
-  if (Trim(cell) == "--") {
+  if (Trim(cell) == "--" || Trim(cell) == "{--}") {
     return std::isfinite(value)
                ? what + ": the table shows no value, the result file has " + std::to_string(value)
                : "";
