@@ -21,6 +21,7 @@
 #include "recap/planner/output.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/tuning.h"
+#include "recap/planner/tuning_io.h"
 
 namespace recap::cli {
 namespace {
@@ -117,56 +118,6 @@ planner::TargetSpread ParseSpread(const std::string& text) {
   return s;
 }
 
-nlohmann::json EvaluationJson(const TuningEvaluation& e,
-                              const std::vector<planner::ParameterRange>& params) {
-  nlohmann::json j;
-  nlohmann::json values = nlohmann::json::object();
-  for (size_t i = 0; i < params.size() && i < e.values.size(); ++i)
-    values[planner::ToString(params[i].parameter)] = e.values[i];
-  j["parameters"] = values;
-  j["objective"] = e.objective;
-  j["capture_time"] = std::isfinite(e.capture_time) ? nlohmann::json(e.capture_time) : nullptr;
-  j["outcome"] = e.outcome;
-  j["captured"] = e.captured;
-  j["samples"] = e.samples;
-  j["peak_contact_force"] = e.peak_contact_force;
-  j["peak_joint_torque"] = e.peak_joint_torque;
-  j["peak_base_attitude_deg"] = e.peak_base_attitude * 180 / M_PI;
-  return j;
-}
-
-// Column name of a parameter: theta_h_deg, k_h, approach_speed_m_s.
-std::string ColumnName(TuningParameter p) {
-  switch (p) {
-    case TuningParameter::kThetaP: return "theta_p_deg";
-    case TuningParameter::kThetaH: return "theta_h_deg";
-    case TuningParameter::kKh: return "k_h";
-    case TuningParameter::kApproachSpeed: return "approach_speed_m_s";
-  }
-  return "?";
-}
-
-std::string HistoryCsv(const std::vector<TuningEvaluation>& rows,
-                       const std::vector<planner::ParameterRange>& params) {
-  fmt::memory_buffer csv;
-  fmt::format_to(std::back_inserter(csv), "index");
-  for (const planner::ParameterRange& p : params)
-    fmt::format_to(std::back_inserter(csv), ",{}", ColumnName(p.parameter));
-  fmt::format_to(std::back_inserter(csv),
-                 ",objective,capture_time,outcome,peak_contact_force,peak_joint_torque,"
-                 "peak_base_attitude_deg,elapsed_s\n");
-  for (const TuningEvaluation& e : rows) {
-    fmt::format_to(std::back_inserter(csv), "{}", e.index);
-    for (double v : e.values) fmt::format_to(std::back_inserter(csv), ",{}", FormatNumber(v));
-    fmt::format_to(std::back_inserter(csv), ",{},{},{},{},{},{},{}\n", FormatNumber(e.objective),
-                   std::isfinite(e.capture_time) ? FormatNumber(e.capture_time) : std::string(),
-                   e.outcome, FormatNumber(e.peak_contact_force),
-                   FormatNumber(e.peak_joint_torque),
-                   FormatNumber(e.peak_base_attitude * 180 / M_PI), FormatNumber(e.elapsed));
-  }
-  return fmt::to_string(csv);
-}
-
 std::string Describe(const std::vector<double>& values,
                      const std::vector<planner::ParameterRange>& params) {
   std::string s;
@@ -259,31 +210,8 @@ void RunTune(const TuneOptions& opts) {
   g_interrupted = false;
   auto previous = std::signal(SIGINT, OnInterrupt);
   const bool progress = !opts.quiet && isatty(STDERR_FILENO);
-  nlohmann::json summary;
-  summary["scenario"] = doc.ToJson();
-  summary["scenario_file"] = opts.scenario;
-  nlohmann::json options_json = {
-      {"algorithm", opts.algorithm}, {"max_evaluations", opts.max_evals},
-      {"xtol_rel", opts.xtol}, {"ftol_rel", opts.ftol}, {"global_fraction", opts.global_fraction},
-      {"fd_step", opts.fd_step}, {"seed", opts.seed}, {"shorten_runs", t.shorten_runs},
-      {"robust", {{"samples", opts.robust}, {"spread", {{"mass", t.robust.spread.mass},
-                                                        {"inertia", t.robust.spread.inertia},
-                                                        {"friction", t.robust.spread.friction},
-                                                        {"spin", t.robust.spread.spin},
-                                                        {"offset", t.robust.spread.offset}}},
-                  {"statistic", opts.quantile > 0 ? fmt::format("quantile {}", opts.quantile)
-                                                  : std::string("mean")},
-                  {"seed", opts.robust_seed}}}};
-  nlohmann::json bounds = nlohmann::json::object();
-  for (const planner::ParameterRange& r : t.parameters)
-    bounds[planner::ToString(r.parameter)] = {r.lower, r.upper};
-  options_json["bounds"] = bounds;
-  nlohmann::json limits = nlohmann::json::object();
-  if (std::isfinite(opts.max_force)) limits["max_contact_force"] = opts.max_force;
-  if (std::isfinite(opts.max_torque)) limits["max_joint_torque"] = opts.max_torque;
-  if (std::isfinite(opts.max_attitude_deg)) limits["max_base_attitude_deg"] = opts.max_attitude_deg;
-  options_json["constraints"] = limits;
-  summary["options"] = options_json;
+  nlohmann::json summary =
+      planner::TuneJson(doc.ToJson(), opts.scenario, t, opts.max_attitude_deg);
   const auto start = std::chrono::steady_clock::now();
 
   try {
@@ -297,15 +225,14 @@ void RunTune(const TuneOptions& opts) {
         }());
       const std::vector<TuningEvaluation> grid = planner::EvaluateLandscape(scenario, axes, t);
       if (grid.empty()) throw std::runtime_error("interrupted: the landscape was not written");
-      planner::WriteFileAtomically(dir.Path("landscape.csv"), HistoryCsv(grid, params));
+      planner::WriteFileAtomically(dir.Path("landscape.csv"),
+                                   planner::TuningHistoryCsv(grid, params));
       const TuningEvaluation* best = &grid.front();
       for (const TuningEvaluation& e : grid)
         if (e.objective < best->objective) best = &e;
-      summary["mode"] = "landscape";
-      summary["points"] = grid.size();
-      summary["best"] = EvaluationJson(*best, params);
-      summary["wall_time"] =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      planner::AddLandscapeResult(
+          &summary, grid, params,
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
       planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
       dir.Commit();
       std::signal(SIGINT, previous);
@@ -323,39 +250,11 @@ void RunTune(const TuneOptions& opts) {
     };
     const planner::TuningResult r = planner::Tune(scenario, t, observer);
     if (progress) fmt::print(stderr, "\n");
-    summary["mode"] = "optimize";
-    summary["algorithm"] = r.optimizer.algorithm;
-    summary["status"] = g_interrupted ? "interrupted" : r.optimizer.status;
-    summary["evaluations"] = r.history.size();
-    summary["wall_time"] = r.wall_time;
-    summary["feasible"] = r.feasible;
-    summary["best"] = EvaluationJson(r.best, t.parameters);
-    if (r.best_true) {
-      summary["best"]["surrogate"] = r.best.objective;
-      summary["best"]["objective"] = r.best_true->objective;
-      summary["best"]["capture_time"] = std::isfinite(r.best_true->capture_time)
-                                            ? nlohmann::json(r.best_true->capture_time)
-                                            : nullptr;
-      summary["best"]["outcome"] = r.best_true->outcome;
-      summary["best"]["peak_contact_force"] = r.best_true->peak_contact_force;
-      summary["best"]["peak_joint_torque"] = r.best_true->peak_joint_torque;
-      summary["best"]["peak_base_attitude_deg"] = r.best_true->peak_base_attitude * 180 / M_PI;
-    }
-    nlohmann::json constraint_values = nlohmann::json::object();
+    planner::AddTuneResult(&summary, r, t, opts.max_attitude_deg, g_interrupted);
     const TuningEvaluation& shown = r.best_true ? *r.best_true : r.best;
-    if (std::isfinite(opts.max_force))
-      constraint_values["peak_contact_force"] = {{"value", shown.peak_contact_force},
-                                                 {"limit", opts.max_force}};
-    if (std::isfinite(opts.max_torque))
-      constraint_values["peak_joint_torque"] = {{"value", shown.peak_joint_torque},
-                                                {"limit", opts.max_torque}};
-    if (std::isfinite(opts.max_attitude_deg))
-      constraint_values["peak_base_attitude_deg"] = {
-          {"value", shown.peak_base_attitude * 180 / M_PI}, {"limit", opts.max_attitude_deg}};
-    summary["constraints"] = constraint_values;
-    summary["nominal"] = EvaluationJson(r.nominal, t.parameters);
     planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
-    planner::WriteFileAtomically(dir.Path("history.csv"), HistoryCsv(r.history, t.parameters));
+    planner::WriteFileAtomically(dir.Path("history.csv"),
+                                 planner::TuningHistoryCsv(r.history, t.parameters));
     dir.Commit();
     std::signal(SIGINT, previous);
     if (!opts.quiet) {

@@ -1,0 +1,55 @@
+// The files of `recap tune`: tune.json and history.csv (landscape.csv for a grid), built here
+// so that the CLI and the Python module (python/, docs/python.md) write the same content.
+//
+//   nlohmann::json j = TuneJson(doc.ToJson(), "scenarios/paper-simulation.toml", options,
+//                               max_attitude_deg);
+//   const TuningResult r = Tune(scenario, options);
+//   AddTuneResult(&j, r, options, max_attitude_deg, /*interrupted=*/false);
+//   WriteFileAtomically(dir.Path("tune.json"), j.dump(2) + "\n");
+//   WriteFileAtomically(dir.Path("history.csv"), TuningHistoryCsv(r.history, options.parameters));
+//
+// A grid (EvaluateLandscape) goes through AddLandscapeResult instead, and its rows through
+// TuningHistoryCsv into landscape.csv.
+//
+// Pitfall: the limit on the base attitude is echoed in degrees as the user gave it
+// (`max_attitude_deg`, infinite for none). TuningConstraints holds radians, and degrees ->
+// radians -> degrees does not round-trip (30 comes back as 30.000000000000004).
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "recap/planner/tuning.h"
+
+namespace recap::planner {
+
+// "theta_h_deg", "k_h", "approach_speed_m_s": a parameter's column in history.csv.
+std::string HistoryColumnName(TuningParameter p);
+
+// One evaluation: its parameter values by name, objective, t_c (null without capture),
+// outcome and peaks.
+nlohmann::json TuningEvaluationJson(const TuningEvaluation& e,
+                                    const std::vector<ParameterRange>& params);
+
+// What tune.json holds before the search: the resolved scenario, the file it came from and
+// the options (budget, tolerances, seeds, robust mode, bounds, constraints).
+nlohmann::json TuneJson(const nlohmann::json& scenario_json, const std::string& scenario_file,
+                        const TuningOptions& options, double max_attitude_deg);
+
+// The result of Tune(): mode "optimize", algorithm, status ("interrupted" when cancelled),
+// evaluations, best (the true objective at Ipopt's surrogate optimum), constraint values,
+// nominal.
+void AddTuneResult(nlohmann::json* tune_json, const TuningResult& result,
+                   const TuningOptions& options, double max_attitude_deg, bool interrupted);
+
+// The result of EvaluateLandscape(): mode "landscape", points, the best grid point.
+void AddLandscapeResult(nlohmann::json* tune_json, const std::vector<TuningEvaluation>& grid,
+                        const std::vector<ParameterRange>& params, double wall_time);
+
+// history.csv / landscape.csv: index, one column per parameter, objective, capture_time,
+// outcome, peaks, elapsed_s.
+std::string TuningHistoryCsv(const std::vector<TuningEvaluation>& rows,
+                             const std::vector<ParameterRange>& params);
+
+}  // namespace recap::planner
