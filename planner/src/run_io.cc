@@ -23,75 +23,97 @@ void Append(std::string& row, const std::string& v) {
   row += v;
 }
 
+// A row of a CSV file: cells formatted as Append does.
+struct CsvRow final : RowSink {
+  std::string text;
+  void Number(double v) override { Append(text, v); }
+  void Integer(int64_t v) override { Append(text, std::to_string(v)); }
+  void Text(const std::string& v) override { Append(text, v); }
+};
+
 }  // namespace
 
 const char* RecapVersion() { return RECAP_VERSION; }
 
-std::string TimeseriesCsv(const RunResult& r, const Scenario& s) {
-  std::string out =
-      "t_s,phase,tracking_arm,at_event,"
-      "base_x_m,base_y_m,base_attitude_deg,base_vx_m_s,base_vy_m_s,base_rate_deg_s,"
-      "target_x_m,target_y_m,target_attitude_deg,target_vx_m_s,target_vy_m_s,target_spin_deg_s,"
-      "force_x_N,force_y_N,torque_Nm,"
-      "penetration_1_m,penetration_2_m,normal_force_1_N,normal_force_2_N,"
-      "friction_force_1_N,friction_force_2_N,contact_1,contact_2,"
-      "tip_1_x_m,tip_1_y_m,tip_2_x_m,tip_2_y_m,"
-      "chaser_px_Ns,chaser_py_Ns,target_px_Ns,target_py_Ns,total_px_Ns,total_py_Ns,"
-      "chaser_L_Nms,target_L_Nms,total_L_Nms,"
-      "kinetic_energy_J,contact_potential_J,energy_dissipated_J,actuator_work_J,min_singular_value";
+std::vector<std::string> TimeseriesColumns(const Scenario& s) {
+  std::vector<std::string> columns = {
+      "t_s", "phase", "tracking_arm", "at_event",
+      "base_x_m", "base_y_m", "base_attitude_deg", "base_vx_m_s", "base_vy_m_s", "base_rate_deg_s",
+      "target_x_m", "target_y_m", "target_attitude_deg", "target_vx_m_s", "target_vy_m_s",
+      "target_spin_deg_s",
+      "force_x_N", "force_y_N", "torque_Nm",
+      "penetration_1_m", "penetration_2_m", "normal_force_1_N", "normal_force_2_N",
+      "friction_force_1_N", "friction_force_2_N", "contact_1", "contact_2",
+      "tip_1_x_m", "tip_1_y_m", "tip_2_x_m", "tip_2_y_m",
+      "chaser_px_Ns", "chaser_py_Ns", "target_px_Ns", "target_py_Ns", "total_px_Ns", "total_py_Ns",
+      "chaser_L_Nms", "target_L_Nms", "total_L_Nms",
+      "kinetic_energy_J", "contact_potential_J", "energy_dissipated_J", "actuator_work_J",
+      "min_singular_value"};
   const dynamics::Robot& robot = s.model.robot;
   for (int k = 0; k < dynamics::kNumArms; ++k)
-    for (int j = 0; j < robot.NumLinks(k); ++j) out += fmt::format(",joint_{}_{}_deg", k + 1, j + 1);
+    for (int j = 0; j < robot.NumLinks(k); ++j)
+      columns.push_back(fmt::format("joint_{}_{}_deg", k + 1, j + 1));
   for (int k = 0; k < dynamics::kNumArms; ++k)
-    for (int j = 0; j < robot.NumLinks(k); ++j) out += fmt::format(",torque_{}_{}_Nm", k + 1, j + 1);
+    for (int j = 0; j < robot.NumLinks(k); ++j)
+      columns.push_back(fmt::format("torque_{}_{}_Nm", k + 1, j + 1));
+  return columns;
+}
+
+void TimeseriesRow(const Sample& p, RowSink& row) {
+  row.Number(p.t);
+  row.Text(ToString(p.phase));
+  row.Integer(p.tracking_arm < 0 ? 0 : p.tracking_arm + 1);
+  row.Integer(p.at_event ? 1 : 0);
+  row.Number(p.base.x());
+  row.Number(p.base.y());
+  row.Number(p.base.z() * kRadToDeg);
+  row.Number(p.base_velocity.x());
+  row.Number(p.base_velocity.y());
+  row.Number(p.base_velocity.z() * kRadToDeg);
+  row.Number(p.target.x());
+  row.Number(p.target.y());
+  row.Number(p.target.z() * kRadToDeg);
+  row.Number(p.target_velocity.x());
+  row.Number(p.target_velocity.y());
+  row.Number(p.target_rate * kRadToDeg);
+  row.Number(p.force_on_target.x());
+  row.Number(p.force_on_target.y());
+  row.Number(p.torque_on_target);
+  for (int k = 0; k < 2; ++k) row.Number(p.penetration[k]);
+  for (int k = 0; k < 2; ++k) row.Number(p.normal_force[k]);
+  for (int k = 0; k < 2; ++k) row.Number(p.friction_force[k]);
+  for (int k = 0; k < 2; ++k) row.Integer(p.force_contact[k] ? 1 : 0);
+  for (int k = 0; k < 2; ++k) {
+    row.Number(p.tip[k].x());
+    row.Number(p.tip[k].y());
+  }
+  row.Number(p.chaser_momentum.x());
+  row.Number(p.chaser_momentum.y());
+  row.Number(p.target_momentum.x());
+  row.Number(p.target_momentum.y());
+  row.Number(p.total_momentum.x());
+  row.Number(p.total_momentum.y());
+  row.Number(p.chaser_angular_momentum);
+  row.Number(p.target_angular_momentum);
+  row.Number(p.total_angular_momentum);
+  row.Number(p.kinetic_energy);
+  row.Number(p.contact_potential);
+  row.Number(p.energy_dissipated);
+  row.Number(p.actuator_work);
+  row.Number(p.min_singular_value);
+  for (Eigen::Index i = 0; i < p.joints.size(); ++i) row.Number(p.joints(i) * kRadToDeg);
+  for (Eigen::Index i = 0; i < p.torques.size(); ++i) row.Number(p.torques(i));
+}
+
+std::string TimeseriesCsv(const RunResult& r, const Scenario& s) {
+  std::string out;
+  for (const std::string& column : TimeseriesColumns(s)) Append(out, column);
   out += '\n';
-  std::string row;
+  CsvRow row;
   for (const Sample& p : r.samples) {
-    row.clear();
-    Append(row, p.t);
-    Append(row, ToString(p.phase));
-    Append(row, std::to_string(p.tracking_arm < 0 ? 0 : p.tracking_arm + 1));
-    Append(row, std::string(p.at_event ? "1" : "0"));
-    Append(row, p.base.x());
-    Append(row, p.base.y());
-    Append(row, p.base.z() * kRadToDeg);
-    Append(row, p.base_velocity.x());
-    Append(row, p.base_velocity.y());
-    Append(row, p.base_velocity.z() * kRadToDeg);
-    Append(row, p.target.x());
-    Append(row, p.target.y());
-    Append(row, p.target.z() * kRadToDeg);
-    Append(row, p.target_velocity.x());
-    Append(row, p.target_velocity.y());
-    Append(row, p.target_rate * kRadToDeg);
-    Append(row, p.force_on_target.x());
-    Append(row, p.force_on_target.y());
-    Append(row, p.torque_on_target);
-    for (int k = 0; k < 2; ++k) Append(row, p.penetration[k]);
-    for (int k = 0; k < 2; ++k) Append(row, p.normal_force[k]);
-    for (int k = 0; k < 2; ++k) Append(row, p.friction_force[k]);
-    for (int k = 0; k < 2; ++k) Append(row, std::string(p.force_contact[k] ? "1" : "0"));
-    for (int k = 0; k < 2; ++k) {
-      Append(row, p.tip[k].x());
-      Append(row, p.tip[k].y());
-    }
-    Append(row, p.chaser_momentum.x());
-    Append(row, p.chaser_momentum.y());
-    Append(row, p.target_momentum.x());
-    Append(row, p.target_momentum.y());
-    Append(row, p.total_momentum.x());
-    Append(row, p.total_momentum.y());
-    Append(row, p.chaser_angular_momentum);
-    Append(row, p.target_angular_momentum);
-    Append(row, p.total_angular_momentum);
-    Append(row, p.kinetic_energy);
-    Append(row, p.contact_potential);
-    Append(row, p.energy_dissipated);
-    Append(row, p.actuator_work);
-    Append(row, p.min_singular_value);
-    for (Eigen::Index i = 0; i < p.joints.size(); ++i) Append(row, p.joints(i) * kRadToDeg);
-    for (Eigen::Index i = 0; i < p.torques.size(); ++i) Append(row, p.torques(i));
-    out += row;
+    row.text.clear();
+    TimeseriesRow(p, row);
+    out += row.text;
     out += '\n';
   }
   return out;

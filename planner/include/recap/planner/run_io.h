@@ -3,14 +3,29 @@
 // pandas (read_csv), MATLAB (readtable) or a spreadsheet.
 #pragma once
 
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "recap/planner/simulator.h"
 
 namespace recap::planner {
 
 std::string TimeseriesCsv(const RunResult& result, const Scenario& scenario);
+
+// The cells of one row as typed values, in column order: what TimeseriesCsv formats, and
+// what the Python module (python/) stores in numpy arrays without going through text.
+class RowSink {
+ public:
+  virtual ~RowSink() = default;
+  virtual void Number(double v) = 0;  // written "nan" when not finite
+  virtual void Integer(int64_t v) = 0;
+  virtual void Text(const std::string& v) = 0;
+};
+// timeseries.csv's column names (units in them) and one sample's row.
+std::vector<std::string> TimeseriesColumns(const Scenario& scenario);
+void TimeseriesRow(const Sample& sample, RowSink& row);
 std::string EventsCsv(const RunResult& result);
 // Outcome and metrics; `scenario_json` is the resolved scenario (ScenarioDocument::ToJson).
 nlohmann::json SummaryJson(const RunResult& result, const nlohmann::json& scenario_json);
