@@ -15,6 +15,7 @@ option(RECAP_WITH_MPI "Build the MPI cluster mode of recap montecarlo" ON)
 option(RECAP_BUILD_TESTS "Build the test suite" ON)
 option(RECAP_BUILD_BENCH "Build the Google Benchmarks" ON)
 option(RECAP_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(RECAP_WITH_PYTHON "Build the Python module recap (python/; needs pybind11 and numpy)" ON)
 
 add_compile_options(-Wall -Wextra)
 if(RECAP_WERROR)
@@ -65,8 +66,40 @@ if(RECAP_WITH_MPI)
   endif()
 endif()
 
+# --- the Python module (python/, docs/python.md): Debian's interpreter, the one python3-numpy
+# and python3-pybind11 are built for (a pyenv or virtualenv python3 first on PATH would
+# otherwise be found first). Not in sanitizer or fuzzer builds: python3 cannot load an
+# instrumented module without preloading the sanitizer runtime.
+if(RECAP_WITH_PYTHON AND (RECAP_SANITIZE OR RECAP_BUILD_FUZZ))
+  message(STATUS "Python module: off in sanitizer and fuzzer builds")
+  set(RECAP_WITH_PYTHON OFF)
+endif()
+if(RECAP_WITH_PYTHON)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The python3 the module is built for")
+  endif()
+  find_package(Python3 3.9 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 2.6 CONFIG QUIET)
+    execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy"
+                    RESULT_VARIABLE recap_numpy_missing OUTPUT_QUIET ERROR_QUIET)
+  endif()
+  if(NOT Python3_FOUND OR NOT pybind11_FOUND OR recap_numpy_missing)
+    message(STATUS "Python module: off (needs python3-dev, pybind11-dev and python3-numpy for "
+                   "${Python3_EXECUTABLE}; scripts/install-deps installs them)")
+    set(RECAP_WITH_PYTHON OFF)
+  else()
+    message(STATUS "Python module: on, for ${Python3_EXECUTABLE} (${Python3_VERSION})")
+    # The static libraries go into the module, a shared object.
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  endif()
+endif()
+
 # --- libraries, bottom layer first (no folder includes a higher one; docs/architecture.md)
-foreach(layer dynamics integrators planner estimation studies reports cli)
+foreach(layer dynamics integrators planner estimation studies reports cli python)
+  if(layer STREQUAL "python" AND NOT RECAP_WITH_PYTHON)
+    continue()
+  endif()
   if(EXISTS ${PROJECT_SOURCE_DIR}/${layer}/CMakeLists.txt)
     add_subdirectory(${layer})
   endif()

@@ -1,0 +1,147 @@
+#include "convert.h"
+
+#include <fmt/format.h>
+#include <pybind11/numpy.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string_view>
+
+namespace recap::python {
+namespace {
+
+std::vector<std::string_view> SplitCells(std::string_view line) {
+  std::vector<std::string_view> cells;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      cells.push_back(line.substr(start));
+      return cells;
+    }
+    cells.push_back(line.substr(start, comma - start));
+    start = comma + 1;
+  }
+}
+
+template <typename T>
+bool ParseWhole(std::string_view cell, T* value) {
+  const char* end = cell.data() + cell.size();
+  const auto [ptr, ec] = std::from_chars(cell.data(), end, *value);
+  return ec == std::errc() && ptr == end;
+}
+
+bool ParseDouble(std::string_view cell, double* value) {
+  if (cell.empty()) {
+    *value = NAN;
+    return true;
+  }
+  return ParseWhole(cell, value);
+}
+
+Table::Column TypedColumn(const std::vector<std::string_view>& cells, bool integer) {
+  if (integer) {
+    std::vector<int64_t> ints(cells.size());
+    bool ok = true;
+    for (size_t i = 0; i < cells.size() && ok; ++i) ok = ParseWhole(cells[i], &ints[i]);
+    if (ok) return ints;
+    std::vector<uint64_t> unsigned_ints(cells.size());
+    ok = true;
+    for (size_t i = 0; i < cells.size() && ok; ++i) ok = ParseWhole(cells[i], &unsigned_ints[i]);
+    if (ok) return unsigned_ints;
+  }
+  std::vector<double> numbers(cells.size());
+  bool ok = true;
+  for (size_t i = 0; i < cells.size() && ok; ++i) ok = ParseDouble(cells[i], &numbers[i]);
+  if (ok) return numbers;
+  return std::vector<std::string>(cells.begin(), cells.end());
+}
+
+template <typename T>
+py::array_t<T> ToArray(const std::vector<T>& v) {
+  py::array_t<T> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+
+}  // namespace
+
+py::object JsonToPython(const nlohmann::json& j) {
+  switch (j.type()) {
+    case nlohmann::json::value_t::null:
+    case nlohmann::json::value_t::discarded: return py::none();
+    case nlohmann::json::value_t::boolean: return py::bool_(j.get<bool>());
+    case nlohmann::json::value_t::number_integer: return py::int_(j.get<int64_t>());
+    case nlohmann::json::value_t::number_unsigned: return py::int_(j.get<uint64_t>());
+    case nlohmann::json::value_t::number_float: return py::float_(j.get<double>());
+    case nlohmann::json::value_t::string: return py::str(j.get_ref<const std::string&>());
+    case nlohmann::json::value_t::array: {
+      py::list list;
+      for (const nlohmann::json& item : j) list.append(JsonToPython(item));
+      return list;
+    }
+    case nlohmann::json::value_t::object: {
+      py::dict dict;
+      for (const auto& [key, value] : j.items()) dict[py::str(key)] = JsonToPython(value);
+      return dict;
+    }
+    case nlohmann::json::value_t::binary: break;
+  }
+  throw std::runtime_error("recap: a JSON value of an unexpected type");
+}
+
+Table ParseCsv(const std::string& csv, const std::vector<std::string>& integer_columns) {
+  std::string_view text(csv);
+  const size_t header_end = text.find('\n');
+  Table table;
+  for (std::string_view name : SplitCells(text.substr(0, header_end)))
+    table.names.emplace_back(name);
+  const size_t n = table.names.size();
+  std::vector<std::vector<std::string_view>> cells(n);
+  size_t start = header_end == std::string_view::npos ? text.size() : header_end + 1;
+  int line_number = 1;
+  while (start < text.size()) {
+    size_t end = text.find('\n', start);
+    if (end == std::string_view::npos) end = text.size();
+    ++line_number;
+    const std::vector<std::string_view> row = SplitCells(text.substr(start, end - start));
+    if (row.size() != n) {
+      throw std::runtime_error(fmt::format("recap: CSV line {} has {} cells, the header {}",
+                                           line_number, row.size(), n));
+    }
+    for (size_t c = 0; c < n; ++c) cells[c].push_back(row[c]);
+    start = end + 1;
+  }
+  for (size_t c = 0; c < n; ++c) {
+    const bool integer = std::find(integer_columns.begin(), integer_columns.end(),
+                                   table.names[c]) != integer_columns.end();
+    table.columns.push_back(TypedColumn(cells[c], integer));
+  }
+  return table;
+}
+
+py::dict TableToPython(const Table& table) {
+  py::dict dict;
+  const py::module_ numpy = py::module_::import("numpy");
+  for (size_t c = 0; c < table.names.size(); ++c) {
+    py::object array = std::visit(
+        [&numpy](const auto& v) -> py::object {
+          using T = typename std::decay_t<decltype(v)>::value_type;
+          if constexpr (std::is_same_v<T, std::string>) {
+            py::list items;
+            for (const std::string& s : v) items.append(py::str(s));
+            return numpy.attr("array")(items, py::arg("dtype") = "str");
+          } else {
+            return ToArray(v);
+          }
+        },
+        table.columns[c]);
+    dict[py::str(table.names[c])] = array;
+  }
+  return dict;
+}
+
+}  // namespace recap::python
