@@ -53,6 +53,12 @@ Table::Column TypedColumn(const std::vector<std::string_view>& cells, bool integ
     for (size_t i = 0; i < cells.size() && ok; ++i) ok = ParseWhole(cells[i], &unsigned_ints[i]);
     if (ok) return unsigned_ints;
   }
+  const auto is_bool = [](std::string_view c) { return c == "true" || c == "false"; };
+  if (!cells.empty() && std::all_of(cells.begin(), cells.end(), is_bool)) {
+    std::vector<bool> flags(cells.size());
+    for (size_t i = 0; i < cells.size(); ++i) flags[i] = cells[i] == "true";
+    return flags;
+  }
   std::vector<double> numbers(cells.size());
   bool ok = true;
   for (size_t i = 0; i < cells.size() && ok; ++i) ok = ParseDouble(cells[i], &numbers[i]);
@@ -134,6 +140,10 @@ py::dict TableToPython(const Table& table) {
             py::list items;
             for (const std::string& s : v) items.append(py::str(s));
             return numpy.attr("array")(items, py::arg("dtype") = "str");
+          } else if constexpr (std::is_same_v<T, bool>) {
+            py::array_t<bool> a(static_cast<py::ssize_t>(v.size()));
+            for (size_t i = 0; i < v.size(); ++i) a.mutable_data()[i] = v[i];
+            return a;
           } else {
             return ToArray(v);
           }

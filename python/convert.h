@@ -26,11 +26,12 @@ namespace py = pybind11;
 py::object JsonToPython(const nlohmann::json& j);
 
 // One parsed CSV table. A column is int64 when it is named in `integer_columns` and every
-// cell is an integer (uint64 when a value does not fit int64, e.g. runs.csv's seeds), float64
-// when every cell is a number, "nan" or empty (NaN), else str.
+// cell is an integer (uint64 when a value does not fit int64, e.g. runs.csv's seeds), bool
+// when every cell is "true" or "false", float64 when every cell is a number, "nan" or empty
+// (NaN), else str.
 struct Table {
   using Column = std::variant<std::vector<double>, std::vector<int64_t>, std::vector<uint64_t>,
-                              std::vector<std::string>>;
+                              std::vector<bool>, std::vector<std::string>>;
   std::vector<std::string> names;
   std::vector<Column> columns;
 };

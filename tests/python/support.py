@@ -39,6 +39,8 @@ def cell_value(cell):
     """A CSV cell as the number it spells (empty: NaN), else the text itself."""
     if cell == "":
         return math.nan
+    if cell in ("true", "false"):
+        return cell == "true"
     try:
         return int(cell)
     except ValueError:
