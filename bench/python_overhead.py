@@ -11,9 +11,14 @@ scenario, the worker thread, summary.json's content as a dict and, for output="f
 time series and events as numpy arrays. Reported: medians over --repeat calls after one
 warm-up call, and the overhead as a percentage of the C++ run (docs/python.md; target
 <= 5 %). A timing script, not a test: run it on a quiet machine.
+
+It also runs 2 x --threads simulations serially and on a pool of --threads Python threads
+(concurrent.futures), which shows the GIL released while C++ runs: the speedup approaches
+the thread count on as many idle cores.
 """
 
 import argparse
+import concurrent.futures
 import os
 import statistics
 import sys
@@ -38,6 +43,7 @@ def main():
     here = os.path.dirname(os.path.abspath(__file__))
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=20)
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--scenario", default=os.path.join(here, "..", "scenarios",
                                                            "paper-simulation.toml"))
     args = parser.parse_args()
@@ -60,6 +66,19 @@ def main():
         wall, run, overhead = measure(call, args.repeat)
         print(f"{name:38} {wall * 1e3:10.2f} {run * 1e3:11.2f} {overhead * 1e3:12.3f} "
               f"{100 * overhead / run:8.2f}%")
+
+    runs = 2 * args.threads
+    start = time.perf_counter()
+    serial = [recap.simulate(base).summary["capture_time_s"] for _ in range(runs)]
+    serial_time = time.perf_counter() - start
+    start = time.perf_counter()
+    with concurrent.futures.ThreadPoolExecutor(max_workers=args.threads) as pool:
+        threaded = list(pool.map(lambda _: recap.simulate(base).summary["capture_time_s"],
+                                 range(runs)))
+    threaded_time = time.perf_counter() - start
+    assert threaded == serial
+    print(f"{runs} simulations: serial {serial_time:.2f} s, on {args.threads} Python threads "
+          f"{threaded_time:.2f} s: {serial_time / threaded_time:.2f}x")
 
 
 if __name__ == "__main__":

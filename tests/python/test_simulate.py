@@ -12,9 +12,9 @@ import numpy as np
 import recap
 from support import PAPER, TempDirTestCase, read_json, run_cli, without
 
-# A variant of the paper's scene, so that set() is exercised: offset and sampled control as
-# in the README's example.
-OVERRIDES = [("target.offset", 0.015), ("control.rate_hz", 100)]
+# A variant of the paper's scene, so that set() is exercised: the README's offset, and an
+# integer for a real-valued key.
+OVERRIDES = [("target.offset", 0.015), ("control.theta_h_deg", 30)]
 
 
 class SimulateMatchesTheCli(TempDirTestCase):
@@ -74,7 +74,7 @@ class SimulateMatchesTheCli(TempDirTestCase):
         self.assertEqual(plain.outcome, "CAPTURED")
         self.assertNotEqual(plain.summary["capture_time_s"], self.cli_summary["capture_time_s"])
         self.assertEqual(self.scenario["target.offset"], 0.015)
-        self.assertEqual(self.scenario.get("control.rate_hz"), 100)
+        self.assertEqual(self.scenario.get("control.theta_h_deg"), 30)
 
 
 class BadInputRaisesNamingTheKey(TempDirTestCase):
