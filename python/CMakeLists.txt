@@ -2,7 +2,7 @@
 # top-level CMakeLists.txt found Debian's python3 with pybind11 and numpy (RECAP_WITH_PYTHON).
 # It is the top layer beside cli/: it links every library and turns Python arguments into
 # their option structs, as the CLI turns flags into them.
-pybind11_add_module(recap_python MODULE
+pybind11_add_module(recap_python MODULE NO_EXTRAS
   module.cc
   scenario_bindings.cc
   run_bindings.cc
