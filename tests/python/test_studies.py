@@ -104,6 +104,11 @@ class CtrlCStopsCleanly(TempDirTestCase):
         with self.assertRaises(KeyboardInterrupt):
             recap.simulate(s)
 
+    def test_ctrl_c_stops_a_tuning_run(self):
+        self.interrupt_after(0.5)
+        with self.assertRaises(KeyboardInterrupt):
+            recap.tune(PAPER, max_evals=100000)
+
 
 class TuneMatchesTheCli(TempDirTestCase):
     def test_tune_json_and_history_equal_the_cli_files(self):
