@@ -357,6 +357,7 @@ void RunTune(const TuneOptions& opts) {
     const planner::TuningResult r = planner::Tune(scenario, t, observer);
     evaluations.Finish();
     planner::AddTuneResult(&summary, r, t, opts.max_attitude_deg, g_interrupted);
+    const TuningEvaluation& shown = r.best_true ? *r.best_true : r.best;
     TuningEvaluation tuned = r.best;  // the point, with the true run's numbers (Ipopt)
     if (r.best_true) {
       const std::vector<double> values = tuned.values;
