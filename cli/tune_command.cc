@@ -175,44 +175,11 @@ std::string TunedToml(const planner::ScenarioDocument& base, const TuneOptions& 
   return header + "\n" + doc.ToToml();
 }
 
-// What the user should know about the tuned point: an actuator or constraint limit that is
-// active, a parameter on a bound of the search box.
 std::vector<std::string> TuningWarnings(const planner::Scenario& scenario, const TuneOptions& opts,
                                         const std::vector<planner::ParameterRange>& params,
                                         const TuningEvaluation& point) {
-  std::vector<std::string> w;
-  const double tau_max = scenario.control.tau_max;
-  if (point.peak_joint_torque >= tau_max * (1 - 1e-6)) {
-    w.push_back(fmt::format(
-        "the tuned point saturates the joint servos: its peak joint torque {:.3f} N m is "
-        "chaser.servo.tau_max = {} N m (the commanded torque was clipped)",
-        point.peak_joint_torque, FormatNumber(tau_max)));
-  }
-  auto active = [&](double value, double limit, const std::string& what, const char* unit,
-                    const char* option) {
-    if (std::isfinite(limit) && value >= 0.99 * limit) {
-      w.push_back(fmt::format("constraint {} {} is active: the tuned point's {} is {:.4g} {} "
-                              "(within 1 % of the limit)",
-                              option, FormatNumber(limit), what, value, unit));
-    }
-  };
-  active(point.peak_contact_force, opts.max_force, "peak contact force", "N", "--max-force");
-  active(point.peak_joint_torque, opts.max_torque, "peak joint torque", "N m", "--max-torque");
-  active(point.peak_base_attitude * 180 / M_PI, opts.max_attitude_deg, "peak base attitude",
-         "deg", "--max-attitude-deg");
-  for (size_t i = 0; i < params.size() && i < point.values.size(); ++i) {
-    const planner::ParameterRange& r = params[i];
-    const double tol = 1e-3 * (r.upper - r.lower), v = point.values[i];
-    const bool lower = v <= r.lower + tol, upper = v >= r.upper - tol;
-    if (!lower && !upper) continue;
-    const std::string name = planner::ToString(r.parameter);
-    w.push_back(fmt::format(
-        "{} = {} sits on the {} bound of its box [{}, {}]: the optimum may lie outside it "
-        "(widen it with --bounds {}=LOW:HIGH)",
-        name, FormatNumber(v), lower ? "lower" : "upper", FormatNumber(r.lower),
-        FormatNumber(r.upper), name));
-  }
-  return w;
+  return planner::TuningWarnings(scenario, opts.max_force, opts.max_torque, opts.max_attitude_deg,
+                                 params, point);
 }
 
 std::string PeaksText(const TuningEvaluation& e, const planner::Scenario& scenario) {
@@ -358,12 +325,7 @@ void RunTune(const TuneOptions& opts) {
     evaluations.Finish();
     planner::AddTuneResult(&summary, r, t, opts.max_attitude_deg, g_interrupted);
     const TuningEvaluation& shown = r.best_true ? *r.best_true : r.best;
-    TuningEvaluation tuned = r.best;  // the point, with the true run's numbers (Ipopt)
-    if (r.best_true) {
-      const std::vector<double> values = tuned.values;
-      tuned = *r.best_true;
-      tuned.values = values;
-    }
+    const TuningEvaluation tuned = planner::TunedPoint(r);
     const std::vector<std::string> warnings = TuningWarnings(scenario, opts, t.parameters, tuned);
     summary["warnings"] = warnings;
     planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");

@@ -230,10 +230,19 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
           planner::AddLandscapeResult(
               &w.summary, grid, ranges,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+          const planner::TuningEvaluation* best = &grid.front();
+          for (const planner::TuningEvaluation& e : grid)
+            if (e.objective < best->objective) best = &e;
+          w.summary["warnings"] = planner::TuningWarnings(
+              scenario, t.constraints.max_contact_force, t.constraints.max_joint_torque,
+              attitude_deg, ranges, *best);
           w.history = ParseCsv(planner::TuningHistoryCsv(grid, ranges), {"index"});
         } else {
           const planner::TuningResult r = planner::Tune(scenario, t);
           planner::AddTuneResult(&w.summary, r, t, attitude_deg, /*interrupted=*/false);
+          w.summary["warnings"] = planner::TuningWarnings(
+              scenario, t.constraints.max_contact_force, t.constraints.max_joint_torque,
+              attitude_deg, t.parameters, planner::TunedPoint(r));
           w.history = ParseCsv(planner::TuningHistoryCsv(r.history, t.parameters), {"index"});
         }
         return w;

@@ -146,4 +146,55 @@ std::string TuningHistoryCsv(const std::vector<TuningEvaluation>& rows,
   return fmt::to_string(csv);
 }
 
+// What the user should know about the tuned point: an actuator or constraint limit that is
+// active, a parameter on a bound of the search box.
+std::vector<std::string> TuningWarnings(const Scenario& scenario, double max_force,
+                                        double max_torque, double max_attitude_deg,
+                                        const std::vector<ParameterRange>& params,
+                                        const TuningEvaluation& point) {
+  std::vector<std::string> w;
+  const double tau_max = scenario.control.tau_max;
+  if (point.peak_joint_torque >= tau_max * (1 - 1e-6)) {
+    w.push_back(fmt::format(
+        "the tuned point saturates the joint servos: its peak joint torque {:.3f} N m is "
+        "chaser.servo.tau_max = {} N m (the commanded torque was clipped)",
+        point.peak_joint_torque, FormatNumber(tau_max)));
+  }
+  auto active = [&](double value, double limit, const std::string& what, const char* unit,
+                    const char* option) {
+    if (std::isfinite(limit) && value >= 0.99 * limit) {
+      w.push_back(fmt::format("constraint {} {} is active: the tuned point's {} is {:.4g} {} "
+                              "(within 1 % of the limit)",
+                              option, FormatNumber(limit), what, value, unit));
+    }
+  };
+  active(point.peak_contact_force, max_force, "peak contact force", "N", "--max-force");
+  active(point.peak_joint_torque, max_torque, "peak joint torque", "N m", "--max-torque");
+  active(point.peak_base_attitude * 180 / M_PI, max_attitude_deg, "peak base attitude",
+         "deg", "--max-attitude-deg");
+  for (size_t i = 0; i < params.size() && i < point.values.size(); ++i) {
+    const ParameterRange& r = params[i];
+    const double tol = 1e-3 * (r.upper - r.lower), v = point.values[i];
+    const bool lower = v <= r.lower + tol, upper = v >= r.upper - tol;
+    if (!lower && !upper) continue;
+    const std::string name = ToString(r.parameter);
+    w.push_back(fmt::format(
+        "{} = {} sits on the {} bound of its box [{}, {}]: the optimum may lie outside it "
+        "(widen it with --bounds {}=LOW:HIGH)",
+        name, FormatNumber(v), lower ? "lower" : "upper", FormatNumber(r.lower),
+        FormatNumber(r.upper), name));
+  }
+  return w;
+}
+
+TuningEvaluation TunedPoint(const TuningResult& r) {
+  TuningEvaluation tuned = r.best;  // the point, with the true run's numbers (Ipopt)
+  if (r.best_true) {
+    const std::vector<double> values = tuned.values;
+    tuned = *r.best_true;
+    tuned.values = values;
+  }
+  return tuned;
+}
+
 }  // namespace recap::planner

@@ -121,7 +121,7 @@ TEST(InterruptedWrite, KilledTuneLeavesThePreviousResultOrNone) {
   CheckKillsLeaveWholeResults("tune",
                               {"tune", RECAP_SOURCE_DIR "/scenarios/paper-simulation.toml",
                                "--max-evals", "4", "--threads", "1"},
-                              {"tune.json", "history.csv"});
+                              {"tune.json", "history.csv", "tuned.toml"});
 }
 
 }  // namespace

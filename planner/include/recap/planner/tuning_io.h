@@ -52,4 +52,15 @@ void AddLandscapeResult(nlohmann::json* tune_json, const std::vector<TuningEvalu
 std::string TuningHistoryCsv(const std::vector<TuningEvaluation>& rows,
                              const std::vector<ParameterRange>& params);
 
+// What the user should know about a tuned point (tune.json's "warnings"): the servos at
+// tau_max, a constraint within 1 % of its limit (each inactive when not finite; the attitude
+// limit in degrees), a parameter on a bound of its box.
+std::vector<std::string> TuningWarnings(const Scenario& scenario, double max_force,
+                                        double max_torque, double max_attitude_deg,
+                                        const std::vector<ParameterRange>& params,
+                                        const TuningEvaluation& point);
+// The tuned point: the best evaluation, with the true run's numbers when the optimiser worked
+// on a surrogate (Ipopt).
+TuningEvaluation TunedPoint(const TuningResult& result);
+
 }  // namespace recap::planner
