@@ -10,6 +10,8 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -20,6 +22,9 @@
 #include <vector>
 
 #include "commands.h"
+#include "recap/estimation/estimator.h"
+#include "recap/estimation/observations.h"
+#include "recap/planner/observation_log.h"
 #include "recap/planner/output.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
@@ -38,6 +43,11 @@ struct BenchOptions {
   int repeat = 5;
   std::string out = "results/bench.json";
   bool force = false;
+  // --coverage: the estimator's interval coverage instead of the speed figures.
+  bool coverage = false;
+  int seeds = 20;
+  int starts = 5;
+  int threads = 0;
 };
 
 struct Timing {
@@ -105,7 +115,149 @@ double TimeChild(const std::vector<std::string>& args) {
   return wall;
 }
 
+// ---- `recap bench --coverage`: how often the estimator's 95 % intervals hold -----------
+//
+// Three scenes (the paper's target, a heavier one with less friction, a lighter one with
+// more), each simulated once and observed at 100 Hz with 1 mm and 0.5 deg of noise from
+// seeds 1..N; every log is fitted with the default options (but --starts) and the truth is
+// checked against the profile-likelihood 95 % interval and the covariance's +- 1.96 sd.
+struct CoverageScene {
+  std::string name;
+  double mass, inertia, friction;
+};
+
+struct CoverageFit {
+  bool converged = false;
+  std::array<double, 3> value{}, sd{}, lower{}, upper{};
+  double wall = 0.0;
+  int warnings = 0;
+};
+
+void RunCoverage(const BenchOptions& opts) {
+  if (opts.seeds < 1) throw UsageError("--seeds must be at least 1");
+  const fs::path out(opts.out);
+  if (fs::exists(out) && !opts.force) {
+    throw UsageError("'" + out.string() + "' exists: choose another --out or pass --force");
+  }
+  const std::vector<CoverageScene> scenes = {{"paper", 50.0, 3.0625, 0.10},
+                                             {"heavier", 65.0, 4.2, 0.08},
+                                             {"lighter", 35.0, 2.0, 0.15}};
+  const int threads = opts.threads > 0
+                          ? opts.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  nlohmann::json report;
+  report["machine"] = {{"cores", std::thread::hardware_concurrency()}};
+  report["seeds"] = opts.seeds;
+  report["starts"] = opts.starts;
+  report["noise"] = {{"position_m", 1e-3}, {"angle_rad", 0.5 * M_PI / 180.0}};
+  const char* names[3] = {"mass", "inertia", "friction"};
+  fmt::print("{:<8} {:>5} {:>9} | {:>22} | {:>22} | {:>22} | {:>7}\n", "scene", "fits",
+             "converged", "mass: profile/cov/max|z|", "inertia", "friction", "s/fit");
+  bool met = true;
+  for (const CoverageScene& scene : scenes) {
+    planner::Scenario sc = planner::PaperSimulationScenario();
+    sc.name = "paper-simulation-" + scene.name;
+    sc.model.target.mass = scene.mass;
+    sc.model.target.inertia = scene.inertia;
+    sc.model.contact.friction = scene.friction;
+    sc.run.output_rate = 100.0;
+    const planner::RunResult run = planner::Simulate(sc);
+    std::vector<CoverageFit> fits(opts.seeds);
+    std::atomic<int> next{0};
+    auto worker = [&] {
+      for (int k = next++; k < opts.seeds; k = next++) {
+        planner::ObservationOptions o;
+        o.rate_hz = 100.0;
+        o.noise_position = 1e-3;
+        o.noise_angle = 0.5 * M_PI / 180.0;
+        o.seed = static_cast<std::uint64_t>(k + 1);
+        estimation::ObservationLog log =
+            estimation::ParseObservationCsv(planner::ObservationCsv(run, sc, o), sc.name);
+        estimation::ApplySidecar(planner::ObservationSidecar(sc, o), &log.meta);
+        estimation::EstimationOptions eo;
+        eo.starts = opts.starts;
+        eo.threads = 1;
+        CoverageFit& f = fits[k];
+        try {
+          const estimation::EstimationResult r = estimation::Estimate(log, eo);
+          f.converged = r.outcome == estimation::Outcome::kEstimated;
+          f.wall = r.wall_time;
+          f.warnings = static_cast<int>(r.warnings.size());
+          for (int i = 0; i < 3 && f.converged; ++i) {
+            const estimation::ParameterEstimate& p = r.parameters[i];
+            f.value[i] = p.value;
+            f.sd[i] = p.sd;
+            f.lower[i] = p.profile_lower;
+            f.upper[i] = p.profile_upper;
+          }
+        } catch (const std::invalid_argument&) {
+          f.converged = false;
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < std::min(threads, opts.seeds); ++t) pool.emplace_back(worker);
+    worker();
+    for (std::thread& t : pool) t.join();
+    const std::array<double, 3> truth{scene.mass, scene.inertia, scene.friction};
+    nlohmann::json js;
+    js["truth"] = {{"mass_kg", scene.mass}, {"inertia_kg_m2", scene.inertia},
+                   {"friction", scene.friction}};
+    js["outcome"] = run.outcome == planner::Outcome::kCaptured ? "captured" : "not captured";
+    int converged = 0;
+    double wall = 0.0;
+    std::array<int, 3> in_profile{}, in_cov{};
+    std::array<double, 3> worst{};
+    nlohmann::json per_seed = nlohmann::json::array();
+    for (int k = 0; k < opts.seeds; ++k) {
+      const CoverageFit& f = fits[k];
+      nlohmann::json row = {{"seed", k + 1}, {"converged", f.converged}, {"wall_s", f.wall},
+                            {"warnings", f.warnings}};
+      if (f.converged) {
+        ++converged;
+        wall += f.wall;
+        for (int i = 0; i < 3; ++i) {
+          const double z = (f.value[i] - truth[i]) / f.sd[i];
+          in_profile[i] += truth[i] >= f.lower[i] && truth[i] <= f.upper[i];
+          in_cov[i] += std::abs(z) <= 1.96;
+          worst[i] = std::max(worst[i], std::abs(z));
+          row[names[i]] = {{"value", f.value[i]}, {"sd", f.sd[i]}, {"z", z},
+                           {"profile_95", {f.lower[i], f.upper[i]}}};
+        }
+      }
+      per_seed.push_back(row);
+    }
+    js["fits"] = per_seed;
+    js["converged"] = converged;
+    std::string cells[3];
+    for (int i = 0; i < 3; ++i) {
+      const double profile = converged ? 100.0 * in_profile[i] / converged : 0.0;
+      const double cov = converged ? 100.0 * in_cov[i] / converged : 0.0;
+      js["coverage_percent"][names[i]] = {{"profile", profile}, {"covariance", cov},
+                                          {"max_abs_z", worst[i]}};
+      cells[i] = fmt::format("{:.0f} % / {:.0f} % / {:.1f}", profile, cov, worst[i]);
+      met = met && profile >= 90.0 && worst[i] <= 4.0;
+    }
+    met = met && converged == opts.seeds;
+    fmt::print("{:<8} {:>5} {:>9} | {:>22} | {:>22} | {:>22} | {:>7.1f}\n", scene.name,
+               opts.seeds, converged, cells[0], cells[1], cells[2],
+               converged ? wall / converged : 0.0);
+    report["scenes"][scene.name] = js;
+  }
+  report["target"] = {{"coverage_percent_at_least", 90}, {"max_abs_z_at_most", 4},
+                      {"met", met}};
+  fmt::print("target (every fit converged, >= 90 % profile coverage, no |z| > 4): {}\n",
+             met ? "met" : "MISSED");
+  if (out.has_parent_path()) fs::create_directories(out.parent_path());
+  planner::WriteFileAtomically(out, report.dump(2) + "\n");
+  fmt::print("figures written to {}\n", out.string());
+}
+
 void RunBench(const BenchOptions& opts) {
+  if (opts.coverage) {
+    RunCoverage(opts);
+    return;
+  }
   if (opts.repeat < 1) throw UsageError("--repeat must be at least 1");
   const int repeat = opts.quick ? 1 : opts.repeat;
   const fs::path out(opts.out);
@@ -216,6 +368,18 @@ void RegisterBench(CLI::App& app) {
   cmd->add_option("--repeat", opts->repeat, "Repetitions of each simulation")->capture_default_str();
   cmd->add_option("--out", opts->out, "JSON file of the figures")->capture_default_str();
   cmd->add_flag("--force", opts->force, "Replace --out if it exists");
+  cmd->add_flag("--coverage", opts->coverage,
+                "Instead: how often recap estimate's 95 % intervals contain the truth, over "
+                "noise seeds on three scenes (docs/estimation.md; CPU-heavy)");
+  cmd->add_option("--seeds", opts->seeds, "--coverage: noise seeds per scene")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  cmd->add_option("--starts", opts->starts, "--coverage: recap estimate --starts")
+      ->check(CLI::Range(1, 5))
+      ->capture_default_str();
+  cmd->add_option("--threads", opts->threads, "--coverage: fits in parallel (0: all cores)")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
   cmd->callback([opts] { RunBench(*opts); });
 }
 RECAP_COMMAND(60, RegisterBench);

@@ -23,6 +23,8 @@
 //                                           missing or malformed argument), UsageError,
 //                                           std::invalid_argument (libraries signal bad user
 //                                           input with it or a type derived from it)
+//   3       estimate: the fit did not       `recap estimate` (its files are written, with
+//           converge                        outcome "not_converged" and no numbers)
 //
 // An error prints "recap: error: <message>" on stderr. A command that needs another status
 // without a message (e.g. "the benchmark missed its target") throws CLI::RuntimeError(status).
@@ -43,6 +45,7 @@ namespace recap::cli {
 inline constexpr int kExitSuccess = 0;
 inline constexpr int kExitInternalError = 1;
 inline constexpr int kExitUsageError = 2;
+inline constexpr int kExitNotConverged = 3;  // recap estimate: no start converged
 
 // A usage or input error found by a command (exit status 2). The message should name the
 // argument, file, key or value at fault and what is allowed.

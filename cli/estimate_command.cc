@@ -26,14 +26,67 @@ struct EstimateOptions {
   bool quiet = false;
   estimation::EstimationOptions fit;
   double tip_radius = NAN;
+  std::string angle_unit;  // empty: the sidecar's, else the columns' names
 };
+
+void Print(const estimation::EstimationResult& r, const estimation::ObservationLog& log,
+           const std::filesystem::path& out) {
+  int trajectories = 0;
+  for (const estimation::ImpactWindow& w : r.windows) trajectories += w.linked ? 0 : 1;
+  if (!log.skipped_lines.empty()) {
+    fmt::print("{} dropout row{} (empty or NaN cells) skipped as missing observations, the "
+               "first on line {}\n",
+               log.skipped_lines.size(), log.skipped_lines.size() == 1 ? "" : "s",
+               log.skipped_lines.front());
+  }
+  if (log.angles_in_degrees) fmt::print("angles read as degrees (declared) and converted\n");
+  fmt::print("{} windows in {} continuous trajector{}, {} poses fitted; sigma {:.3g} m, "
+             "{:.3g} rad ({})\n",
+             r.windows.size(), trajectories, trajectories == 1 ? "y" : "ies",
+             r.residuals.size(), r.sigma_position, r.sigma_angle, r.sigma_source);
+  fmt::print("{}", estimation::EstimateMarkdown(r));
+  for (const estimation::DeterminedCombination& d : r.combinations) {
+    fmt::print("correlated: {} and {} at {:+.4f}: the log determines {} = {:.5g} (+- {:.2g} "
+               "%) better than either\n",
+               estimation::ParameterName(d.a), estimation::ParameterName(d.b), d.correlation,
+               estimation::CombinationName(d), d.value, 100.0 * d.relative_sd);
+  }
+  int converged_starts = 0;
+  for (const estimation::StartRecord& s : r.starts) converged_starts += s.converged ? 1 : 0;
+  fmt::print("{} start{}, {} converged, {} distinct minim{}{}\n", r.starts.size(),
+             r.starts.size() == 1 ? "" : "s", converged_starts, r.minima.size(),
+             r.minima.size() == 1 ? "um" : "a", r.minima.size() > 1 ? ":" : "");
+  if (r.minima.size() > 1) {
+    for (size_t m = 0; m < r.minima.size(); ++m) {
+      std::string at;
+      for (const estimation::ParameterEstimate& p : r.parameters) {
+        at += fmt::format(" {} {:.5g}", estimation::ParameterName(p.parameter),
+                          estimation::Get(r.minima[m].params, p.parameter));
+      }
+      fmt::print("  {} cost {:.6g} (chi2 +{:.2f}),{} from {} start{}\n",
+                 m == 0 ? "answer" : "other ", r.minima[m].cost, r.minima[m].delta_chi2, at,
+                 r.minima[m].starts.size(), r.minima[m].starts.size() == 1 ? "" : "s");
+    }
+  }
+  for (const std::string& note : r.notes) fmt::print("note: {}\n", note);
+  for (const std::string& w : r.warnings) fmt::print("warning: {}\n", w);
+  fmt::print("{} in {} iterations, {:.2f} s; results in {}/\n",
+             r.outcome == estimation::Outcome::kNotConverged
+                 ? "NOT converged"
+                 : (r.outcome == estimation::Outcome::kEstimated ? "converged"
+                                                                 : "converged, not all identifiable"),
+             r.iterations, r.wall_time, out.string());
+}
 
 void RunEstimate(EstimateOptions opts) {
   estimation::ObservationLog log;
   try {
     opts.fit.estimate = estimation::ParseParameterList(opts.estimate);
     opts.fit.loss = estimation::ParseLoss(opts.loss);
-    log = estimation::ReadObservationLog(opts.log);
+    const estimation::AngleUnit unit = opts.angle_unit.empty()
+                                           ? estimation::AngleUnit::kUndeclared
+                                           : estimation::ParseAngleUnit(opts.angle_unit);
+    log = estimation::ReadObservationLog(opts.log, unit);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
@@ -45,24 +98,18 @@ void RunEstimate(EstimateOptions opts) {
   // NotIdentifiable (no impact) and bad input are std::invalid_argument: exit status 2.
   const estimation::EstimationResult r = estimation::Estimate(log, opts.fit);
   const std::string table = estimation::EstimateMarkdown(r);
+  // An interrupted or failing run must not leave a half-written folder behind: every file
+  // goes in at once by Commit().
   planner::WriteFileAtomically(dir.Path("estimate.json"),
                                estimation::EstimateJson(r, log, opts.fit).dump(2) + "\n");
   planner::WriteFileAtomically(dir.Path("estimate.csv"), estimation::EstimateCsv(r));
   planner::WriteFileAtomically(dir.Path("estimate.md"), table);
   planner::WriteFileAtomically(dir.Path("residuals.csv"), estimation::ResidualsCsv(r));
   dir.Commit();
-  if (opts.quiet) return;
-  int trajectories = 0;
-  for (const estimation::ImpactWindow& w : r.windows) trajectories += w.linked ? 0 : 1;
-  fmt::print("{} windows in {} continuous trajector{}, {} poses fitted; sigma {:.3g} m, "
-             "{:.3g} rad ({})\n",
-             r.windows.size(), trajectories, trajectories == 1 ? "y" : "ies",
-             r.residuals.size(), r.sigma_position, r.sigma_angle, r.sigma_source);
-  fmt::print("{}", table);
-  for (const std::string& note : r.notes) fmt::print("note: {}\n", note);
-  fmt::print("{} in {} iterations, {:.2f} s; results in {}/\n",
-             r.converged ? "converged" : "NOT converged", r.iterations, r.wall_time,
-             out.string());
+  const bool failed = r.outcome == estimation::Outcome::kNotConverged;
+  if (!opts.quiet) Print(r, log, out);
+  // Not converged: the files say so (outcome "not_converged"), and so does the status.
+  if (failed) throw CLI::RuntimeError(kExitNotConverged);
 }
 
 }  // namespace
@@ -128,16 +175,32 @@ void RegisterEstimate(CLI::App& app) {
                   "Largest step of the fitted model's RK4 integration [s]")
       ->check(CLI::Range(1e-5, 0.1))
       ->capture_default_str();
-  cmd->add_option("--max-iterations", opts->fit.max_iterations)
+  cmd->add_option("--max-iterations", opts->fit.max_iterations, "Iterations per solve")
       ->check(Positive())
       ->capture_default_str();
+  cmd->add_option("--starts", opts->fit.starts,
+                  "Starting points fitted (1: the default start only; up to 5: a designed set "
+                  "over the physical ranges)")
+      ->check(CLI::Range(1, 5))
+      ->capture_default_str();
+  cmd->add_flag("--no-profile", [opts](std::int64_t) { opts->fit.profile = false; },
+                "Skip the profile-likelihood intervals (covariance sds only)");
+  cmd->add_option("--threads", opts->fit.threads,
+                  "Fits run in parallel (starts, profile sides); 0: all cores")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
+  cmd->add_option("--angle-unit", opts->angle_unit,
+                  "Unit of the log's angle columns, rad or deg (default: the sidecar's "
+                  "units.angle, else the column names)");
   cmd->add_option("--out", opts->out, "Result folder (default: <log folder>/estimate)");
   cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
   cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
   cmd->footer(
-      "Writes estimate.json, estimate.csv, estimate.md and residuals.csv. Exit status 2 for\n"
-      "bad input or a log without any impact (nothing can be identified); a parameter the\n"
-      "log cannot identify is reported by name as 'not identifiable' instead of a number.");
+      "Writes estimate.json, estimate.csv, estimate.md and residuals.csv. Exit status 0 for\n"
+      "a converged fit (a parameter the log cannot identify is reported by name as 'not\n"
+      "identifiable' instead of a number, outcome \"not_identifiable\"); 2 for bad input or a\n"
+      "log without any impact (nothing written); 3 when no start converged (the files are\n"
+      "written with outcome \"not_converged\" and no numbers).");
   cmd->callback([opts] { RunEstimate(*opts); });
 }
 

@@ -39,10 +39,16 @@ nlohmann::json EstimateJson(const EstimationResult& r, const ObservationLog& log
     names.emplace_back(ParameterName(p.parameter));
     nlohmann::json e;
     e["unit"] = ParameterUnit(p.parameter);
-    e["identifiable"] = p.identifiable;
+    // Not converged: whether the log identifies the parameter is not known.
+    e["identifiable"] = p.converged ? nlohmann::json(p.identifiable) : nlohmann::json(nullptr);
     if (!p.identifiable) e["reason"] = p.reason;
     e["value"] = NumberOrNull(p.value);
     e["sd"] = NumberOrNull(p.sd);
+    e["interval_95"] = {
+        {"profile", {NumberOrNull(p.profile_lower), NumberOrNull(p.profile_upper)}},
+        {"covariance",
+         {NumberOrNull(p.value - 1.96 * p.sd), NumberOrNull(p.value + 1.96 * p.sd)}},
+        {"agree", p.profile_agrees}};
     e["truth"] = NumberOrNull(p.truth);
     e["error_percent"] = NumberOrNull(ErrorPercent(p));
     e["error_in_sd"] =
@@ -90,38 +96,93 @@ nlohmann::json EstimateJson(const EstimationResult& r, const ObservationLog& log
               {"loss", LossName(options.loss)},
               {"loss_scale", options.loss_scale},
               {"wall_time_s", r.wall_time}};
+  j["outcome"] = OutcomeName(r.outcome);
+  nlohmann::json starts = nlohmann::json::array();
+  for (const StartRecord& st : r.starts) {
+    nlohmann::json from = nlohmann::json::object();
+    for (const ParameterEstimate& p : r.parameters) {
+      from[ParameterName(p.parameter)] = NumberOrNull(Get(st.start, p.parameter));
+    }
+    starts.push_back({{"start", from},
+                      {"max_window_s", st.max_window},
+                      {"converged", st.converged},
+                      {"final_cost", NumberOrNull(st.final_cost)},
+                      {"iterations", st.iterations},
+                      {"minimum", st.minimum >= 0 ? nlohmann::json(st.minimum)
+                                                  : nlohmann::json(nullptr)}});
+  }
+  j["starts"] = starts;
+  j["max_window_s"] = r.max_window;
+  nlohmann::json minima = nlohmann::json::array();
+  for (const LocalMinimum& m : r.minima) {
+    nlohmann::json at = nlohmann::json::object();
+    for (const ParameterEstimate& p : r.parameters) {
+      at[ParameterName(p.parameter)] = NumberOrNull(Get(m.params, p.parameter));
+    }
+    minima.push_back({{"cost", m.cost}, {"delta_chi2", m.delta_chi2}, {"parameters", at},
+                      {"starts", m.starts}});
+  }
+  j["minima"] = minima;
+  nlohmann::json combos = nlohmann::json::array();
+  for (const DeterminedCombination& d : r.combinations) {
+    combos.push_back({{"combination", CombinationName(d)},
+                      {"correlation", d.correlation},
+                      {"value", d.value},
+                      {"relative_sd", d.relative_sd}});
+  }
+  j["determined_combinations"] = combos;
+  j["warnings"] = r.warnings;
   j["notes"] = r.notes;
   j["log"] = {{"samples", log.samples.size()},
+              {"skipped_dropout_lines", log.skipped_lines},
+              {"angles_in_degrees", log.angles_in_degrees},
               {"scenario", log.meta.scenario},
               {"rate_hz", NumberOrNull(log.meta.rate_hz)}};
   return j;
 }
 
+std::string CombinationName(const DeterminedCombination& d) {
+  return fmt::format("{}{}{}", ParameterName(d.a), d.ratio ? "/" : "*", ParameterName(d.b));
+}
+
 std::string EstimateCsv(const EstimationResult& r) {
-  std::string out = "parameter,unit,identifiable,value,sd,truth,error_percent\n";
+  std::string out =
+      "parameter,unit,identifiable,value,sd,truth,error_percent,profile_lower_95,"
+      "profile_upper_95\n";
   for (const ParameterEstimate& p : r.parameters) {
-    out += fmt::format("{},{},{},{},{},{},{}\n", ParameterName(p.parameter),
+    out += fmt::format("{},{},{},{},{},{},{},{},{}\n", ParameterName(p.parameter),
                        ParameterUnit(p.parameter), p.identifiable ? 1 : 0, Cell(p.value),
-                       Cell(p.sd), Cell(p.truth), Cell(ErrorPercent(p)));
+                       Cell(p.sd), Cell(p.truth), Cell(ErrorPercent(p)), Cell(p.profile_lower),
+                       Cell(p.profile_upper));
   }
   return out;
 }
 
 std::string EstimateMarkdown(const EstimationResult& r) {
   std::string out =
-      "| parameter | value | sd | truth | error % |\n"
-      "| --- | --- | --- | --- | --- |\n";
+      "| parameter | value | sd | 95 % interval (profile) | truth | error % |\n"
+      "| --- | --- | --- | --- | --- | --- |\n";
   for (const ParameterEstimate& p : r.parameters) {
     const std::string name =
         fmt::format("{} [{}]", ParameterName(p.parameter), ParameterUnit(p.parameter));
+    if (!p.converged) {
+      out += fmt::format("| {} | no estimate: {} | | | {} | |\n", name, p.reason, Cell(p.truth));
+      continue;
+    }
     if (!p.identifiable) {
-      out += fmt::format("| {} | not identifiable ({}) | | {} | |\n", name, p.reason,
+      out += fmt::format("| {} | not identifiable ({}) | | | {} | |\n", name, p.reason,
                          Cell(p.truth));
       continue;
     }
     const double err = ErrorPercent(p);
-    out += fmt::format("| {} | {} | {} | {} | {} |\n", name, Cell(p.value), Cell(p.sd),
-                       Cell(p.truth), std::isfinite(err) ? fmt::format("{:+.3f}", err) : "");
+    const std::string interval =
+        std::isfinite(p.profile_lower) && std::isfinite(p.profile_upper)
+            ? fmt::format("[{}, {}]{}", Cell(p.profile_lower), Cell(p.profile_upper),
+                          p.profile_agrees ? "" : " (not +-1.96 sd)")
+            : "";
+    out += fmt::format("| {} | {} | {} | {} | {} | {} |\n", name, Cell(p.value), Cell(p.sd),
+                       interval, Cell(p.truth),
+                       std::isfinite(err) ? fmt::format("{:+.3f}", err) : "");
   }
   return out;
 }

@@ -6,7 +6,13 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <atomic>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <memory>
 #include <sstream>
@@ -203,7 +209,70 @@ ObservationLog MedianFiltered(const ObservationLog& log) {
   return out;
 }
 
+// One fit's unknowns (the Ceres problem's parameter blocks point into them) and where its
+// last solve stopped.
+// The windows of one tiling of the log (one max_window): spans, model data, guessed states.
+struct Tiling {
+  double max_window = 0.0;
+  std::vector<WindowSpan> spans;
+  std::vector<WindowData> windows;
+  std::vector<std::array<double, 6>> guessed_states;
+  std::vector<ImpactWindow> info;
+  bool linked = false;
+};
+
+struct SystematicResidual {
+  double from = 0.0, to = 0.0, z = 0.0;
+};
+
+struct Fit {
+  const Tiling* tiling = nullptr;
+  std::array<double, kNumParameters> theta{};
+  std::vector<std::array<double, 6>> states;
+  ceres::Solver::Summary summary;
+  int iterations = 0;
+  double initial_cost = NAN;
+  bool converged = false;
+};
+
+// body(0..n-1) on up to `threads` threads; each index is independent, so the results do not
+// depend on the thread count. The first exception is rethrown.
+void ParallelFor(int n, int threads, const std::function<void(int)>& body) {
+  if (n <= 0) return;
+  threads = std::clamp(threads, 1, n);
+  std::atomic<int> next{0};
+  std::mutex mutex;
+  std::exception_ptr error;
+  auto worker = [&] {
+    for (int i = next++; i < n; i = next++) {
+      try {
+        body(i);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (!error) error = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
 }  // namespace
+
+const char* OutcomeName(Outcome o) {
+  switch (o) {
+    case Outcome::kEstimated:
+      return "estimated";
+    case Outcome::kNotIdentifiable:
+      return "not_identifiable";
+    case Outcome::kNotConverged:
+      return "not_converged";
+  }
+  return "not_converged";
+}
 
 const char* ParameterName(Parameter p) { return kNames[static_cast<int>(p)]; }
 const char* ParameterUnit(Parameter p) { return kUnits[static_cast<int>(p)]; }
@@ -417,58 +486,67 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
                             ? options.window_margin
                             : 2e-3 + 3.0 * (measure_sigmas ? 0.0 : c.sigma_position);
   const ObservationLog filtered = MedianFiltered(log);
-  const auto spans = FindImpactWindows(filtered, c.target_radius, c.tip_radius, options, margin);
-  if (spans.empty()) {
+  const std::array<TipTrack, kArms> tracks{TipTrack(log, 0), TipTrack(log, 1)};
+  // The windows for a window length bound: their spans, model data, guessed states.
+  auto make_tiling = [&](double max_window) {
+    auto t = std::make_unique<Tiling>();
+    EstimationOptions o = options;
+    o.max_window = max_window;
+    t->max_window = max_window;
+    t->spans = FindImpactWindows(filtered, c.target_radius, c.tip_radius, o, margin);
+    for (const WindowSpan& span : t->spans) {
+      t->windows.push_back(MakeWindowData(log, tracks, span.first, span.last, options.max_step,
+                                          span.linked ? span.last + 1 : -1));
+      ImpactWindow iw;
+      iw.start = log.samples[span.first].t;
+      iw.end = log.samples[span.last].t;
+      iw.samples = span.last - span.first + 1;
+      iw.linked = span.linked;
+      iw.max_gap = -INFINITY;
+      for (int i = span.first; i <= span.last; ++i) {
+        iw.max_gap = std::max(iw.max_gap,
+                              ObservedGap(filtered.samples[i], c.target_radius, c.tip_radius));
+      }
+      t->info.push_back(iw);
+      t->linked = t->linked || span.linked;
+    }
+    // Window states: a line fit to the free poses a window starts with, or to its first
+    // 0.5 s when it starts in contact or just before one (a split squeeze): from 3 noisy
+    // poses the velocity would be off by centimetres per second and the fit would end in a
+    // wrong minimum.
+    for (const WindowData& w : t->windows) {
+      int free_count = 0;
+      while (w.first + free_count <= w.last &&
+             ObservedGap(filtered.samples[w.first + free_count], c.target_radius,
+                         c.tip_radius) <= -margin) {
+        ++free_count;
+      }
+      int count = free_count;
+      if (count < 10) {
+        count = 0;
+        while (w.first + count <= w.last && w.times[count] - w.times[0] < 0.5) ++count;
+      }
+      t->guessed_states.push_back(GuessState(PosesOf(filtered, w.first, w.last), count));
+    }
+    return t;
+  };
+  std::vector<std::unique_ptr<Tiling>> tilings;
+  tilings.push_back(make_tiling(options.max_window));
+  if (tilings[0]->spans.empty()) {
     throw NotIdentifiable(fmt::format(
         "no impact in the log: the target never touches a tip (observed gap r_t + r_e - "
         "|p_t - p_e| never positive), so {} cannot be identified",
         JoinNames(options.estimate)));
   }
-  const std::array<TipTrack, kArms> tracks{TipTrack(log, 0), TipTrack(log, 1)};
-  std::vector<WindowData> windows;
-  for (const WindowSpan& span : spans) {
-    windows.push_back(MakeWindowData(log, tracks, span.first, span.last, options.max_step,
-                                     span.linked ? span.last + 1 : -1));
-    ImpactWindow iw;
-    iw.start = log.samples[span.first].t;
-    iw.end = log.samples[span.last].t;
-    iw.samples = span.last - span.first + 1;
-    iw.linked = span.linked;
-    iw.max_gap = -INFINITY;
-    for (int i = span.first; i <= span.last; ++i) {
-      iw.max_gap =
-          std::max(iw.max_gap, ObservedGap(filtered.samples[i], c.target_radius, c.tip_radius));
-    }
-    result.windows.push_back(iw);
-  }
 
   double deepest = -INFINITY;
-  for (const ImpactWindow& iw : result.windows) deepest = std::max(deepest, iw.max_gap);
+  for (const ImpactWindow& iw : tilings[0]->info) deepest = std::max(deepest, iw.max_gap);
   if (!measure_sigmas && deepest < 3.0 * c.sigma_position) {
     result.notes.push_back(fmt::format(
         "the impacts are hardly visible in the poses: the deepest observed penetration, "
         "{:.3g} mm, is below 3 position sigmas ({:.3g} mm), so the starting mass (from the "
         "observed penetrations) and every estimate rest on little information",
         1e3 * deepest, 3e3 * c.sigma_position));
-  }
-  // Window states: a line fit to the free poses a window starts with, or to its first 0.5 s
-  // when it starts in contact or just before one (a split squeeze): from 3 noisy poses the
-  // velocity would be off by centimetres per second and the fit would end in a wrong
-  // minimum.
-  std::vector<std::array<double, 6>> states;
-  for (const WindowData& w : windows) {
-    int free_count = 0;
-    while (w.first + free_count <= w.last &&
-           ObservedGap(filtered.samples[w.first + free_count], c.target_radius,
-                       c.tip_radius) <= -margin) {
-      ++free_count;
-    }
-    int count = free_count;
-    if (count < 10) {
-      count = 0;
-      while (w.first + count <= w.last && w.times[count] - w.times[0] < 0.5) ++count;
-    }
-    states.push_back(GuessState(PosesOf(filtered, w.first, w.last), count));
   }
 
   // Unknowns: log m, log I, mu, log K, log C.
@@ -489,49 +567,64 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
                       : 0.5 * start.mass * c.target_radius * c.target_radius;
   start.friction = std::isfinite(options.initial.friction) ? options.initial.friction : 0.3;
   result.start = start;
-  std::array<double, kNumParameters> theta{};
-  for (int i = 0; i < kNumParameters; ++i) {
-    const Parameter p = static_cast<Parameter>(i);
-    const double v = is_estimated(p) ? Get(start, p) : Get(held, p);
-    theta[i] = IsLogParameter(p) ? std::log(std::max(v, 1e-300)) : v;
-  }
-
-  // The pose residuals of every window (sigma units, without the robust loss).
-  auto pose_residuals = [&](const WindowConstants& wc) {
-    WindowConstants plain = wc;
-    plain.loss = LossKind::kNone;
-    std::vector<PoseResidual> out;
-    for (size_t w = 0; w < windows.size(); ++w) {
-      WindowResidual residual{&windows[w], plain};
-      residual.continuity = false;
-      std::vector<double> r(residual.NumResiduals());
-      residual(states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3], &theta[4],
-               r.data());
-      for (size_t j = 0; j < windows[w].times.size(); ++j) {
-        out.push_back(
-            {windows[w].times[j], static_cast<int>(w), r[3 * j], r[3 * j + 1], r[3 * j + 2]});
-      }
+  auto to_theta = [&](const PhysicalParams& from) {
+    std::array<double, kNumParameters> th{};
+    for (int i = 0; i < kNumParameters; ++i) {
+      const Parameter p = static_cast<Parameter>(i);
+      const double v = is_estimated(p) ? Get(from, p) : Get(held, p);
+      th[i] = IsLogParameter(p) ? std::log(std::max(v, 1e-300)) : v;
+    }
+    return th;
+  };
+  auto physical = [&](const std::array<double, kNumParameters>& th) {
+    PhysicalParams out;
+    for (Parameter p : options.estimate) {
+      const int i = static_cast<int>(p);
+      Ref(out, p) = IsLogParameter(p) ? std::exp(th[i]) : th[i];
     }
     return out;
   };
+  // The designed starts: the default, then a half fraction 2^(3-1) of two levels of mass,
+  // inertia (as a fraction of m r_t^2) and friction, over the physical ranges.
+  std::vector<PhysicalParams> start_points{start};
+  {
+    const double r2 = c.target_radius * c.target_radius;
+    const double design[4][3] = {{-1, -1, +1}, {+1, -1, -1}, {-1, +1, -1}, {+1, +1, +1}};
+    for (int d = 0; d < 4 && static_cast<int>(start_points.size()) < options.starts; ++d) {
+      PhysicalParams q = start;
+      q.mass = start.mass * (design[d][0] < 0 ? 1.0 / 1.6 : 1.6);
+      if (is_estimated(Parameter::kInertia)) {
+        q.inertia = (design[d][1] < 0 ? 0.2 : 0.8) *
+                    (is_estimated(Parameter::kMass) ? q.mass : Get(held, Parameter::kMass)) * r2;
+      }
+      q.friction = design[d][2] < 0 ? 0.05 : 0.6;
+      if (!is_estimated(Parameter::kMass)) q.mass = start.mass;
+      start_points.push_back(q);
+    }
+  }
+
   // One residual block per window; linked: with the continuity defect to the next window's
   // state (LinkedWindowCost), else the poses alone.
-  auto build = [&](const WindowConstants& wc, bool linked) {
+  auto build = [&](const WindowConstants& wc, bool linked, Fit& f) {
+    const auto& windows = f.tiling->windows;
+    const auto& spans = f.tiling->spans;
     auto problem = std::make_unique<ceres::Problem>();
+    auto& theta = f.theta;
     for (int i = 0; i < kNumParameters; ++i) problem->AddParameterBlock(&theta[i], 1);
     for (size_t w = 0; w < windows.size(); ++w) {
       WindowResidual residual{&windows[w], wc};
       if (linked && spans[w].linked) {
         problem->AddResidualBlock(new LinkedWindowCost(residual), nullptr,
-                                  {states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3],
-                                   &theta[4], states[w + 1].data()});
+                                  {f.states[w].data(), &theta[0], &theta[1], &theta[2],
+                                   &theta[3], &theta[4], f.states[w + 1].data()});
       } else {
         residual.continuity = false;
         auto* functor = new WindowResidual(residual);
         problem->AddResidualBlock(
             new ceres::AutoDiffCostFunction<WindowResidual, ceres::DYNAMIC, 6, 1, 1, 1, 1, 1>(
                 functor, functor->NumResiduals()),
-            nullptr, states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3], &theta[4]);
+            nullptr, f.states[w].data(), &theta[0], &theta[1], &theta[2], &theta[3],
+            &theta[4]);
       }
     }
     for (int i = 0; i < kNumParameters; ++i) {
@@ -548,66 +641,193 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   so.gradient_tolerance = 1e-14;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
-
-  // With unknown sigmas the first pass (no robust loss) measures them, the second fits
-  // with them: the weights between position and attitude, the loss scale, the continuity
-  // tolerance and the covariance all need the right sigmas.
-  const int passes = measure_sigmas ? 2 : 1;
-  const bool linked_windows = std::any_of(spans.begin(), spans.end(),
-                                          [](const WindowSpan& span) { return span.linked; });
-  std::unique_ptr<ceres::Problem> problem;
-  ceres::Solver::Summary summary;
-  for (int pass = 0; pass < passes; ++pass) {
-    WindowConstants pc = c;
-    pc.loss = (measure_sigmas && pass == 0) ? LossKind::kNone : options.loss;
-    pc.loss_scale = options.loss_scale;
-    if (pass == 0) {
-      // The window states first, each window on its own, with the parameters at their
-      // start: from states guessed off noisy poses, a joint first step tends to trade mass
-      // for state errors and slide into the light-target local minimum.
-      problem = build(pc, false);
+  auto solve = [&](ceres::Problem* problem, Fit& f) {
+    ceres::Solve(so, problem, &f.summary);
+    f.iterations += static_cast<int>(f.summary.iterations.size()) - 1;
+  };
+  // From a start: the window states alone, each window on its own, with the parameters at
+  // their start (from states guessed off noisy poses, a joint first step tends to trade
+  // mass for state errors and slide into the light-target local minimum); then everything,
+  // the windows still unlinked, so that each window's state is free to follow its own poses
+  // while the parameters find their basin (linked from mu 0.3, the one long trajectory can
+  // settle in a wrong minimum: on the noise-free paper log I_t +63 %, mu +63 %, with the
+  // right mu / I_t; without links the final solve is this one); then everything linked.
+  auto fit_from_start = [&](const WindowConstants& wc, Fit& f, bool final_solve) {
+    auto problem = build(wc, false, f);
+    for (Parameter p : options.estimate) {
+      problem->SetParameterBlockConstant(&f.theta[static_cast<int>(p)]);
+    }
+    solve(problem.get(), f);
+    if (f.tiling->linked) {
       for (Parameter p : options.estimate) {
-        problem->SetParameterBlockConstant(&theta[static_cast<int>(p)]);
+        problem->SetParameterBlockVariable(&f.theta[static_cast<int>(p)]);
       }
-      ceres::Solve(so, problem.get(), &summary);
-      result.iterations += static_cast<int>(summary.iterations.size()) - 1;
-      // Then everything, the windows still unlinked: each window's state is free to follow
-      // its own poses while the parameters find their basin; linked from the start
-      // parameters (mu 0.3), the one long trajectory can settle in a wrong minimum (on the
-      // noise-free paper log: I_t +63 %, mu +63 %, with the right mu / I_t). Without links
-      // the joint solve below is this one.
-      if (linked_windows) {
-        for (Parameter p : options.estimate) {
-          problem->SetParameterBlockVariable(&theta[static_cast<int>(p)]);
-        }
-        ceres::Solve(so, problem.get(), &summary);
-        result.iterations += static_cast<int>(summary.iterations.size()) - 1;
+      solve(problem.get(), f);
+    }
+    if (!final_solve) return;
+    problem = build(wc, true, f);
+    solve(problem.get(), f);
+    f.initial_cost = f.summary.initial_cost;
+    f.converged = f.summary.termination_type == ceres::CONVERGENCE;
+  };
+  auto make_fit = [&](const PhysicalParams& from, const Tiling* tiling) {
+    Fit f;
+    f.tiling = tiling;
+    f.theta = to_theta(from);
+    f.states = tiling->guessed_states;
+    return f;
+  };
+
+  // The pose residuals of every window (sigma units, without the robust loss).
+  auto pose_residuals = [&](const WindowConstants& wc, const Fit& f) {
+    const auto& windows = f.tiling->windows;
+    WindowConstants plain = wc;
+    plain.loss = LossKind::kNone;
+    std::vector<PoseResidual> out;
+    for (size_t w = 0; w < windows.size(); ++w) {
+      WindowResidual residual{&windows[w], plain};
+      residual.continuity = false;
+      std::vector<double> r(residual.NumResiduals());
+      const auto& th = f.theta;
+      residual(f.states[w].data(), &th[0], &th[1], &th[2], &th[3], &th[4], r.data());
+      for (size_t j = 0; j < windows[w].times.size(); ++j) {
+        out.push_back(
+            {windows[w].times[j], static_cast<int>(w), r[3 * j], r[3 * j + 1], r[3 * j + 2]});
       }
     }
-    problem = build(pc, true);
-    ceres::Solve(so, problem.get(), &summary);
-    if (pass == 0) result.initial_cost = summary.initial_cost;
-    result.iterations += static_cast<int>(summary.iterations.size()) - 1;
-    if (measure_sigmas && pass == 0) {
-      // Measure the noise per channel from the unweighted fit's pose residuals.
-      double sp = 0, sa = 0;
-      const std::vector<PoseResidual> r = pose_residuals(pc);
-      const double n = static_cast<double>(r.size());
-      for (const PoseResidual& e : r) {
-        sp += e.x * e.x + e.y * e.y;
-        sa += e.theta * e.theta;
-      }
-      // Share the fitted unknowns' dof out evenly: 6 per continuous trajectory (a span).
-      int trajectories = 0;
-      for (const WindowSpan& span : spans) trajectories += span.linked ? 0 : 1;
-      const double dof =
-          std::max(1.0, 3.0 * n - 6.0 * trajectories - static_cast<double>(options.estimate.size()));
-      const double scale = 3.0 * n / dof;
-      c.sigma_position = std::max(1e-9, c.sigma_position * std::sqrt(scale * sp / (2.0 * n)));
-      c.sigma_angle = std::max(1e-9, c.sigma_angle * std::sqrt(scale * sa / n));
+    return out;
+  };
+
+  WindowConstants fc = c;  // the constants of the final solves
+  fc.loss = options.loss;
+  fc.loss_scale = options.loss_scale;
+  std::vector<Fit> fits(start_points.size());
+  int first_parallel = 0;
+  if (measure_sigmas) {
+    // With unknown sigmas a first fit from the default start, without the robust loss,
+    // measures them; every start is then fitted with them (the weights between position
+    // and attitude, the loss scale, the continuity tolerance and the covariance all need
+    // the right sigmas, and the starts' costs must be comparable).
+    Fit& f = fits[0];
+    f = make_fit(start_points[0], tilings[0].get());
+    WindowConstants plain = c;
+    plain.loss = LossKind::kNone;
+    fit_from_start(plain, f, true);
+    const double first_initial_cost = f.initial_cost;
+    double sp = 0, sa = 0;
+    const std::vector<PoseResidual> r = pose_residuals(plain, f);
+    const double n = static_cast<double>(r.size());
+    for (const PoseResidual& e : r) {
+      sp += e.x * e.x + e.y * e.y;
+      sa += e.theta * e.theta;
     }
+    // Share the fitted unknowns' dof out evenly: 6 per continuous trajectory (a span).
+    int trajectories = 0;
+    for (const WindowSpan& span : tilings[0]->spans) trajectories += span.linked ? 0 : 1;
+    const double dof = std::max(
+        1.0, 3.0 * n - 6.0 * trajectories - static_cast<double>(options.estimate.size()));
+    const double scale = 3.0 * n / dof;
+    c.sigma_position = std::max(1e-9, c.sigma_position * std::sqrt(scale * sp / (2.0 * n)));
+    c.sigma_angle = std::max(1e-9, c.sigma_angle * std::sqrt(scale * sa / n));
+    fc.sigma_position = c.sigma_position;
+    fc.sigma_angle = c.sigma_angle;
+    auto problem = build(fc, true, f);
+    solve(problem.get(), f);
+    f.initial_cost = first_initial_cost;
+    f.converged = f.summary.termination_type == ceres::CONVERGENCE;
+    first_parallel = 1;
   }
-  result.residuals = pose_residuals(c);
+  const int threads =
+      options.threads > 0 ? options.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  ParallelFor(static_cast<int>(fits.size()) - first_parallel, threads, [&](int k) {
+    Fit& f = fits[first_parallel + k];
+    f = make_fit(start_points[first_parallel + k], tilings[0].get());
+    fit_from_start(fc, f, true);
+  });
+  // The answer: the lowest converged minimum (else the lowest cost, reported as such).
+  auto lowest = [&] {
+    int best = -1;
+    for (int k = 0; k < static_cast<int>(fits.size()); ++k) {
+      const bool better =
+          best < 0 || (fits[k].converged && !fits[best].converged) ||
+          (fits[k].converged == fits[best].converged &&
+           fits[k].summary.final_cost < fits[best].summary.final_cost);
+      if (better) best = k;
+    }
+    return best;
+  };
+  int best = lowest();
+  // Residuals that are not noise: the mean of each half window's pose residuals per channel
+  // (clipped at 3 sigma, so that an outlier does not count), in units of its own sd. A
+  // trajectory in a wrong branch (a light contact that the model misses, or makes) is off
+  // by tenths of a sigma for seconds: z of 5-15; noise gives |z| < 4.5 but once in 10^5.
+  auto systematic = [&](const Fit& f) {
+    std::vector<SystematicResidual> found;
+    const std::vector<PoseResidual> r = pose_residuals(fc, f);
+    const auto& windows = f.tiling->windows;
+    size_t at = 0;
+    for (size_t w = 0; w < windows.size(); ++w) {
+      const size_t n = windows[w].times.size();
+      for (int half = 0; half < 2; ++half) {
+        const size_t from = at + (half ? n / 2 : 0), to = at + (half ? n : n / 2);
+        if (to - from < 20) continue;
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (size_t i = from; i < to; ++i) {
+          sum += Eigen::Vector3d(r[i].x, r[i].y, r[i].theta).cwiseMax(-3.0).cwiseMin(3.0);
+        }
+        const Eigen::Vector3d z = sum / std::sqrt(static_cast<double>(to - from));
+        const double worst = z.cwiseAbs().maxCoeff();
+        if (worst > 4.5) found.push_back({r[from].t, r[to - 1].t, worst});
+      }
+      at += n;
+    }
+    return found;
+  };
+  std::vector<SystematicResidual> misfit =
+      fits[best].converged ? systematic(fits[best]) : std::vector<SystematicResidual>{};
+  if (!misfit.empty() && tilings[0]->linked) {
+    // Contacts switch on and off: a trajectory that misses a light touch gets no gradient
+    // towards it, and Levenberg-Marquardt settles in that branch (the seed-104 log of
+    // docs/estimation.md). Other window lengths cut the log elsewhere, and their unlinked
+    // first solves put the touch back in or leave it out anew: refit from the default start
+    // with each, keep the lowest.
+    const size_t first_retry = fits.size();
+    for (double f : {2.0 / 3.0, 0.5, 4.0 / 3.0}) {
+      tilings.push_back(make_tiling(f * options.max_window));
+      start_points.push_back(start_points[0]);
+      fits.emplace_back();
+    }
+    ParallelFor(static_cast<int>(fits.size() - first_retry), threads, [&](int k) {
+      Fit& f = fits[first_retry + k];
+      f = make_fit(start_points[first_retry + k], tilings[1 + k].get());
+      fit_from_start(fc, f, true);
+    });
+    best = lowest();
+    misfit = fits[best].converged ? systematic(fits[best]) : std::vector<SystematicResidual>{};
+  }
+  for (const SystematicResidual& m : misfit) {
+    result.warnings.push_back(fmt::format(
+        "the residuals of {:.2f}-{:.2f} s are not noise (a mean of {:.1f} sds): the fitted "
+        "trajectory misses the poses there, as when the model misses or makes a light contact; "
+        "the fit may be in a wrong local minimum and its intervals do not hold",
+        m.from, m.to, m.z));
+  }
+  for (const Fit& f : fits) result.iterations += f.iterations;
+  const ceres::Solver::Summary summary = fits[best].summary;
+  result.initial_cost = fits[0].initial_cost;
+  Fit answer;
+  answer.tiling = fits[best].tiling;
+  answer.theta = fits[best].theta;
+  answer.states = fits[best].states;
+  auto problem = build(fc, true, answer);
+  std::array<double, kNumParameters>& theta = answer.theta;
+  std::vector<std::array<double, 6>>& states = answer.states;
+  const auto& windows = answer.tiling->windows;
+  const auto& spans = answer.tiling->spans;
+  result.windows = answer.tiling->info;
+  result.max_window = answer.tiling->max_window;
+  result.residuals = pose_residuals(c, answer);
   // The continuity defects at the solution, in sigma units (a check that the windows join).
   for (size_t w = 0; w < windows.size(); ++w) {
     if (!spans[w].linked) continue;
@@ -623,7 +843,7 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     result.windows[w].defect = largest;
   }
   result.final_cost = summary.final_cost;
-  result.converged = summary.termination_type == ceres::CONVERGENCE;
+  result.converged = fits[best].converged;
   result.solver_report = summary.BriefReport();
   result.sigma_position = c.sigma_position;
   result.sigma_angle = c.sigma_angle;
@@ -751,9 +971,11 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
       e.value = value;
       e.sd = sd;
     }
-    if (!result.converged && e.identifiable) {
+    if (!result.converged) {
       // Where the solver stopped is not an estimate, and its covariance is not the
-      // uncertainty of one: give the value in words only.
+      // uncertainty of one: give the value in words only. Whether the log could identify
+      // the parameter is not known either.
+      e.converged = false;
       e.identifiable = false;
       e.reason = fmt::format("the fit did not converge (stopped at {:.4g})", value);
       e.value = NAN;
@@ -763,10 +985,11 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   }
   if (!result.converged) {
     result.notes.push_back(fmt::format(
-        "the fit did not converge in {} iterations ({}): no parameter is reported; rerun with "
-        "more --max-iterations or other starting values (--start-mass, --start-inertia, "
-        "--start-friction)",
-        result.iterations, ceres::TerminationTypeToString(summary.termination_type)));
+        "the fit did not converge from any of the {} start{} ({} iterations in all; the "
+        "lowest stopped with {}): no parameter is reported; rerun with more --max-iterations "
+        "or other starting values (--start-mass, --start-inertia, --start-friction)",
+        fits.size(), fits.size() == 1 ? "" : "s", result.iterations,
+        ceres::TerminationTypeToString(summary.termination_type)));
   }
   result.correlation = Eigen::MatrixXd::Constant(ne, ne, NAN);
   for (int a = 0; a < ne; ++a) {
@@ -776,6 +999,200 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
         result.correlation(a, b) = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
       }
     }
+  }
+
+  // Every start, and the distinct minima the converged ones reached: the same minimum when
+  // every estimated parameter agrees within a tenth of its sd (1e-4 in the log coordinates
+  // when there is no sd) and the chi-squares within 0.1.
+  std::vector<int> order(fits.size());
+  for (size_t k = 0; k < fits.size(); ++k) order[k] = static_cast<int>(k);
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+    return fits[x].summary.final_cost < fits[y].summary.final_cost;
+  });
+  result.starts.resize(fits.size());
+  std::vector<int> representative;  // a fit per minimum
+  for (int k : order) {
+    const Fit& f = fits[k];
+    StartRecord& rec = result.starts[k];
+    for (Parameter p : options.estimate) Ref(rec.start, p) = Get(start_points[k], p);
+    rec.max_window = f.tiling->max_window;
+    rec.converged = f.converged;
+    rec.final_cost = f.summary.final_cost;
+    rec.iterations = f.iterations;
+    if (!f.converged) continue;
+    int found = -1;
+    for (size_t m = 0; m < representative.size() && found < 0; ++m) {
+      const Fit& g = fits[representative[m]];
+      bool same = std::abs(2.0 * (f.summary.final_cost - g.summary.final_cost)) < 0.1;
+      for (int a = 0; a < ne && same; ++a) {
+        const int i = static_cast<int>(options.estimate[a]);
+        const double sd = std::sqrt(std::max(0.0, cov(a, a)));
+        const double tol = std::isfinite(sd) && sd > 0 ? std::max(0.1 * sd, 1e-6) : 1e-4;
+        same = std::abs(f.theta[i] - g.theta[i]) < tol;
+      }
+      if (same) found = static_cast<int>(m);
+    }
+    if (found < 0) {
+      found = static_cast<int>(representative.size());
+      representative.push_back(k);
+      LocalMinimum m;
+      m.cost = f.summary.final_cost;
+      m.params = physical(f.theta);
+      result.minima.push_back(m);
+    }
+    result.minima[found].starts.push_back(k);
+    rec.minimum = found;
+  }
+  if (!result.minima.empty()) {
+    const double lowest = result.minima[0].cost;
+    for (LocalMinimum& m : result.minima) m.delta_chi2 = 2.0 * (m.cost - lowest);
+  }
+  for (size_t m = 1; m < result.minima.size(); ++m) {
+    const LocalMinimum& other = result.minima[m];
+    if (!(other.delta_chi2 < kCloseMinimumChi2)) continue;
+    std::string where;
+    for (Parameter p : options.estimate) {
+      where += fmt::format("{}{} {:.5g}", where.empty() ? "" : ", ", ParameterName(p),
+                           Get(other.params, p));
+    }
+    result.warnings.push_back(fmt::format(
+        "a second minimum only {:.2f} higher in chi-square ({}) is nearly as good as the "
+        "answer: the log hardly chooses between them",
+        other.delta_chi2, where));
+  }
+
+  // Profile-likelihood intervals: for each estimated parameter and side, the value where
+  // the chi-square, minimized over everything else, is kProfileChi2 above the minimum.
+  // The signed root z = +-sqrt(delta chi2) is close to linear in the parameter (exactly so
+  // for a linear model), so a secant from +-1.96 sd converges in 2-4 refits.
+  const double best_cost = summary.final_cost;
+  struct ProfileSide {
+    double bound = NAN;         // internal coordinates
+    double lowest_delta = 0.0;  // < 0: the profile found a lower chi-square
+    double lowest_at = NAN;
+  };
+  std::vector<ProfileSide> sides(2 * ne);
+  if (options.profile && result.converged && have_covariance) {
+    ParallelFor(2 * ne, threads, [&](int task) {
+      const int a = task / 2;
+      const double side = task % 2 ? 1.0 : -1.0;
+      const ParameterEstimate& e = result.parameters[a];
+      if (!e.identifiable || !std::isfinite(e.sd)) return;
+      const int i = static_cast<int>(options.estimate[a]);
+      const bool bounded = options.estimate[a] == Parameter::kFriction;
+      const double x_hat = theta[i], sd = std::sqrt(cov(a, a));
+      ProfileSide& out = sides[task];
+      Fit f;
+      f.tiling = answer.tiling;
+      f.theta = theta;
+      f.states = states;
+      auto delta = [&](double x, bool* ok) {
+        f.theta[i] = x;
+        auto pp = build(fc, true, f);
+        pp->SetParameterBlockConstant(&f.theta[i]);
+        ceres::Solver::Summary ps;
+        ceres::Solve(so, pp.get(), &ps);
+        *ok = ps.termination_type == ceres::CONVERGENCE;
+        const double d = 2.0 * (ps.final_cost - best_cost);
+        if (d < out.lowest_delta) {
+          out.lowest_delta = d;
+          out.lowest_at = x;
+        }
+        return d;
+      };
+      const double target = std::sqrt(kProfileChi2);
+      double x_prev = x_hat, z_prev = 0.0;
+      double x = x_hat + side * target * sd;
+      for (int it = 0; it < 8; ++it) {
+        if (bounded && x < 0.0) x = 0.0;
+        bool ok = false;
+        const double z = std::sqrt(std::max(0.0, delta(x, &ok)));
+        if (!ok) return;
+        if (std::abs(z - target) < 0.02 * target) {
+          out.bound = x;
+          return;
+        }
+        if (bounded && x == 0.0 && z < target) {
+          out.bound = 0.0;  // even mu = 0 is inside the interval
+          return;
+        }
+        const double slope = (z - z_prev) / (x - x_prev);
+        double step = slope * side > 0.0 ? (target - z) / slope : 2.0 * (x - x_hat);
+        // At most four times, at least a quarter of, the distance from the minimum.
+        const double reach = std::abs(x - x_hat);
+        double next = x + step;
+        const double dist = (next - x_hat) * side;
+        if (dist > 4.0 * reach) next = x_hat + side * 4.0 * reach;
+        if (dist < 0.25 * reach) next = x_hat + side * 0.25 * reach;
+        x_prev = x;
+        z_prev = z;
+        x = next;
+      }
+    });
+  }
+  for (int a = 0; a < ne; ++a) {
+    ParameterEstimate& e = result.parameters[a];
+    const Parameter p = options.estimate[a];
+    for (int side = 0; side < 2; ++side) {
+      const ProfileSide& ps = sides[2 * a + side];
+      const double v = IsLogParameter(p) ? std::exp(ps.bound) : ps.bound;
+      (side ? e.profile_upper : e.profile_lower) = v;
+      if (ps.lowest_delta < -0.1) {
+        result.warnings.push_back(fmt::format(
+            "profiling {} found a chi-square {:.2f} below the answer's (at {} = {:.5g}): the "
+            "fit had not reached its minimum; try --starts 5 or other starting values",
+            ParameterName(p), -ps.lowest_delta, ParameterName(p),
+            IsLogParameter(p) ? std::exp(ps.lowest_at) : ps.lowest_at));
+      }
+    }
+    if (!options.profile || !e.identifiable || !std::isfinite(e.sd)) continue;
+    const double h = 1.96 * e.sd;
+    const double lo = e.value - e.profile_lower, hi = e.profile_upper - e.value;
+    auto agrees = [&](double half) { return half >= 0.8 * h && half <= 1.25 * h; };
+    if (!std::isfinite(e.profile_lower) || !std::isfinite(e.profile_upper)) {
+      e.profile_agrees = false;
+      result.warnings.push_back(fmt::format(
+          "the profile-likelihood interval of {} could not be completed (a refit with {} "
+          "held did not converge); only the covariance's sd is given",
+          ParameterName(p), ParameterName(p)));
+    } else if (!agrees(lo) || !agrees(hi)) {
+      e.profile_agrees = false;
+      result.warnings.push_back(fmt::format(
+          "{}: the profile-likelihood 95 % interval [{:.5g}, {:.5g}] and the covariance's "
+          "value +- 1.96 sd [{:.5g}, {:.5g}] disagree (half-widths {:.2f} and {:.2f} times "
+          "1.96 sd): the model is not linear in {} over its uncertainty; use the profile "
+          "interval",
+          ParameterName(p), e.profile_lower, e.profile_upper, e.value - h, e.value + h, lo / h,
+          hi / h, ParameterName(p)));
+    }
+  }
+
+  // Correlations beyond 0.95: the log determines a ratio (or product) better than its parts.
+  for (int a = 0; a < ne; ++a) {
+    for (int b = a + 1; b < ne; ++b) {
+      const double rho = result.correlation(a, b);
+      if (!(std::abs(rho) > 0.95)) continue;
+      const ParameterEstimate& pa = result.parameters[a];
+      const ParameterEstimate& pb = result.parameters[b];
+      DeterminedCombination d;
+      d.a = pa.parameter;
+      d.b = pb.parameter;
+      d.correlation = rho;
+      d.ratio = rho > 0;
+      d.value = d.ratio ? pa.value / pb.value : pa.value * pb.value;
+      const double ra = pa.sd / std::abs(pa.value), rb = pb.sd / std::abs(pb.value);
+      d.relative_sd =
+          std::sqrt(std::max(0.0, ra * ra + rb * rb + (d.ratio ? -2.0 : 2.0) * rho * ra * rb));
+      result.combinations.push_back(d);
+    }
+  }
+
+  if (!result.converged) {
+    result.outcome = Outcome::kNotConverged;
+  } else {
+    const bool all = std::all_of(result.parameters.begin(), result.parameters.end(),
+                                 [](const ParameterEstimate& e) { return e.identifiable; });
+    result.outcome = all ? Outcome::kEstimated : Outcome::kNotIdentifiable;
   }
   result.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();

@@ -2,6 +2,7 @@
 
 #include <fmt/core.h>
 
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,7 +13,8 @@
 namespace recap::estimation {
 namespace {
 
-std::vector<std::string> SplitCsvLine(const std::string& line) {
+std::vector<std::string> SplitCsvLine(std::string line) {
+  if (!line.empty() && line.back() == '\r') line.pop_back();
   std::vector<std::string> cells;
   std::string cell;
   std::istringstream in(line);
@@ -25,53 +27,102 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
   return cells;
 }
 
-// Wrong units, guessed from magnitudes where that is cheap and safe: the robot and target
-// fit in a few metres, so a position beyond 100 m is millimetres; a link never turns a full
-// revolution, so a link angle beyond 2 pi is degrees; a target attitude that jumps by more
-// than 2 pi + 1 between samples cannot be a radian value wrapping, so it is degrees.
-void CheckUnits(const ObservationSample& s, const ObservationSample* previous,
-                const std::string& source, int line) {
+// Positions beyond 100 m are millimetres: the robot and target fit in a few metres.
+void CheckPosition(double v, const std::string& column, const std::string& source, int line) {
   constexpr double kMaxPosition = 100.0;  // [m]
-  auto position = [&](double v, const std::string& column) {
-    if (std::abs(v) > kMaxPosition) {
-      throw std::invalid_argument(fmt::format(
-          "{}:{}: {} = {} is beyond {} m: the positions look like millimetres; columns ending "
-          "in _m are metres",
-          source, line, column, v, kMaxPosition));
-    }
-  };
-  position(s.target.x(), "target_x_m");
-  position(s.target.y(), "target_y_m");
-  for (int k = 0; k < kArms; ++k) {
-    position(s.arms[k].tip.x(), fmt::format("tip_{}_x_m", k + 1));
-    position(s.arms[k].tip.y(), fmt::format("tip_{}_y_m", k + 1));
-    if (std::abs(s.arms[k].angle) > 2.0 * M_PI) {
-      throw std::invalid_argument(fmt::format(
-          "{}:{}: link_{}_angle_rad = {} is beyond 2 pi: the angles look like degrees; columns "
-          "ending in _rad are radians",
-          source, line, k + 1, s.arms[k].angle));
-    }
-  }
-  if (previous && std::abs(s.target.z() - previous->target.z()) > 2.0 * M_PI + 1.0) {
+  if (std::abs(v) > kMaxPosition) {
     throw std::invalid_argument(fmt::format(
-        "{}:{}: target_attitude_rad jumps from {} to {}: the angles look like degrees; columns "
-        "ending in _rad are radians",
-        source, line, previous->target.z(), s.target.z()));
+        "{}:{}: column {} = {} is beyond {} m: the positions look like millimetres; columns "
+        "ending in _m are metres",
+        source, line, column, v, kMaxPosition));
+  }
+}
+
+bool IsDropout(const std::string& cell) {
+  std::string lower;
+  for (char ch : cell) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return lower.empty() || lower == "nan" || lower == "-nan" || lower == "na" || lower == "null";
+}
+
+// An angle column: its name in the file and whether its values are degrees.
+struct AngleColumn {
+  int index = -1;
+  std::string name;
+  bool degrees = false;
+};
+
+const char* kDeclareAdvice =
+    "declare them: name the columns *_deg (target_attitude_deg, link_k_angle_deg), put "
+    "\"units\": {\"angle\": \"deg\"} in the sidecar, or pass --angle-unit deg";
+
+// Undeclared radian columns whose values can only be degrees: a link angle that spans more
+// than a turn and a radian (a link never turns a full revolution during a capture) or lies
+// beyond two turns, or a target attitude that jumps by more than 2 pi + 1 between two rows
+// (a radian value wrapping jumps by 2 pi; a degree value wrapping, by 360).
+void DetectDegrees(const std::vector<double>& v, const std::vector<int>& lines,
+                   const std::string& column, bool is_attitude, const std::string& source) {
+  if (v.empty()) return;
+  auto fail = [&](size_t i, const std::string& why) {
+    throw std::invalid_argument(fmt::format(
+        "{}:{}: column {} = {} {}: the angles look like degrees; {}", source, lines[i],
+        column, v[i], why, kDeclareAdvice));
+  };
+  if (is_attitude) {
+    for (size_t i = 1; i < v.size(); ++i) {
+      if (std::abs(v[i] - v[i - 1]) > 2.0 * M_PI + 1.0) {
+        fail(i, fmt::format("jumps from {} on line {}", v[i - 1], lines[i - 1]));
+      }
+    }
+    return;
+  }
+  size_t lo = 0, hi = 0;
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (std::abs(v[i]) > 4.0 * M_PI) fail(i, "is beyond two turns (4 pi)");
+    if (v[i] < v[lo]) lo = i;
+    if (v[i] > v[hi]) hi = i;
+  }
+  if (v[hi] - v[lo] > 2.0 * M_PI + 1.0) {
+    fail(std::max(lo, hi), fmt::format("and {} on line {} span more than a turn",
+                                       v[std::min(lo, hi)], lines[std::min(lo, hi)]));
+  }
+}
+
+// Unwraps an angle series in time: each value is taken modulo 2 pi nearest the previous
+// one carried on at the rate of the last 0.2 s or more, so that a dropout of a spinning
+// target does not lose or gain a turn. An already unwrapped series is left as it is.
+void Unwrap(std::vector<double>& a, const std::vector<double>& t) {
+  size_t base = 0;
+  for (size_t i = 1; i < a.size(); ++i) {
+    while (base + 1 < i && t[i - 1] - t[base + 1] >= 0.2) ++base;
+    const double rate =
+        base + 1 < i && t[i - 1] - t[base] >= 0.2 ? (a[i - 1] - a[base]) / (t[i - 1] - t[base])
+                                                  : 0.0;
+    const double predicted = a[i - 1] + rate * (t[i] - t[i - 1]);
+    a[i] = predicted + std::remainder(a[i] - predicted, 2.0 * M_PI);
   }
 }
 
 }  // namespace
 
-ObservationLog ParseObservationCsv(const std::string& text, const std::string& source) {
+AngleUnit ParseAngleUnit(const std::string& name) {
+  if (name == "rad" || name == "radians") return AngleUnit::kRadians;
+  if (name == "deg" || name == "degrees") return AngleUnit::kDegrees;
+  throw std::invalid_argument(
+      fmt::format("unknown angle unit '{}' (allowed: rad, deg)", name));
+}
+
+ObservationLog ParseObservationCsv(const std::string& text, const std::string& source,
+                                   AngleUnit unit) {
   std::istringstream in(text);
   std::string line;
   int line_number = 0;
   std::map<std::string, int> column;
+  std::vector<std::string> header;
   while (std::getline(in, line)) {
     ++line_number;
     if (line.empty() || line[0] == '#') continue;
-    const auto names = SplitCsvLine(line);
-    for (int i = 0; i < static_cast<int>(names.size()); ++i) column[names[i]] = i;
+    header = SplitCsvLine(line);
+    for (int i = 0; i < static_cast<int>(header.size()); ++i) column[header[i]] = i;
     break;
   }
   auto require = [&](const std::string& name) {
@@ -85,29 +136,71 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
     auto it = column.find(name);
     return it == column.end() ? -1 : it->second;
   };
-  const int c_t = require("t_s"), c_x = require("target_x_m"), c_y = require("target_y_m"),
-            c_a = require("target_attitude_rad");
-  std::array<std::array<int, 3>, kArms> c_arm, c_vel;
+  // An angle column `stem_rad` or `stem_deg` (stem_rad_s / stem_deg_s for a rate).
+  auto angle = [&](const std::string& stem, const std::string& tail, bool required) {
+    AngleColumn a;
+    const std::string rad = stem + "_rad" + tail, deg = stem + "_deg" + tail;
+    const int r = optional(rad), d = optional(deg);
+    if (r >= 0 && d >= 0) {
+      throw std::invalid_argument(
+          fmt::format("{}: both columns {} and {}: give the angle once", source, rad, deg));
+    }
+    if (d >= 0 && unit == AngleUnit::kRadians) {
+      throw std::invalid_argument(fmt::format(
+          "{}: column {} is in degrees but the angle unit is declared radians", source, deg));
+    }
+    if (r < 0 && d < 0) {
+      if (required) throw std::invalid_argument(fmt::format("{}: missing column {}", source, rad));
+      return a;
+    }
+    a.index = r >= 0 ? r : d;
+    a.name = r >= 0 ? rad : deg;
+    a.degrees = d >= 0 || unit == AngleUnit::kDegrees;
+    return a;
+  };
+  const int c_t = require("t_s"), c_x = require("target_x_m"), c_y = require("target_y_m");
+  const AngleColumn c_a = angle("target_attitude", "", true);
+  std::array<std::array<int, 2>, kArms> c_tip, c_vel;
+  std::array<AngleColumn, kArms> c_link, c_rate;
   for (int k = 0; k < kArms; ++k) {
     const std::string p = fmt::format("tip_{}_", k + 1), l = fmt::format("link_{}_", k + 1);
-    c_arm[k] = {require(p + "x_m"), require(p + "y_m"), require(l + "angle_rad")};
-    c_vel[k] = {optional(p + "vx_m_s"), optional(p + "vy_m_s"), optional(l + "rate_rad_s")};
-    const int present = (c_vel[k][0] >= 0) + (c_vel[k][1] >= 0) + (c_vel[k][2] >= 0);
+    c_tip[k] = {require(p + "x_m"), require(p + "y_m")};
+    c_link[k] = angle(l + "angle", "", true);
+    c_vel[k] = {optional(p + "vx_m_s"), optional(p + "vy_m_s")};
+    c_rate[k] = angle(l + "rate", "_s", false);
+    const int present = (c_vel[k][0] >= 0) + (c_vel[k][1] >= 0) + (c_rate[k].index >= 0);
     if (present != 0 && present != 3) {
       throw std::invalid_argument(fmt::format(
           "{}: arm {} has only some of the velocity columns {}vx_m_s, {}vy_m_s, {}rate_rad_s",
           source, k + 1, p, p, l));
     }
   }
+  const int columns = static_cast<int>(header.size());
+  auto name_of = [&](int c) { return header[c]; };
   ObservationLog log;
+  std::vector<int> lines;  // file line of each kept sample
   while (std::getline(in, line)) {
     ++line_number;
     if (line.empty() || line == "\r" || line[0] == '#') continue;
     const auto cells = SplitCsvLine(line);
+    if (static_cast<int>(cells.size()) != columns) {
+      throw std::invalid_argument(fmt::format(
+          "{}:{}: {} cells, but the header has {} columns{}", source, line_number, cells.size(),
+          columns,
+          static_cast<int>(cells.size()) < columns
+              ? fmt::format(" (column {} and after are missing)", name_of(static_cast<int>(cells.size())))
+              : std::string()));
+    }
+    bool dropout = false;
+    // A cell's number; an empty or NaN cell is a dropout (the row is skipped).
     auto number = [&](int c) {
-      if (c >= static_cast<int>(cells.size()) || cells[c].empty()) {
-        throw std::invalid_argument(
-            fmt::format("{}:{}: missing value in column {}", source, line_number, c + 1));
+      if (IsDropout(cells[c])) {
+        if (c == c_t) {
+          throw std::invalid_argument(
+              fmt::format("{}:{}: column {}: the time is missing", source, line_number, name_of(c)));
+        }
+        dropout = true;
+        return 0.0;
       }
       size_t used = 0;
       double v = NAN;
@@ -118,34 +211,61 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
       }
       if (used != cells[c].size() || !std::isfinite(v)) {
         throw std::invalid_argument(fmt::format("{}:{}: column {}: '{}' is not a finite number",
-                                                source, line_number, c + 1, cells[c]));
+                                                source, line_number, name_of(c), cells[c]));
       }
       return v;
     };
     ObservationSample s;
     s.t = number(c_t);
-    s.target = {number(c_x), number(c_y), number(c_a)};
+    s.target = {number(c_x), number(c_y), number(c_a.index)};
     for (int k = 0; k < kArms; ++k) {
-      s.arms[k].tip = {number(c_arm[k][0]), number(c_arm[k][1])};
-      s.arms[k].angle = number(c_arm[k][2]);
+      s.arms[k].tip = {number(c_tip[k][0]), number(c_tip[k][1])};
+      s.arms[k].angle = number(c_link[k].index);
       if (c_vel[k][0] >= 0) {
         s.arms[k].has_velocity = true;
         s.arms[k].tip_velocity = {number(c_vel[k][0]), number(c_vel[k][1])};
-        s.arms[k].rate = number(c_vel[k][2]);
+        s.arms[k].rate = number(c_rate[k].index);
       }
     }
     if (!log.samples.empty() && !(s.t > log.samples.back().t)) {
-      throw std::invalid_argument(
-          fmt::format("{}:{}: time {} does not increase", source, line_number, s.t));
+      throw std::invalid_argument(fmt::format("{}:{}: column {}: time {} does not increase",
+                                              source, line_number, name_of(c_t), s.t));
     }
-    CheckUnits(s, log.samples.empty() ? nullptr : &log.samples.back(), source, line_number);
-    log.samples.push_back(s);
-  }
-  for (size_t i = 1; i < log.samples.size(); ++i) {
-    auto unwrap = [](double& a, double prev) { a = prev + std::remainder(a - prev, 2.0 * M_PI); };
-    unwrap(log.samples[i].target.z(), log.samples[i - 1].target.z());
+    if (dropout) {
+      log.skipped_lines.push_back(line_number);
+      continue;
+    }
+    CheckPosition(s.target.x(), name_of(c_x), source, line_number);
+    CheckPosition(s.target.y(), name_of(c_y), source, line_number);
     for (int k = 0; k < kArms; ++k) {
-      unwrap(log.samples[i].arms[k].angle, log.samples[i - 1].arms[k].angle);
+      CheckPosition(s.arms[k].tip.x(), name_of(c_tip[k][0]), source, line_number);
+      CheckPosition(s.arms[k].tip.y(), name_of(c_tip[k][1]), source, line_number);
+    }
+    log.samples.push_back(s);
+    lines.push_back(line_number);
+  }
+  // Angle columns: degrees converted, undeclared degrees refused, then unwrapped in time.
+  const size_t n = log.samples.size();
+  std::vector<double> t(n), v(n);
+  for (size_t i = 0; i < n; ++i) t[i] = log.samples[i].t;
+  auto process = [&](const AngleColumn& c, bool is_attitude, bool is_rate, auto&& get) {
+    for (size_t i = 0; i < n; ++i) v[i] = get(log.samples[i]);
+    if (c.degrees) {
+      for (double& x : v) x *= M_PI / 180.0;
+      log.angles_in_degrees = true;
+    } else if (unit == AngleUnit::kUndeclared && !is_rate) {
+      DetectDegrees(v, lines, c.name, is_attitude, source);
+    }
+    if (!is_rate) Unwrap(v, t);
+    for (size_t i = 0; i < n; ++i) get(log.samples[i]) = v[i];
+  };
+  process(c_a, true, false, [](ObservationSample& s) -> double& { return s.target.z(); });
+  for (int k = 0; k < kArms; ++k) {
+    process(c_link[k], false, false,
+            [k](ObservationSample& s) -> double& { return s.arms[k].angle; });
+    if (c_rate[k].index >= 0) {
+      process(c_rate[k], false, true,
+              [k](ObservationSample& s) -> double& { return s.arms[k].rate; });
     }
   }
   return log;
@@ -174,8 +294,10 @@ void ApplySidecar(const nlohmann::json& j, ObservationMeta* meta, const std::str
       if (n.contains("angle_rad")) meta->noise_angle = n.at("angle_rad");
       if (n.contains("seed")) meta->seed = n.at("seed");
     }
-    if (j.contains("truth")) {
-      const auto& t = j.at("truth");
+    // "known_values": what is known apart from the log; older sidecars call it "truth".
+    const char* known = j.contains("known_values") ? "known_values" : "truth";
+    if (j.contains(known)) {
+      const auto& t = j.at(known);
       PhysicalParams p;
       p.mass = t.value("mass_kg", NAN);
       p.inertia = t.value("inertia_kg_m2", NAN);
@@ -190,23 +312,38 @@ void ApplySidecar(const nlohmann::json& j, ObservationMeta* meta, const std::str
   }
 }
 
-ObservationLog ReadObservationLog(const std::string& csv_path) {
+AngleUnit SidecarAngleUnit(const nlohmann::json& j, const std::string& source) {
+  if (!j.contains("units") || !j.at("units").contains("angle")) return AngleUnit::kUndeclared;
+  const auto& a = j.at("units").at("angle");
+  if (!a.is_string()) {
+    throw std::invalid_argument(fmt::format("{}: units.angle must be \"rad\" or \"deg\"", source));
+  }
+  try {
+    return ParseAngleUnit(a.get<std::string>());
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: units.angle: {}", source, e.what()));
+  }
+}
+
+ObservationLog ReadObservationLog(const std::string& csv_path, AngleUnit unit) {
   std::ifstream in(csv_path, std::ios::binary);
   if (!in) throw std::invalid_argument(fmt::format("cannot read observation log {}", csv_path));
   std::stringstream text;
   text << in.rdbuf();
-  ObservationLog log = ParseObservationCsv(text.str(), csv_path);
   const std::filesystem::path sidecar = std::filesystem::path(csv_path).replace_extension(".json");
-  if (std::filesystem::exists(sidecar)) {
+  nlohmann::json j;
+  const bool has_sidecar = std::filesystem::exists(sidecar);
+  if (has_sidecar) {
     std::ifstream js(sidecar);
-    nlohmann::json j;
     try {
       j = nlohmann::json::parse(js);
     } catch (const nlohmann::json::exception& e) {
       throw std::invalid_argument(fmt::format("{}: {}", sidecar.string(), e.what()));
     }
-    ApplySidecar(j, &log.meta, sidecar.string());
+    if (unit == AngleUnit::kUndeclared) unit = SidecarAngleUnit(j, sidecar.string());
   }
+  ObservationLog log = ParseObservationCsv(text.str(), csv_path, unit);
+  if (has_sidecar) ApplySidecar(j, &log.meta, sidecar.string());
   return log;
 }
 

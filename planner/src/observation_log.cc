@@ -77,7 +77,9 @@ nlohmann::json ObservationSidecar(const Scenario& scenario, const ObservationOpt
                    {"tip_radius_m", {m.robot.arms[0].tip_radius, m.robot.arms[1].tip_radius}}};
   j["contact_law"] =
       m.contact.law == dynamics::NormalLaw::kSpringDamper ? "spring-damper" : "hunt-crossley";
-  j["truth"] = {{"mass_kg", m.target.mass},
+  // The values known apart from the log (for a simulated log, all of them); the estimator
+  // also reads the older name "truth".
+  j["known_values"] = {{"mass_kg", m.target.mass},
                 {"inertia_kg_m2", m.target.inertia},
                 {"friction", m.contact.friction},
                 {"stiffness_n_per_m", m.contact.stiffness},

@@ -2,7 +2,11 @@
 // are rejected with the line and column at fault.
 #include <gtest/gtest.h>
 
+#include <fmt/core.h>
+
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "paper_logs.h"
 #include "recap/estimation/estimator.h"
@@ -72,14 +76,176 @@ TEST(ObservationLog, MalformedLogsNameTheProblem) {
     ParseObservationCsv(header + "0,0,0,0,0,0,0,0,0,0\n0.01,0,x,0,0,0,0,0,0,0\n", "b.csv");
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("b.csv:3: column 3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("b.csv:3: column target_y_m: 'x'"), std::string::npos)
+        << e.what();
   }
   try {
     ParseObservationCsv(header + "0,0,0,0,0,0,0,0,0,0\n0,0,0,0,0,0,0,0,0,0\n", "c.csv");
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("does not increase"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("c.csv:3: column t_s: time 0 does not increase"),
+              std::string::npos)
+        << e.what();
   }
+  try {  // a row cut short names the first column it lacks
+    ParseObservationCsv(header + "0,0,0,0,0,0,0,0,0,0\n0.01,0,0,0,0,0\n", "d.csv");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("d.csv:3: 6 cells"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("column link_1_angle_rad and after"), std::string::npos)
+        << e.what();
+  }
+  try {  // a missing time is not a dropout
+    ParseObservationCsv(header + "0,0,0,0,0,0,0,0,0,0\n,0,0,0,0,0,0,0,0,0\n", "e.csv");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("e.csv:3: column t_s: the time is missing"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// The paper log's CSV text, its rows split into cells (header first).
+std::vector<std::vector<std::string>> PaperCells() {
+  const planner::Scenario sc = testing::Paper100Hz();
+  planner::ObservationOptions o;
+  o.rate_hz = 100;
+  std::istringstream in(planner::ObservationCsv(PaperRun(), sc, o));
+  std::vector<std::vector<std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::istringstream l(line);
+    for (std::string cell; std::getline(l, cell, ',');) cells.push_back(cell);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+std::string Join(const std::vector<std::vector<std::string>>& rows) {
+  std::string text;
+  for (const auto& row : rows) {
+    for (size_t c = 0; c < row.size(); ++c) text += (c ? "," : "") + row[c];
+    text += "\n";
+  }
+  return text;
+}
+
+int Column(const std::vector<std::string>& header, const std::string& name) {
+  return static_cast<int>(std::find(header.begin(), header.end(), name) - header.begin());
+}
+
+// Motion capture loses the markers now and then: those rows (empty or NaN cells) are missing
+// observations, skipped and counted, and the rest of the log reads as before.
+TEST(ObservationLog, DropoutRowsAreSkippedAsMissingObservations) {
+  auto rows = PaperCells();
+  const ObservationLog full = ParseObservationCsv(Join(rows), "full.csv");
+  const int x = Column(rows[0], "target_x_m"), a = Column(rows[0], "target_attitude_rad");
+  for (int i = 100; i < 110; ++i) rows[i][x] = "";      // file lines 101-110
+  rows[500][a] = "NaN";                                  // line 501
+  rows[501][x] = "nan";                                  // line 502
+  const ObservationLog log = ParseObservationCsv(Join(rows), "gaps.csv");
+  ASSERT_EQ(log.skipped_lines.size(), 12u);
+  EXPECT_EQ(log.skipped_lines.front(), 101);
+  EXPECT_EQ(log.skipped_lines.back(), 502);
+  ASSERT_EQ(log.samples.size(), full.samples.size() - 12);
+  // The kept rows are the others, unchanged (row k of the file is sample k - 1).
+  EXPECT_EQ(log.samples[98].t, full.samples[98].t);
+  EXPECT_EQ(log.samples[99].t, full.samples[109].t);
+  EXPECT_EQ(log.samples.back().target, full.samples.back().target);
+}
+
+// A spinning target's attitude across a dropout longer than half a turn: carried on at the
+// rate of the samples before it, the unwrapping keeps the turn that a nearest-value unwrap
+// (|step| < pi) would lose. An already unwrapped column reads the same as a wrapped one.
+TEST(ObservationLog, UnwrappingKeepsTheTurnsAcrossADropoutAndReadsUnwrappedAngles) {
+  const std::string header =
+      "t_s,target_x_m,target_y_m,target_attitude_rad,tip_1_x_m,tip_1_y_m,link_1_angle_rad,"
+      "tip_2_x_m,tip_2_y_m,link_2_angle_rad\n";
+  const double rate = 8.0;  // [rad/s]: 0.6 s of dropout is 4.8 rad, beyond pi
+  std::string wrapped = header, unwrapped = header;
+  for (int i = 0; i < 300; ++i) {
+    const double t = 0.01 * i, angle = 0.3 + rate * t;
+    const bool lost = i >= 100 && i < 160;
+    wrapped += fmt::format("{},0,0,{},1,0,0,-1,0,0\n", t,
+                           lost ? std::string() : fmt::format("{:.12g}", std::remainder(angle, 2 * M_PI)));
+    unwrapped += fmt::format("{},0,0,{:.12g},1,0,0,-1,0,0\n", t, angle);
+  }
+  const ObservationLog a = ParseObservationCsv(wrapped, "w.csv");
+  const ObservationLog b = ParseObservationCsv(unwrapped, "u.csv");
+  ASSERT_EQ(a.samples.size(), 240u);
+  EXPECT_EQ(a.skipped_lines.size(), 60u);
+  for (const ObservationSample& s : a.samples) {
+    ASSERT_NEAR(s.target.z(), 0.3 + rate * s.t, 1e-9) << s.t;
+  }
+  for (const ObservationSample& s : b.samples) ASSERT_NEAR(s.target.z(), 0.3 + rate * s.t, 1e-9);
+}
+
+// Degrees, as motion-capture software often exports them: declared by the column names or
+// by the sidecar, they read as the radian log does; undeclared, they are refused with the
+// column, the line and how to declare them.
+TEST(ObservationLog, DegreesAreReadWhenDeclaredAndRefusedWithAdviceWhenNot) {
+  auto rows = PaperCells();
+  const ObservationLog radians = ParseObservationCsv(Join(rows), "rad.csv");
+  auto degrees = rows;
+  std::vector<int> angles;
+  for (const char* name : {"target_attitude_rad", "link_1_angle_rad", "link_2_angle_rad"}) {
+    angles.push_back(Column(rows[0], name));
+  }
+  for (size_t i = 1; i < degrees.size(); ++i) {
+    for (int c : angles) degrees[i][c] = fmt::format("{:.17g}", std::stod(rows[i][c]) * 180 / M_PI);
+  }
+  auto named = degrees;
+  for (int c : angles) named[0][c].replace(named[0][c].size() - 3, 3, "deg");
+  const ObservationLog by_name = ParseObservationCsv(Join(named), "deg.csv");
+  const ObservationLog by_unit =
+      ParseObservationCsv(Join(degrees), "deg.csv", AngleUnit::kDegrees);
+  ASSERT_EQ(by_name.samples.size(), radians.samples.size());
+  EXPECT_TRUE(by_name.angles_in_degrees);
+  for (size_t i = 0; i < radians.samples.size(); i += 97) {
+    EXPECT_NEAR(by_name.samples[i].target.z(), radians.samples[i].target.z(), 1e-12) << i;
+    EXPECT_NEAR(by_unit.samples[i].arms[1].angle, radians.samples[i].arms[1].angle, 1e-12) << i;
+  }
+  nlohmann::json sidecar = {{"units", {{"angle", "deg"}}}};
+  EXPECT_EQ(SidecarAngleUnit(sidecar), AngleUnit::kDegrees);
+  try {
+    ParseObservationCsv(Join(degrees), "undeclared.csv");
+    FAIL() << "degrees read as radians";
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("undeclared.csv:"), std::string::npos) << m;
+    EXPECT_NE(m.find("look like degrees"), std::string::npos) << m;
+    EXPECT_NE(m.find("column target_attitude_rad"), std::string::npos) << m;
+    EXPECT_NE(m.find("\"units\": {\"angle\": \"deg\"}"), std::string::npos) << m;
+  }
+  auto links_only = degrees;  // the attitude in radians, the link angles in degrees
+  for (size_t i = 1; i < rows.size(); ++i) links_only[i][angles[0]] = rows[i][angles[0]];
+  try {
+    ParseObservationCsv(Join(links_only), "links.csv");
+    FAIL() << "degree link angles read as radians";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("links.csv:2: column link_2_angle_rad = 180"), std::string::npos)
+        << e.what();
+  }
+  try {
+    ParseObservationCsv(Join(named), "both.csv", AngleUnit::kRadians);
+    FAIL() << "a _deg column under a radian declaration";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("target_attitude_deg"), std::string::npos) << e.what();
+  }
+}
+
+// The sidecar's known values: "known_values" as written now, "truth" in older files.
+TEST(ObservationLog, SidecarKnownValuesAreReadUnderTheirNewAndOldName) {
+  ObservationMeta now, old;
+  ApplySidecar({{"known_values", {{"mass_kg", 50.0}, {"stiffness_n_per_m", 900.0}}}}, &now);
+  ApplySidecar({{"truth", {{"mass_kg", 51.0}}}}, &old);
+  ASSERT_TRUE(now.truth && old.truth);
+  EXPECT_EQ(now.truth->mass, 50.0);
+  EXPECT_EQ(now.truth->stiffness, 900.0);
+  EXPECT_EQ(old.truth->mass, 51.0);
+  planner::ObservationOptions o;
+  o.rate_hz = 100;
+  EXPECT_TRUE(planner::ObservationSidecar(testing::Paper100Hz(), o).contains("known_values"));
 }
 
 TEST(Estimate, ALogWithoutImpactIsRejectedNamingWhatCannotBeIdentified) {

@@ -13,6 +13,8 @@ namespace recap::estimation {
 nlohmann::json EstimateJson(const EstimationResult& result, const ObservationLog& log,
                             const EstimationOptions& options);
 std::string EstimateCsv(const EstimationResult& result);
+// "friction/inertia" (a ratio) or "mass*inertia" (a product).
+std::string CombinationName(const DeterminedCombination& d);
 std::string EstimateMarkdown(const EstimationResult& result);
 // residuals.csv: t_s, residual_x, residual_y, residual_theta (predicted minus observed, in
 // sigma units, before the robust loss); the windows' spans are in estimate.json.

@@ -72,17 +72,66 @@ struct EstimationOptions {
   // links carry (larger sds).
   bool link_windows = true;
   double max_step = 5e-3;        // [s] RK4 step bound
-  int max_iterations = 100;
+  int max_iterations = 200;      // per solve
+  // Starting points: the first is the default start (impulse-momentum mass, I = m r_t^2 / 2,
+  // mu = 0.3, or the given `initial` values); up to 4 more form a half-fraction 2^(3-1)
+  // design around it over the physical ranges (mass x 1/1.6 and x 1.6, I = 0.2 or 0.8
+  // m r_t^2, mu 0.05 or 0.6). Every start is fitted; the answer is the lowest minimum.
+  int starts = 5;
+  // Profile-likelihood 95 % intervals of the estimated parameters (each parameter held at
+  // trial values while everything else is refitted): an interval that does not assume the
+  // model linear in the parameters, as the covariance's +- 1.96 sd does.
+  bool profile = true;
+  int threads = 0;  // fits run in parallel (starts, profile sides); 0: the hardware's cores
 };
 
 struct ParameterEstimate {
   Parameter parameter = Parameter::kMass;
   bool identifiable = true;
+  bool converged = true;  // false: the fit did not converge, so no number (reason says so)
   std::string reason;  // why not, when !identifiable
   double value = NAN;  // physical units
   double sd = NAN;
   double truth = NAN;  // when the log has it
+  // 95 % profile-likelihood interval (NAN: not computed, or a side that did not converge;
+  // friction's lower end is 0 when even mu = 0 is inside).
+  double profile_lower = NAN, profile_upper = NAN;
+  bool profile_agrees = true;  // within 25 % of the covariance's 1.96 sd on both sides
 };
+
+// A combination that the log determines better than its parts: two parameters correlated
+// beyond 0.95 fix their ratio (positive correlation) or their product (negative).
+struct DeterminedCombination {
+  Parameter a = Parameter::kMass, b = Parameter::kMass;
+  double correlation = NAN;
+  bool ratio = true;           // a / b, else a * b
+  double value = NAN;
+  double relative_sd = NAN;    // of the combination (the delta method)
+};
+
+// A distinct local minimum reached from one or more of the starts.
+struct LocalMinimum {
+  double cost = NAN;        // Ceres cost (half the robust chi-square)
+  double delta_chi2 = 0.0;  // 2 (cost - best cost)
+  PhysicalParams params;    // the estimated parameters there (others NAN)
+  std::vector<int> starts;  // indices into EstimationResult::starts
+};
+
+struct StartRecord {
+  PhysicalParams start;     // the estimated parameters' starting values (others NAN)
+  double max_window = NAN;  // [s] the window length bound of its tiling
+  bool converged = false;
+  double final_cost = NAN;
+  int iterations = 0;
+  int minimum = -1;         // index into EstimationResult::minima; -1: did not converge
+};
+
+enum class Outcome {
+  kEstimated,        // converged, every estimated parameter identifiable
+  kNotIdentifiable,  // converged, but some parameter is not identifiable (named, no number)
+  kNotConverged,     // no start converged: no number at all (exit status 3 in the CLI)
+};
+const char* OutcomeName(Outcome o);  // "estimated", "not_identifiable", "not_converged"
 
 struct ImpactWindow {
   double start = 0.0, end = 0.0;
@@ -117,7 +166,20 @@ struct EstimationResult {
   int num_residuals = 0;  // 3 per fitted pose and 6 per continuity link
   double wall_time = 0.0;  // [s]
   std::vector<std::string> notes;  // identifiability findings, in words
+  Outcome outcome = Outcome::kEstimated;
+  std::vector<StartRecord> starts;     // every start, in design order, then any retries
+  double max_window = NAN;             // [s] the answer's tiling
+  std::vector<LocalMinimum> minima;    // the distinct minima, lowest first (the answer: [0])
+  std::vector<DeterminedCombination> combinations;  // |correlation| > 0.95
+  // Findings that question the answer: a second minimum within kCloseMinimumChi2, a profile
+  // interval that disagrees with the covariance.
+  std::vector<std::string> warnings;
 };
+
+// A second minimum closer than this in chi-square (2 x cost) to the best is a warning.
+inline constexpr double kCloseMinimumChi2 = 10.0;
+// chi-square(1) 95 % quantile: the profile interval's threshold.
+inline constexpr double kProfileChi2 = 3.841458820694124;
 
 // The log cannot identify anything: no impact at all (exit status 2 in the CLI).
 class NotIdentifiable : public std::invalid_argument {

@@ -9,7 +9,13 @@
 // Columns (any order; units in the names): t_s, target_x_m, target_y_m,
 // target_attitude_rad, and for k = 1, 2: tip_k_x_m, tip_k_y_m, link_k_angle_rad; optional
 // tip_k_vx_m_s, tip_k_vy_m_s, link_k_rate_rad_s (then used as the interpolation slopes).
-// Angles may be wrapped: the reader unwraps each angle column in time.
+// Angles in degrees are read when declared: columns named *_deg (target_attitude_deg,
+// link_k_angle_deg, link_k_rate_deg_s) or "units": {"angle": "deg"} in the sidecar; radian
+// columns whose values can only be degrees are refused with that advice.
+// Angles may be wrapped or already unwrapped: the reader unwraps each angle column in time.
+// A row with an empty or NaN cell (a motion-capture dropout) is a missing observation: it
+// is skipped and counted (ObservationLog::skipped_lines); any other bad cell is an error
+// naming the file, line and column.
 #pragma once
 
 #include <Eigen/Core>
@@ -42,8 +48,13 @@ struct ObservationMeta {
   double noise_angle = NAN;     // [rad]
   std::uint64_t seed = 0;
   std::string scenario;
-  std::optional<PhysicalParams> truth;  // a simulated log only
+  // The sidecar's "known_values" block (older files: "truth"): the values known apart from
+  // the log, every one for a simulated log, e.g. a calibrated K_n and C_n for a real one.
+  std::optional<PhysicalParams> truth;
 };
+
+enum class AngleUnit { kUndeclared, kRadians, kDegrees };
+AngleUnit ParseAngleUnit(const std::string& name);  // "rad", "deg"; throws invalid_argument
 
 struct ArmObservation {
   Eigen::Vector2d tip = Eigen::Vector2d::Zero();  // centre of the tip sphere [m]
@@ -62,13 +73,22 @@ struct ObservationSample {
 struct ObservationLog {
   std::vector<ObservationSample> samples;  // strictly increasing t
   ObservationMeta meta;
+  std::vector<int> skipped_lines;  // file lines of the dropout rows skipped (1-based)
+  bool angles_in_degrees = false;  // the file's angles were degrees (converted to radians)
 };
 
 // Throws std::invalid_argument naming the file, line and column of a malformed log.
-ObservationLog ParseObservationCsv(const std::string& text, const std::string& source = "log");
+// `unit`: the angle unit declared outside the file (the sidecar, an option); a column's own
+// suffix (_rad, _deg) must agree with it.
+ObservationLog ParseObservationCsv(const std::string& text, const std::string& source = "log",
+                                   AngleUnit unit = AngleUnit::kUndeclared);
 void ApplySidecar(const nlohmann::json& sidecar, ObservationMeta* meta,
                   const std::string& source = "sidecar");
-// Reads `csv_path` and, when it exists, the sidecar with the same stem and .json.
-ObservationLog ReadObservationLog(const std::string& csv_path);
+// The sidecar's declared angle unit ("units": {"angle": "deg"}), else kUndeclared.
+AngleUnit SidecarAngleUnit(const nlohmann::json& sidecar, const std::string& source = "sidecar");
+// Reads `csv_path` and, when it exists, the sidecar with the same stem and .json. `unit`
+// (e.g. from --angle-unit) overrides the sidecar's declaration.
+ObservationLog ReadObservationLog(const std::string& csv_path,
+                                  AngleUnit unit = AngleUnit::kUndeclared);
 
 }  // namespace recap::estimation

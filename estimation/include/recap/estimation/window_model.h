@@ -86,6 +86,9 @@ struct WindowConstants {
   double sigma_angle = 1e-2;     // [rad]
   LossKind loss = LossKind::kNone;
   double loss_scale = 3.0;       // in sigma units of a pose residual's norm
+  // Continuity tolerance of linked windows in sigmas (kContinuityTolerance at the solution;
+  // the estimator starts looser, see estimator.h).
+  double continuity_tolerance = 1e-3;
 };
 
 // Samples first..last; link >= 0 (the next window's first sample, last + 1) adds the link
@@ -164,8 +167,8 @@ struct WindowResidual {
 
   // The weights 1 / tolerance of the six state components [1/m, 1/m, 1/rad, s/m, s/m, s/rad].
   Eigen::Matrix<double, 6, 1> ContinuityWeights() const {
-    const double p = 1.0 / (kContinuityTolerance * constants.sigma_position);
-    const double a = 1.0 / (kContinuityTolerance * constants.sigma_angle);
+    const double p = 1.0 / (constants.continuity_tolerance * constants.sigma_position);
+    const double a = 1.0 / (constants.continuity_tolerance * constants.sigma_angle);
     return (Eigen::Matrix<double, 6, 1>() << p, p, a, p, p, a).finished();
   }
 

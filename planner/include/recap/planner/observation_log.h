@@ -5,7 +5,7 @@
 //   Scenario s = ...;  s.run.output_rate = o.rate_hz;   // samples on the observation grid
 //   RunResult r = Simulate(s);
 //   std::string csv = ObservationCsv(r, s, o);          // observations.csv
-//   nlohmann::json side = ObservationSidecar(s, o);     // observations.json: geometry, truth
+//   nlohmann::json side = ObservationSidecar(s, o);     // observations.json: geometry, known_values
 //
 // Rows are the simulation's output samples on the grid t = i / rate_hz (samples taken at
 // located events are dropped), so the run must use run.output_rate == rate_hz: sampling
@@ -36,8 +36,8 @@ struct ObservationOptions {
 // the run was not sampled at rate_hz.
 std::string ObservationCsv(const RunResult& result, const Scenario& scenario,
                            const ObservationOptions& options);
-// Sampling, noise, seed, contact geometry (r_t, r_e) and the truth (m_t, I_t, mu, K_n, C_n,
-// epsilon) of the scenario.
+// Sampling, noise, seed, contact geometry (r_t, r_e) and the known values ("known_values":
+// m_t, I_t, mu, K_n, C_n, epsilon) of the scenario.
 nlohmann::json ObservationSidecar(const Scenario& scenario, const ObservationOptions& options);
 
 }  // namespace recap::planner
