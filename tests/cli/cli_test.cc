@@ -8,6 +8,8 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -175,6 +177,41 @@ TEST(Cli, MissingCommandIsAUsageError) {
   EXPECT_EQ(run.status, 2);
   EXPECT_THAT(run.err, StartsWith("recap: error: a command is required"));
   EXPECT_THAT(run.out, IsEmpty());
+}
+
+// `recap estimate` as a user meets its failures (docs/estimation.md): a fit that cannot
+// converge exits 3 and says so in its files, apart from "not identifiable"; a malformed log
+// exits 2 naming the file, line and column, and writes nothing.
+TEST(Cli, EstimateThatDoesNotConvergeExitsThreeAndWritesTheOutcome) {
+  const std::string dir = ::testing::TempDir() + "recap_cli_estimate_" + std::to_string(getpid());
+  std::filesystem::remove_all(dir);
+  const Outcome sim = RunRecap({"simulate", RECAP_SOURCE_DIR "/scenarios/paper-simulation.toml",
+                                "--observe", "100", "--noise-position", "0.001", "--out",
+                                dir + "/log", "--quiet"});
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const Outcome run = RunRecap({"estimate", dir + "/log/observations.csv", "--out", dir + "/est",
+                                "--max-iterations", "1", "--starts", "1", "--no-profile"});
+  EXPECT_EQ(run.status, 3) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("NOT converged"));
+  EXPECT_THAT(run.out, HasSubstr("did not converge"));
+  std::ifstream json(dir + "/est/estimate.json");
+  const std::string text((std::istreambuf_iterator<char>(json)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(text, HasSubstr("\"outcome\": \"not_converged\""));
+
+  // The same log with a corrupted cell: exit 2, the line and the column's name, no folder.
+  std::ifstream in(dir + "/log/observations.csv");
+  std::string header, first, second;
+  std::getline(in, header);
+  std::getline(in, first);
+  std::getline(in, second);
+  const size_t comma = second.find(',', second.find(',') + 1);  // before target_y_m
+  second = second.substr(0, comma + 1) + "abc" + second.substr(second.find(',', comma + 1));
+  std::ofstream(dir + "/bad.csv") << header << "\n" << first << "\n" << second << "\n";
+  const Outcome bad = RunRecap({"estimate", dir + "/bad.csv", "--out", dir + "/bad"});
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_THAT(bad.err, HasSubstr("bad.csv:3: column target_y_m: 'abc' is not a finite number"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/bad"));
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -28,6 +28,14 @@ void Print(const char* what, const EstimationResult& r) {
 
 ObservationLog NoisyLog() { return PaperLog(1e-3, 0.5 * kDeg, 2026); }
 
+// One start, no profile: for the tests of other things, a fifth of the default's work.
+EstimationOptions Quick() {
+  EstimationOptions o;
+  o.starts = 1;
+  o.profile = false;
+  return o;
+}
+
 const EstimationResult& NoisyFit() {
   static const EstimationResult r = [] {
     EstimationResult fit = Estimate(NoisyLog(), EstimationOptions{});
@@ -39,7 +47,7 @@ const EstimationResult& NoisyFit() {
 
 TEST(Estimate, NoiseFreeLogRecoversMassInertiaAndFrictionWithinHalfAPercent) {
   ASSERT_EQ(testing::PaperRun().outcome, planner::Outcome::kCaptured);
-  const EstimationResult r = Estimate(PaperLog(), EstimationOptions{});
+  const EstimationResult r = Estimate(PaperLog(), Quick());
   Print("noise-free", r);
   ASSERT_EQ(r.parameters.size(), 3u);
   EXPECT_TRUE(r.converged) << r.solver_report;
@@ -75,7 +83,7 @@ TEST(Estimate, ErrorsOverNoiseSeedsScatterAsTheReportedSds) {
   constexpr int kSeeds = 8;
   Eigen::Vector3d mean_z2 = Eigen::Vector3d::Zero();
   for (int seed = 1; seed <= kSeeds; ++seed) {
-    const EstimationResult r = Estimate(PaperLog(1e-3, 0.5 * kDeg, seed), EstimationOptions{});
+    const EstimationResult r = Estimate(PaperLog(1e-3, 0.5 * kDeg, seed), Quick());
     ASSERT_TRUE(r.converged) << "seed " << seed << ": " << r.solver_report;
     std::cout << "seed " << seed << ":";
     for (int i = 0; i < 3; ++i) {
@@ -121,7 +129,7 @@ TEST(Estimate, RobustLossIgnoresGrossMotionCaptureOutliers) {
     const size_t i = static_cast<size_t>(std::lround(t * 100.0));
     log.samples[i].target += Eigen::Vector3d(k % 2 ? 0.05 : -0.05, 0.03, 10 * kDeg);
   }
-  const EstimationResult robust = Estimate(log, EstimationOptions{});
+  const EstimationResult robust = Estimate(log, Quick());
   Print("outliers, huber", robust);
   for (int i = 0; i < 3; ++i) {
     ASSERT_TRUE(robust.parameters[i].identifiable);
@@ -134,7 +142,7 @@ TEST(Estimate, RobustLossIgnoresGrossMotionCaptureOutliers) {
 TEST(Estimate, MassInertiaStiffnessAndDampingTogetherAreNamedAsNotIdentifiable) {
   // Scaling m_t, I_t, K_n and C_n by one factor leaves every acceleration unchanged: the
   // log fixes only their ratios, and the estimator must say so instead of a number.
-  EstimationOptions o;
+  EstimationOptions o = Quick();
   o.estimate = ParseParameterList("mass,inertia,friction,stiffness,damping");
   o.initial.mass = 40;
   const EstimationResult r = Estimate(PaperLog(1e-3, 0.5 * kDeg, 7), o);
@@ -182,7 +190,7 @@ TEST(Estimate, NoisyFitResidualsAreUnitVarianceNoiseInEachChannel) {
 // comes from the impulse-momentum balance around each impact either way (a fixed 10 kg
 // start slid into the light-target minimum, m_t about 2 kg, when padding merged the spans).
 TEST(Estimate, LessFreeFlightAroundTheImpactsMeansLargerSds) {
-  EstimationOptions o;
+  EstimationOptions o = Quick();
   o.window_padding = 0.5;
   const EstimationResult r = Estimate(NoisyLog(), o);
   Print("0.5 s padding", r);
@@ -203,7 +211,7 @@ TEST(Estimate, LessFreeFlightAroundTheImpactsMeansLargerSds) {
 // free flight of one window into the velocity change of the impact in the next, and still
 // contain the truth.
 TEST(Estimate, IndependentWindowsGiveLargerSdsThanTheLinkedTrajectory) {
-  EstimationOptions o;
+  EstimationOptions o = Quick();
   o.link_windows = false;
   const EstimationResult r = Estimate(NoisyLog(), o);
   Print("independent windows", r);
@@ -219,21 +227,122 @@ TEST(Estimate, IndependentWindowsGiveLargerSdsThanTheLinkedTrajectory) {
 }
 
 // Where Levenberg-Marquardt stops early is not an estimate, and its covariance is not an
-// uncertainty: with one iteration per solve the fit cannot converge, and no number is given.
-TEST(Estimate, AFitThatDoesNotConvergeReportsNoNumber) {
-  EstimationOptions o;
+// uncertainty: with one iteration per solve no start can converge, and no number is given;
+// the outcome says "did not converge", not "not identifiable".
+TEST(Estimate, AFitThatDoesNotConvergeReportsNoNumberAndSaysSo) {
+  EstimationOptions o = Quick();
   o.max_iterations = 1;
   const EstimationResult r = Estimate(NoisyLog(), o);
   EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.outcome, Outcome::kNotConverged);
+  EXPECT_STREQ(OutcomeName(r.outcome), "not_converged");
   ASSERT_EQ(r.parameters.size(), 3u);
   for (const ParameterEstimate& p : r.parameters) {
-    EXPECT_FALSE(p.identifiable) << ParameterName(p.parameter);
+    EXPECT_FALSE(p.converged) << ParameterName(p.parameter);
     EXPECT_TRUE(std::isnan(p.value));
     EXPECT_NE(p.reason.find("did not converge"), std::string::npos) << p.reason;
+    EXPECT_EQ(p.reason.find("identifiable"), std::string::npos) << p.reason;
   }
   bool noted = false;
   for (const std::string& n : r.notes) noted |= n.find("--max-iterations") != std::string::npos;
   EXPECT_TRUE(noted);
+  const nlohmann::json j = EstimateJson(r, NoisyLog(), o);
+  EXPECT_EQ(j["outcome"], "not_converged");
+  EXPECT_TRUE(j["parameters"]["mass"]["identifiable"].is_null());
+}
+
+// The profile-likelihood interval's ends are where the chi-square, minimized over
+// everything else, has risen by 3.84 (chi-square(1), 95 %): refitting with the mass held at
+// the upper end must find that rise. On this log the model is close to linear over the
+// interval, so the profile and the covariance's +- 1.96 sd agree.
+TEST(Estimate, ProfileIntervalEndsAreWhereTheChiSquareRisesBy3_84) {
+  const EstimationResult& r = NoisyFit();
+  for (const ParameterEstimate& p : r.parameters) {
+    ASSERT_TRUE(std::isfinite(p.profile_lower) && std::isfinite(p.profile_upper))
+        << ParameterName(p.parameter);
+    EXPECT_LT(p.profile_lower, p.value);
+    EXPECT_GT(p.profile_upper, p.value);
+    EXPECT_TRUE(p.profile_agrees) << ParameterName(p.parameter);
+    EXPECT_NEAR(p.profile_upper - p.value, 1.96 * p.sd, 0.25 * 1.96 * p.sd);
+  }
+  EstimationOptions held = Quick();
+  held.estimate = ParseParameterList("inertia,friction");
+  held.fixed.mass = r.parameters[0].profile_upper;
+  held.initial.inertia = r.parameters[1].value;
+  held.initial.friction = r.parameters[2].value;
+  const EstimationResult at_bound = Estimate(NoisyLog(), held);
+  ASSERT_TRUE(at_bound.converged);
+  EXPECT_NEAR(2.0 * (at_bound.final_cost - r.final_cost), kProfileChi2, 0.3);
+}
+
+// Every start is fitted and reported; the answer is the lowest minimum found, and the
+// minima are listed lowest first with their chi-square above it.
+TEST(Estimate, EveryStartIsFittedAndTheAnswerIsTheLowestMinimum) {
+  const EstimationResult& r = NoisyFit();
+  ASSERT_GE(r.starts.size(), 5u);
+  ASSERT_FALSE(r.minima.empty());
+  EXPECT_EQ(r.minima[0].delta_chi2, 0.0);
+  EXPECT_NEAR(r.minima[0].cost, r.final_cost, 1e-9 * r.final_cost);
+  for (size_t m = 1; m < r.minima.size(); ++m) EXPECT_GT(r.minima[m].delta_chi2, 0.0);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(Get(r.minima[0].params, r.parameters[i].parameter), r.parameters[i].value);
+  }
+  int reached = 0;
+  for (const StartRecord& s : r.starts) {
+    if (s.minimum >= 0) {
+      ++reached;
+      EXPECT_GE(s.final_cost, r.final_cost * (1 - 1e-12));
+    }
+  }
+  EXPECT_GE(r.minima[0].starts.size(), 2u) << "the default start and at least one other";
+  EXPECT_GE(reached, 3);
+}
+
+// I_t and mu come out 0.999+ correlated: the spin changes fix mu / I_t. The result names the
+// ratio and its sd, which is far below either parameter's.
+TEST(Estimate, StronglyCorrelatedParametersNameTheRatioTheLogDetermines) {
+  const EstimationResult& r = NoisyFit();
+  ASSERT_EQ(r.combinations.size(), 1u);
+  const DeterminedCombination& d = r.combinations[0];
+  EXPECT_EQ(d.a, Parameter::kInertia);
+  EXPECT_EQ(d.b, Parameter::kFriction);
+  EXPECT_TRUE(d.ratio);
+  EXPECT_GT(d.correlation, 0.99);
+  EXPECT_NEAR(d.value, r.parameters[1].value / r.parameters[2].value, 1e-9 * d.value);
+  EXPECT_LT(d.relative_sd, 0.2 * r.parameters[1].sd / r.parameters[1].value);
+  EXPECT_NEAR(d.value, 3.0625 / 0.1, 3 * d.relative_sd * d.value + 1e-3 * d.value);
+}
+
+// The log of issue 19: a heavier target (65 kg, I_t 4.2, mu 0.08), noise seed 104. Tiled in
+// 3 s windows, every start ends in a minimum where the model misses a light touch of arm 1
+// (34.5-35.5 s, 0.2 mm deep) and m_t comes out 67.96 +- 0.32 (9.3 sd off), its chi-square
+// 279 above the truth's. The residuals of the free flight before it are then not noise, and
+// refits from other tilings find the minimum with the touch.
+TEST(Estimate, AMissedLightTouchIsFoundAgainAndTheIntervalsHoldTheTruth) {
+  planner::Scenario sc = testing::Paper100Hz();
+  sc.model.target.mass = 65.0;
+  sc.model.target.inertia = 4.2;
+  sc.model.contact.friction = 0.08;
+  const planner::RunResult run = planner::Simulate(sc);
+  const ObservationLog log = testing::LogOf(sc, run, 1e-3, 0.5 * kDeg, 104);
+  const EstimationResult r = Estimate(log, EstimationOptions{});
+  Print("65 kg, seed 104", r);
+  ASSERT_EQ(r.outcome, Outcome::kEstimated);
+  const double truth[] = {65.0, 4.2, 0.08};
+  for (int i = 0; i < 3; ++i) {
+    const ParameterEstimate& p = r.parameters[i];
+    EXPECT_LT(std::abs(p.value - truth[i]), 3 * p.sd) << ParameterName(p.parameter);
+    EXPECT_LE(p.profile_lower, truth[i]) << ParameterName(p.parameter);
+    EXPECT_GE(p.profile_upper, truth[i]) << ParameterName(p.parameter);
+  }
+  EXPECT_GT(r.starts.size(), 5u) << "the retilings ran";
+  EXPECT_NE(r.max_window, 3.0);
+  // The 3 s tiling's minimum is still listed, far above the answer.
+  bool wrong_listed = false;
+  for (const LocalMinimum& m : r.minima) {
+    wrong_listed |= m.delta_chi2 > 100 && std::abs(m.params.mass - 67.96) < 0.2;
+  }
+  EXPECT_TRUE(wrong_listed);
 }
 
 }  // namespace
