@@ -131,6 +131,8 @@ struct CoverageFit {
   std::array<double, 3> value{}, sd{}, lower{}, upper{};
   double wall = 0.0;
   int warnings = 0;
+  std::string outcome = "error";
+  std::vector<std::string> messages;  // warnings and notes
 };
 
 void RunCoverage(const BenchOptions& opts) {
@@ -152,7 +154,7 @@ void RunCoverage(const BenchOptions& opts) {
   report["noise"] = {{"position_m", 1e-3}, {"angle_rad", 0.5 * M_PI / 180.0}};
   const char* names[3] = {"mass", "inertia", "friction"};
   fmt::print("{:<8} {:>5} {:>9} | {:>22} | {:>22} | {:>22} | {:>7}\n", "scene", "fits",
-             "converged", "mass: profile/cov/max|z|", "inertia", "friction", "s/fit");
+             "estimated", "mass: profile/cov/max|z|", "inertia", "friction", "s/fit");
   bool met = true;
   for (const CoverageScene& scene : scenes) {
     planner::Scenario sc = planner::PaperSimulationScenario();
@@ -181,8 +183,11 @@ void RunCoverage(const BenchOptions& opts) {
         try {
           const estimation::EstimationResult r = estimation::Estimate(log, eo);
           f.converged = r.outcome == estimation::Outcome::kEstimated;
+          f.outcome = estimation::OutcomeName(r.outcome);
           f.wall = r.wall_time;
           f.warnings = static_cast<int>(r.warnings.size());
+          f.messages = r.warnings;
+          f.messages.insert(f.messages.end(), r.notes.begin(), r.notes.end());
           for (int i = 0; i < 3 && f.converged; ++i) {
             const estimation::ParameterEstimate& p = r.parameters[i];
             f.value[i] = p.value;
@@ -211,24 +216,26 @@ void RunCoverage(const BenchOptions& opts) {
     nlohmann::json per_seed = nlohmann::json::array();
     for (int k = 0; k < opts.seeds; ++k) {
       const CoverageFit& f = fits[k];
-      nlohmann::json row = {{"seed", k + 1}, {"converged", f.converged}, {"wall_s", f.wall},
-                            {"warnings", f.warnings}};
+      nlohmann::json row = {{"seed", k + 1}, {"outcome", f.outcome}, {"wall_s", f.wall},
+                            {"warnings", f.warnings}, {"messages", f.messages}};
       if (f.converged) {
         ++converged;
         wall += f.wall;
         for (int i = 0; i < 3; ++i) {
           const double z = (f.value[i] - truth[i]) / f.sd[i];
+          // A side that could not be completed (NAN) counts as a miss.
           in_profile[i] += truth[i] >= f.lower[i] && truth[i] <= f.upper[i];
           in_cov[i] += std::abs(z) <= 1.96;
           worst[i] = std::max(worst[i], std::abs(z));
+          auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
           row[names[i]] = {{"value", f.value[i]}, {"sd", f.sd[i]}, {"z", z},
-                           {"profile_95", {f.lower[i], f.upper[i]}}};
+                           {"profile_95", {number(f.lower[i]), number(f.upper[i])}}};
         }
       }
       per_seed.push_back(row);
     }
     js["fits"] = per_seed;
-    js["converged"] = converged;
+    js["estimated"] = converged;
     std::string cells[3];
     for (int i = 0; i < 3; ++i) {
       const double profile = converged ? 100.0 * in_profile[i] / converged : 0.0;
@@ -246,7 +253,7 @@ void RunCoverage(const BenchOptions& opts) {
   }
   report["target"] = {{"coverage_percent_at_least", 90}, {"max_abs_z_at_most", 4},
                       {"met", met}};
-  fmt::print("target (every fit converged, >= 90 % profile coverage, no |z| > 4): {}\n",
+  fmt::print("target (every fit estimated, >= 90 % profile coverage, no |z| > 4): {}\n",
              met ? "met" : "MISSED");
   if (out.has_parent_path()) fs::create_directories(out.parent_path());
   planner::WriteFileAtomically(out, report.dump(2) + "\n");

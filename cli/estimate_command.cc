@@ -108,8 +108,14 @@ void RunEstimate(EstimateOptions opts) {
   dir.Commit();
   const bool failed = r.outcome == estimation::Outcome::kNotConverged;
   if (!opts.quiet) Print(r, log, out);
-  // Not converged: the files say so (outcome "not_converged"), and so does the status.
-  if (failed) throw CLI::RuntimeError(kExitNotConverged);
+  // Not converged: the files say so (outcome "not_converged"), and so do stderr and the
+  // status, also with --quiet.
+  if (failed) {
+    fmt::print(stderr, "recap: estimate: the fit did not converge from any start; no "
+               "parameter is reported (outcome not_converged in {}/estimate.json)\n",
+               out.string());
+    throw CLI::RuntimeError(kExitNotConverged);
+  }
 }
 
 }  // namespace

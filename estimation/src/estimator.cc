@@ -786,7 +786,8 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   };
   std::vector<SystematicResidual> misfit =
       fits[best].converged ? systematic(fits[best]) : std::vector<SystematicResidual>{};
-  if (!misfit.empty() && tilings[0]->linked) {
+  if ((!misfit.empty() || !fits[best].converged) && tilings[0]->linked) {
+    // (Also when no start converged: another tiling is another path to the minimum.)
     // Contacts switch on and off: a trajectory that misses a light touch gets no gradient
     // towards it, and Levenberg-Marquardt settles in that branch (the seed-104 log of
     // docs/estimation.md). Other window lengths cut the log elsewhere, and their unlinked
@@ -1093,6 +1094,19 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
         ceres::Solver::Summary ps;
         ceres::Solve(so, pp.get(), &ps);
         *ok = ps.termination_type == ceres::CONVERGENCE;
+        if (!*ok) {
+          // Once more from the answer itself, with three times the iterations: the warm
+          // start from the previous trial can sit badly after a long secant step.
+          f.theta = theta;
+          f.states = states;
+          f.theta[i] = x;
+          pp = build(fc, true, f);
+          pp->SetParameterBlockConstant(&f.theta[i]);
+          ceres::Solver::Options longer = so;
+          longer.max_num_iterations = 3 * so.max_num_iterations;
+          ceres::Solve(longer, pp.get(), &ps);
+          *ok = ps.termination_type == ceres::CONVERGENCE;
+        }
         const double d = 2.0 * (ps.final_cost - best_cost);
         if (d < out.lowest_delta) {
           out.lowest_delta = d;

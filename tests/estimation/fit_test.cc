@@ -226,6 +226,37 @@ TEST(Estimate, IndependentWindowsGiveLargerSdsThanTheLinkedTrajectory) {
   }
 }
 
+// Tracking dropouts: every 20th pose and a 0.3 s block in mid-contact missing (as the
+// reader leaves a log whose rows had empty cells). The fit integrates across the gaps and
+// agrees with the full log's within an sd, with sds no smaller (fewer poses, less
+// information).
+TEST(Estimate, ALogWithDropoutsFitsAsTheFullLogDoes) {
+  ObservationLog log = NoisyLog();
+  const auto& impacts = testing::PaperRun().impact_log;
+  ASSERT_GE(impacts.size(), 3u);
+  const double block = 0.5 * (impacts[2].onset + impacts[2].release);
+  std::vector<ObservationSample> kept;
+  for (size_t i = 0; i < log.samples.size(); ++i) {
+    const double t = log.samples[i].t;
+    if (i % 20 == 7 || (t > block - 0.15 && t < block + 0.15)) continue;
+    kept.push_back(log.samples[i]);
+  }
+  const size_t full_size = log.samples.size();
+  log.samples = kept;
+  EXPECT_LT(log.samples.size(), full_size * 0.96);
+  EstimationOptions o = Quick();
+  const EstimationResult r = Estimate(log, o);
+  const EstimationResult full = Estimate(NoisyLog(), o);
+  ASSERT_EQ(r.outcome, Outcome::kEstimated);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(std::abs(r.parameters[i].value - full.parameters[i].value),
+              full.parameters[i].sd)
+        << ParameterName(r.parameters[i].parameter);
+    EXPECT_GT(r.parameters[i].sd, 0.99 * full.parameters[i].sd)
+        << ParameterName(r.parameters[i].parameter);
+  }
+}
+
 // Where Levenberg-Marquardt stops early is not an estimate, and its covariance is not an
 // uncertainty: with one iteration per solve no start can converge, and no number is given;
 // the outcome says "did not converge", not "not identifiable".
