@@ -5,6 +5,7 @@
 #include <fmt/core.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <algorithm>
 #include <atomic>
 #include <exception>
@@ -1012,6 +1013,11 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
   });
   result.starts.resize(fits.size());
   std::vector<int> representative;  // a fit per minimum
+  Eigen::MatrixXd inverse_cov = Eigen::MatrixXd::Constant(ne, ne, NAN);
+  if (have_covariance && cov.allFinite()) {
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(cov);
+    if (lu.isInvertible()) inverse_cov = lu.inverse();
+  }
   for (int k : order) {
     const Fit& f = fits[k];
     StartRecord& rec = result.starts[k];
@@ -1024,12 +1030,26 @@ EstimationResult Estimate(const ObservationLog& log, const EstimationOptions& op
     int found = -1;
     for (size_t m = 0; m < representative.size() && found < 0; ++m) {
       const Fit& g = fits[representative[m]];
-      bool same = std::abs(2.0 * (f.summary.final_cost - g.summary.final_cost)) < 0.1;
+      const double dchi2 = std::abs(2.0 * (f.summary.final_cost - g.summary.final_cost));
+      bool same = dchi2 < 0.1;
       for (int a = 0; a < ne && same; ++a) {
         const int i = static_cast<int>(options.estimate[a]);
         const double sd = std::sqrt(std::max(0.0, cov(a, a)));
         const double tol = std::isfinite(sd) && sd > 0 ? std::max(0.1 * sd, 1e-6) : 1e-4;
         same = std::abs(f.theta[i] - g.theta[i]) < tol;
+      }
+      if (!same && inverse_cov.allFinite()) {
+        // Points of one quadratic bowl: within 3 sds of each other (Mahalanobis, with the
+        // answer's covariance) and no higher than the bowl puts them. Along the I_t-mu
+        // valley, fits from other tilings stop a fraction of an sd apart at chi-square
+        // differences below 1; a separate minimum lies far off, or far too high.
+        Eigen::VectorXd d(ne);
+        for (int a = 0; a < ne; ++a) {
+          const int i = static_cast<int>(options.estimate[a]);
+          d(a) = f.theta[i] - g.theta[i];
+        }
+        const double d2 = d.dot(inverse_cov * d);
+        same = d2 < 9.0 && dchi2 < d2 + 1.0;
       }
       if (same) found = static_cast<int>(m);
     }
