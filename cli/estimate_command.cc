@@ -2,6 +2,7 @@
 #include <fmt/core.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -27,6 +28,8 @@ struct EstimateOptions {
   estimation::EstimationOptions fit;
   double tip_radius = NAN;
   std::string angle_unit;  // empty: the sidecar's, else the columns' names
+  double sigma_angle_deg = NAN;  // --sigma-angle-deg; fit.sigma_angle is in radians
+  std::vector<std::string> old_sigma_angle;  // --sigma-angle (radians, removed): refused
 };
 
 void Print(const estimation::EstimationResult& r, const estimation::ObservationLog& log,
@@ -79,6 +82,14 @@ void Print(const estimation::EstimationResult& r, const estimation::ObservationL
 }
 
 void RunEstimate(EstimateOptions opts) {
+  if (!opts.old_sigma_angle.empty()) {
+    throw UsageError(fmt::format(
+        "--sigma-angle {} is no longer accepted: it took radians, and every angle recap reads "
+        "is in degrees now; use --sigma-angle-deg DEG (--sigma-angle 0.0087266 is "
+        "--sigma-angle-deg 0.5)",
+        opts.old_sigma_angle.front()));
+  }
+  if (std::isfinite(opts.sigma_angle_deg)) opts.fit.sigma_angle = opts.sigma_angle_deg * M_PI / 180.0;
   estimation::ObservationLog log;
   try {
     opts.fit.estimate = estimation::ParseParameterList(opts.estimate);
@@ -139,9 +150,10 @@ void RegisterEstimate(CLI::App& app) {
   cmd->add_option("--sigma-position", opts->fit.sigma_position,
                   "Target position noise [m] (default: sidecar, else measured)")
       ->check(Positive());
-  cmd->add_option("--sigma-angle", opts->fit.sigma_angle,
-                  "Target attitude noise [rad] (default: sidecar, else measured)")
+  cmd->add_option("--sigma-angle-deg", opts->sigma_angle_deg,
+                  "Target attitude noise [deg] (default: sidecar, else measured)")
       ->check(Positive());
+  cmd->add_option("--sigma-angle", opts->old_sigma_angle)->group("");  // refused: radians
   cmd->add_option("--target-radius", opts->fit.target_radius, "r_t [m] (default: sidecar)")
       ->check(Positive());
   cmd->add_option("--tip-radius", opts->tip_radius, "r_e of both tips [m] (default: sidecar)")

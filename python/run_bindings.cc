@@ -271,7 +271,7 @@ double Checked(const std::optional<double>& v, double fallback, const char* name
 
 EstimateResult Estimate(const std::string& log_path, const py::object& estimate,
                         const std::string& loss, std::optional<double> loss_scale,
-                        std::optional<double> sigma_position, std::optional<double> sigma_angle,
+                        std::optional<double> sigma_position, std::optional<double> sigma_angle_deg,
                         std::optional<double> target_radius, std::optional<double> tip_radius,
                         std::optional<double> mass, std::optional<double> inertia,
                         std::optional<double> friction, std::optional<double> stiffness,
@@ -294,7 +294,9 @@ EstimateResult Estimate(const std::string& log_path, const py::object& estimate,
   fit.loss = estimation::ParseLoss(loss);
   fit.loss_scale = Checked(loss_scale, fit.loss_scale, "loss_scale", true);
   fit.sigma_position = Checked(sigma_position, fit.sigma_position, "sigma_position", true);
-  fit.sigma_angle = Checked(sigma_angle, fit.sigma_angle, "sigma_angle", true);
+  // Degrees, as every angle a user types (the CLI's --sigma-angle-deg).
+  fit.sigma_angle = Checked(sigma_angle_deg, fit.sigma_angle, "sigma_angle_deg", true);
+  if (sigma_angle_deg) fit.sigma_angle *= M_PI / 180.0;
   fit.target_radius = Checked(target_radius, fit.target_radius, "target_radius", true);
   if (tip_radius) {
     const double r = Checked(tip_radius, NAN, "tip_radius", true);
@@ -421,7 +423,7 @@ What `recap estimate` writes, in memory:
       .def("__repr__", [](const EstimateResult& r) { return py::str(r.table); });
   m.def("estimate", &Estimate, py::arg("log"), py::arg("estimate") = "mass,inertia,friction",
         py::arg("loss") = "huber", py::arg("loss_scale") = py::none(),
-        py::arg("sigma_position") = py::none(), py::arg("sigma_angle") = py::none(),
+        py::arg("sigma_position") = py::none(), py::arg("sigma_angle_deg") = py::none(),
         py::arg("target_radius") = py::none(), py::arg("tip_radius") = py::none(),
         py::arg("mass") = py::none(), py::arg("inertia") = py::none(),
         py::arg("friction") = py::none(), py::arg("stiffness") = py::none(),

@@ -209,6 +209,10 @@ std::vector<BadInput> Cases() {
       {"EstimateNegativeLossScale", {{"obs.csv", Log({LogRow(0.0), LogRow(0.1)})}},
        {"estimate", "obs.csv", "--loss-scale", "-1", "--out", "e"},
        "--loss-scale: must be a finite number > 0, got '-1'"},
+      // Angles the user types are in degrees: the old radian flag is refused, not reread.
+      {"EstimateSigmaAngleInRadiansRefused", {{"obs.csv", Log({LogRow(0.0), LogRow(0.1)})}},
+       {"estimate", "obs.csv", "--sigma-angle", "0.0087", "--out", "e"},
+       "use --sigma-angle-deg"},
       {"EstimateNegativeSigma", {{"obs.csv", Log({LogRow(0.0), LogRow(0.1)})}},
        {"estimate", "obs.csv", "--sigma-position", "-0.001", "--out", "e"},
        "--sigma-position: must be a finite number > 0"},
