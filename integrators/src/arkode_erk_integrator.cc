@@ -159,32 +159,9 @@ AdvanceResult ArkodeErkIntegrator::Advance(double t_out, double t_stop) {
   const double t_start = t_;
   N_VScale(1.0, state_.get(), start_state_.get());
   if (observe_steps_) {
-    // ERKStep behind SteppedAdvance.
-    class Stepper final : public internal::SteppedAdvance::Solver {
-     public:
-      Stepper(void* memory, N_Vector state, int num_events)
-          : memory_(memory), state_(state), num_events_(num_events) {}
-      double InternalTime() override {
-        double tn = 0.0;
-        ERKStepGetCurrentTime(memory_, &tn);
-        return tn;
-      }
-      int Step(double t_out, double* t_reached, std::vector<int>& roots) override {
-        const int flag = ERKStepEvolve(memory_, t_out, state_, t_reached, ARK_ONE_STEP);
-        if (flag < 0) return flag;
-        if (flag != ARK_ROOT_RETURN) return 0;
-        roots.resize(num_events_);
-        ERKStepGetRootInfo(memory_, roots.data());
-        return 1;
-      }
-      int Interpolate(double t, N_Vector y) override { return ERKStepGetDky(memory_, t, 0, y); }
-
-     private:
-      void* memory_;
-      N_Vector state_;
-      int num_events_;
-    };
-    Stepper stepper(mem, state_.get(), bridge_.num_events);
+    internal::SteppedAdvance::Over<ERKStepGetCurrentTime, ERKStepEvolve, ERKStepGetRootInfo,
+                                   ERKStepGetDky, ARK_ONE_STEP, ARK_ROOT_RETURN>
+        stepper(mem, state_.get(), bridge_.num_events);
     int failure_flag = 0;
     AdvanceResult result = stepped_.Advance(stepper, *bridge_.system, t_out, options_.max_steps,
                                             state_.get(), scratch_.get(), t_, failure_flag);

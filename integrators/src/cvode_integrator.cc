@@ -209,38 +209,10 @@ AdvanceResult CvodeIntegrator::RootResult() {
   return result;
 }
 
-namespace {
-
-// CVODE behind SteppedAdvance.
-class CvodeStepper final : public internal::SteppedAdvance::Solver {
- public:
-  CvodeStepper(void* memory, N_Vector state, int num_events)
-      : memory_(memory), state_(state), num_events_(num_events) {}
-  double InternalTime() override {
-    double tn = 0.0;
-    CVodeGetCurrentTime(memory_, &tn);
-    return tn;
-  }
-  int Step(double t_out, double* t_reached, std::vector<int>& roots) override {
-    const int flag = CVode(memory_, t_out, state_, t_reached, CV_ONE_STEP);
-    if (flag < 0) return flag;
-    if (flag != CV_ROOT_RETURN) return 0;
-    roots.resize(num_events_);
-    CVodeGetRootInfo(memory_, roots.data());
-    return 1;
-  }
-  int Interpolate(double t, N_Vector y) override { return CVodeGetDky(memory_, t, 0, y); }
-
- private:
-  void* memory_;
-  N_Vector state_;
-  int num_events_;
-};
-
-}  // namespace
-
 AdvanceResult CvodeIntegrator::AdvanceObserved(double t_out) {
-  CvodeStepper stepper(memory_.get(), state_.get(), bridge_.num_events);
+  internal::SteppedAdvance::Over<CVodeGetCurrentTime, CVode, CVodeGetRootInfo, CVodeGetDky,
+                                 CV_ONE_STEP, CV_ROOT_RETURN>
+      stepper(memory_.get(), state_.get(), bridge_.num_events);
   int flag = 0;
   AdvanceResult result = stepped_.Advance(stepper, *bridge_.system, t_out, options_.max_steps,
                                           state_.get(), scratch_.get(), t_, flag);

@@ -110,6 +110,37 @@ class SteppedAdvance {
     virtual int Interpolate(double t, N_Vector y) = 0;  // y(t) within the last step
   };
 
+  // Solver over SUNDIALS functions of one shape (CVODE's and ERKStep's agree): `Evolve` is
+  // CVode or ERKStepEvolve, called with `one_step` (CV_ONE_STEP, ARK_ONE_STEP), whose root
+  // return is `root_return`.
+  template <int (*GetTime)(void*, realtype*), int (*Evolve)(void*, realtype, N_Vector, realtype*, int),
+            int (*GetRootInfo)(void*, int*), int (*GetDky)(void*, realtype, int, N_Vector),
+            int one_step, int root_return>
+  class Over final : public Solver {
+   public:
+    Over(void* memory, N_Vector state, int num_events)
+        : memory_(memory), state_(state), num_events_(num_events) {}
+    double InternalTime() override {
+      double tn = 0.0;
+      GetTime(memory_, &tn);
+      return tn;
+    }
+    int Step(double t_out, double* t_reached, std::vector<int>& roots) override {
+      const int flag = Evolve(memory_, t_out, state_, t_reached, one_step);
+      if (flag < 0) return flag;
+      if (flag != root_return) return 0;
+      roots.resize(num_events_);
+      GetRootInfo(memory_, roots.data());
+      return 1;
+    }
+    int Interpolate(double t, N_Vector y) override { return GetDky(memory_, t, 0, y); }
+
+   private:
+    void* memory_;
+    N_Vector state_;
+    int num_events_;
+  };
+
   void Reset(double t);  // at Initialize and Restart
   // `state` receives y at the returned time `t`. A flag < 0 from Solver::Step is returned as
   // `failure_flag` with status kFailure and an empty message for the caller to describe.
