@@ -25,6 +25,17 @@ struct Fixture {
   ControllerInput Input(const Eigen::Vector2d& v_t = Eigen::Vector2d::Zero()) const {
     return ControllerInput{&data, Eigen::Vector2d(0.02, data.tip_position[0].y()), v_t};
   }
+  // The kinematics when the joints turn at `rates` and the base reacts so that the chaser's
+  // momentum stays zero (H_b x_b + H_bm phi_dot = 0).
+  dynamics::RobotData<double> Moving(const Eigen::VectorXd& rates) const {
+    const Eigen::Matrix3d Hb = data.mass_matrix.topLeftCorner<3, 3>();
+    const Eigen::Vector3d xb = -Hb.inverse() * (data.mass_matrix.topRightCorner(3, 6) * rates);
+    Eigen::VectorXd qd(9);
+    qd << xb, rates;
+    dynamics::RobotData<double> d(robot);
+    dynamics::ForwardKinematics(robot, q, qd, d);
+    return d;
+  }
   dynamics::Robot robot;
   Eigen::VectorXd q;
   dynamics::RobotData<double> data;
@@ -49,13 +60,7 @@ TEST(Controller, ApproachRatesMoveBothTipsAtTheApproachVelocityWithZeroMomentum)
   ControllerWorkspace ws;
   Eigen::VectorXd rates(6);
   c.JointRates(s, f.Input(), ws, rates);
-  // Apply phi_dot with the base velocity that keeps the chaser's momentum zero.
-  const Eigen::Matrix3d Hb = f.data.mass_matrix.topLeftCorner<3, 3>();
-  const Eigen::Vector3d xb = -Hb.inverse() * (f.data.mass_matrix.topRightCorner(3, 6) * rates);
-  Eigen::VectorXd qd(9);
-  qd << xb, rates;
-  dynamics::RobotData<double> d(f.robot);
-  dynamics::ForwardKinematics(f.robot, f.q, qd, d);
+  const dynamics::RobotData<double> d = f.Moving(rates);
   // Damped least squares with lambda_d = 1e-3 is exact to about lambda_d^2 / sigma^2.
   EXPECT_LT((d.tip_velocity[0] - Eigen::Vector2d(0.05, 0)).norm(), 1e-5);
   EXPECT_LT((d.tip_velocity[1] - Eigen::Vector2d(-0.05, 0)).norm(), 1e-5);
@@ -96,12 +101,7 @@ TEST(Controller, TrackingTipMovesWithTheLawThroughTheKinematicsAndTheOtherStands
     Eigen::VectorXd rates(6);
     const ControllerInput in = f.Input(Eigen::Vector2d(-0.01, 0.003));
     c.JointRates(s, in, ws, rates);
-    const Eigen::Matrix3d Hb = f.data.mass_matrix.topLeftCorner<3, 3>();
-    const Eigen::Vector3d xb = -Hb.inverse() * (f.data.mass_matrix.topRightCorner(3, 6) * rates);
-    Eigen::VectorXd qd(9);
-    qd << xb, rates;
-    dynamics::RobotData<double> d(f.robot);
-    dynamics::ForwardKinematics(f.robot, f.q, qd, d);
+    const dynamics::RobotData<double> d = f.Moving(rates);
     const Eigen::Vector2d want =
         LawVelocity(f.data.tip_position[arm], in.target_position, in.target_velocity, 0.35,
                     f.robot.arms[arm].tip_radius, arm == 0 ? -1 : 1, p);
