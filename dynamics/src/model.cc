@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "recap/dynamics/paper_model.h"
 
@@ -11,10 +12,14 @@ namespace {
 bool PositiveFinite(double v) { return std::isfinite(v) && v > 0.0; }
 bool NonNegativeFinite(double v) { return std::isfinite(v) && v >= 0.0; }
 
-std::string Describe(const std::string& name, double value, const std::string& allowed) {
+ModelProblem OutOfRange(int arm, int link, std::string name, double value,
+                        const std::string& allowed) {
   std::ostringstream s;
-  s << name << " = " << value << " is out of range: allowed " << allowed;
-  return s.str();
+  s << "= " << value << " is out of range: allowed " << allowed;
+  return {arm, link, std::move(name), s.str()};
+}
+ModelProblem OutOfRange(std::string name, double value, const std::string& allowed) {
+  return OutOfRange(-1, -1, std::move(name), value, allowed);
 }
 
 }  // namespace
@@ -26,53 +31,71 @@ double Robot::TotalMass() const {
   return m;
 }
 
-std::string Robot::Validate() const {
-  if (!PositiveFinite(base.mass)) return Describe("base.mass", base.mass, "> 0");
-  if (!PositiveFinite(base.inertia)) return Describe("base.inertia", base.inertia, "> 0");
+std::string ModelProblem::Text() const {
+  std::string where;
+  if (arm >= 0) where = "arm" + std::to_string(arm + 1);
+  if (link >= 0) where += ".link" + std::to_string(link + 1);
+  if (!name.empty()) where += (where.empty() ? "" : ".") + name;
+  return where + " " + message;
+}
+
+std::optional<ModelProblem> Robot::Check() const {
+  if (!PositiveFinite(base.mass)) return OutOfRange("base.mass", base.mass, "> 0");
+  if (!PositiveFinite(base.inertia)) return OutOfRange("base.inertia", base.inertia, "> 0");
   for (int k = 0; k < kNumArms; ++k) {
-    const std::string arm = "arm" + std::to_string(k + 1);
     const int n = NumLinks(k);
     if (n < kMinLinksPerArm || n > kMaxLinksPerArm) {
-      return arm + " has " + std::to_string(n) + " links: allowed " +
-             std::to_string(kMinLinksPerArm) + " to " + std::to_string(kMaxLinksPerArm);
+      return ModelProblem{k, -1, "",
+                          "has " + std::to_string(n) + " links: allowed " +
+                              std::to_string(kMinLinksPerArm) + " to " +
+                              std::to_string(kMaxLinksPerArm)};
     }
     if (!std::isfinite(arms[k].mount.x()) || !std::isfinite(arms[k].mount.y()))
-      return arm + ".mount is not finite";
+      return ModelProblem{k, -1, "mount", "is not finite"};
     if (!PositiveFinite(arms[k].tip_radius))
-      return Describe(arm + ".tip_radius", arms[k].tip_radius, "> 0");
+      return OutOfRange(k, -1, "tip_radius", arms[k].tip_radius, "> 0");
     for (int j = 0; j < n; ++j) {
       const Link& l = arms[k].links[j];
-      const std::string name = arm + ".link" + std::to_string(j + 1);
-      if (!PositiveFinite(l.length)) return Describe(name + ".length", l.length, "> 0");
+      if (!PositiveFinite(l.length)) return OutOfRange(k, j, "length", l.length, "> 0");
       if (!NonNegativeFinite(l.com) || l.com > l.length)
-        return Describe(name + ".com", l.com, "0 <= com <= length");
-      if (!PositiveFinite(l.mass)) return Describe(name + ".mass", l.mass, "> 0");
-      if (!NonNegativeFinite(l.inertia)) return Describe(name + ".inertia", l.inertia, ">= 0");
+        return OutOfRange(k, j, "com", l.com, "0 <= com <= length");
+      if (!PositiveFinite(l.mass)) return OutOfRange(k, j, "mass", l.mass, "> 0");
+      if (!NonNegativeFinite(l.inertia)) return OutOfRange(k, j, "inertia", l.inertia, ">= 0");
     }
   }
-  return "";
+  return std::nullopt;
+}
+
+std::string Robot::Validate() const {
+  const std::optional<ModelProblem> p = Check();
+  return p ? p->Text() : "";
+}
+
+std::optional<ModelProblem> Model::Check() const {
+  if (std::optional<ModelProblem> p = robot.Check()) return p;
+  if (!PositiveFinite(target.radius)) return OutOfRange("target.radius", target.radius, "> 0");
+  if (!PositiveFinite(target.mass)) return OutOfRange("target.mass", target.mass, "> 0");
+  if (!PositiveFinite(target.inertia)) return OutOfRange("target.inertia", target.inertia, "> 0");
+  if (!NonNegativeFinite(contact.stiffness) || contact.stiffness == 0.0)
+    return OutOfRange("contact.stiffness", contact.stiffness, "> 0");
+  if (!NonNegativeFinite(contact.damping))
+    return OutOfRange("contact.damping", contact.damping, ">= 0");
+  if (!NonNegativeFinite(contact.friction))
+    return OutOfRange("contact.friction", contact.friction, ">= 0");
+  if (!PositiveFinite(contact.regularization))
+    return OutOfRange("contact.friction_regularization", contact.regularization, "> 0");
+  if (contact.law == NormalLaw::kHuntCrossley) {
+    if (!(std::isfinite(contact.exponent) && contact.exponent >= 1.0))
+      return OutOfRange("contact.exponent", contact.exponent, ">= 1");
+    if (!NonNegativeFinite(contact.hc_damping))
+      return OutOfRange("contact.hc_damping", contact.hc_damping, ">= 0");
+  }
+  return std::nullopt;
 }
 
 std::string Model::Validate() const {
-  if (std::string e = robot.Validate(); !e.empty()) return e;
-  if (!PositiveFinite(target.radius)) return Describe("target.radius", target.radius, "> 0");
-  if (!PositiveFinite(target.mass)) return Describe("target.mass", target.mass, "> 0");
-  if (!PositiveFinite(target.inertia)) return Describe("target.inertia", target.inertia, "> 0");
-  if (!NonNegativeFinite(contact.stiffness) || contact.stiffness == 0.0)
-    return Describe("contact.stiffness", contact.stiffness, "> 0");
-  if (!NonNegativeFinite(contact.damping))
-    return Describe("contact.damping", contact.damping, ">= 0");
-  if (!NonNegativeFinite(contact.friction))
-    return Describe("contact.friction", contact.friction, ">= 0");
-  if (!PositiveFinite(contact.regularization))
-    return Describe("contact.friction_regularization", contact.regularization, "> 0");
-  if (contact.law == NormalLaw::kHuntCrossley) {
-    if (!(std::isfinite(contact.exponent) && contact.exponent >= 1.0))
-      return Describe("contact.exponent", contact.exponent, ">= 1");
-    if (!NonNegativeFinite(contact.hc_damping))
-      return Describe("contact.hc_damping", contact.hc_damping, ">= 0");
-  }
-  return "";
+  const std::optional<ModelProblem> p = Check();
+  return p ? p->Text() : "";
 }
 
 Robot Mirrored(const Robot& robot) {

@@ -10,35 +10,36 @@
 
 #include "recap/dynamics/kinematics.h"
 #include "recap/dynamics/paper_model.h"
-#include "recap/planner/scenario_io.h"
+#include "schema.h"
 
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using schema::kDeg;
+using schema::kSharedLinks;
+using schema::LinkFileKey;
 
-// Model::Validate() names values as the model stores them ("arm1.link2.com", "base.mass");
-// a scenario's user knows the file keys: chaser.links where both arms have the same array,
-// chaser.arm<k>_links where they differ.
-std::string InFileTerms(const Scenario& s, const std::string& message) {
-  const auto starts = [&](const char* prefix) { return message.rfind(prefix, 0) == 0; };
-  if (starts("base.")) return "chaser.base_" + message.substr(5);
-  if (message.size() > 4 && starts("arm") && message[4] == '.') {
-    const int arm = message[3] - '1';
-    const std::string rest = message.substr(5);
-    if (rest.rfind("tip_radius", 0) == 0 || rest.rfind("mount", 0) == 0) return "chaser." + rest;
-    int link = 0;
-    const size_t dot = rest.find('.');
-    if (arm >= 0 && arm < dynamics::kNumArms && std::sscanf(rest.c_str(), "link%d", &link) == 1 &&
-        dot != std::string::npos) {
-      const size_t end = std::min(rest.find(' ', dot), rest.size());
-      const std::string key = LinkFileKey(s, arm, rest.substr(dot + 1, end - dot - 1));
-      const bool shared = key.rfind("chaser.links.", 0) == 0;
-      return fmt::format("{}[{}]{}{}", key, link - 1, rest.substr(end),
-                         shared ? fmt::format(" (arm {})", arm + 1) : std::string());
-    }
+// A model's problem in file terms: chaser.links.com[2] (arm 2) where both arms have the same
+// array, chaser.arm2_links.com[2] where they differ; chaser.base_mass for base.mass.
+ScenarioProblem InFileTerms(const Scenario& s, const dynamics::ModelProblem& p) {
+  if (p.arm < 0) {
+    const std::string key = p.name.rfind("base.", 0) == 0 ? "chaser.base_" + p.name.substr(5)
+                                                           : p.name;
+    return {key, key + " " + p.message};
   }
-  return message;
+  if (p.link < 0) {
+    if (p.name.empty()) {  // the number of links
+      const std::string key = LinkFileKey(s, p.arm, "length");
+      return {key, fmt::format("arm {} ({}) {}", p.arm + 1, key, p.message)};
+    }
+    const std::string key = "chaser." + p.name;  // one tip radius and one mount pair
+    return {key, key + " " + p.message};
+  }
+  const std::string array = LinkFileKey(s, p.arm, p.name);
+  const bool shared = array.rfind(kSharedLinks, 0) == 0;
+  const std::string key = fmt::format("{}[{}]", array, p.link);
+  return {key, fmt::format("{} {}{}", key, p.message,
+                           shared ? fmt::format(" (arm {})", p.arm + 1) : std::string())};
 }
 
 std::string GeometryProblem(const Scenario& s) {
@@ -106,44 +107,61 @@ integrators::IntegratorOptions EffectiveIntegratorOptions(const Scenario& s) {
   return o;
 }
 
-std::string Scenario::Validate() const {
+std::optional<ScenarioProblem> Scenario::Check() const {
   // Every key's own range first: these messages name the file key and its allowed range.
-  if (std::string e = CheckSchemaRanges(*this); !e.empty()) return e;
+  if (std::optional<ScenarioProblem> p = schema::CheckSchemaRanges(*this)) return p;
   for (int k = 0; k < dynamics::kNumArms; ++k) {
     const size_t n = model.robot.arms[k].links.size();
     if (initial.joint_angles[k].size() != n) {
-      return fmt::format(
-          "chaser.arm{}_joints_deg has {} entries but arm {} has {} links "
-          "({}): one angle per joint",
-          k + 1, initial.joint_angles[k].size(), k + 1, n, LinkFileKey(*this, k, "length"));
+      const std::string key = fmt::format("chaser.arm{}_joints_deg", k + 1);
+      return ScenarioProblem{
+          key, fmt::format("{} has {} entries but arm {} has {} links ({}): one angle per joint",
+                           key, initial.joint_angles[k].size(), k + 1, n,
+                           LinkFileKey(*this, k, "length"))};
     }
   }
   for (int k = 0; k < dynamics::kNumArms; ++k) {
     const std::vector<dynamics::Link>& links = model.robot.arms[k].links;
     for (size_t j = 0; j < links.size(); ++j) {
       if (links[j].com > links[j].length) {
-        return fmt::format("{}[{}] = {} is out of range: allowed <= {}[{}] = {} [m]",
-                           LinkFileKey(*this, k, "com"), j, links[j].com,
-                           LinkFileKey(*this, k, "length"), j, links[j].length);
+        const std::string key = fmt::format("{}[{}]", LinkFileKey(*this, k, "com"), j);
+        return ScenarioProblem{
+            key, fmt::format("{} = {} is out of range: allowed <= {}[{}] = {} [m]", key,
+                             links[j].com, LinkFileKey(*this, k, "length"), j, links[j].length)};
       }
     }
   }
   // Damped least squares needs lambda_d > 0 where J_g J_g^T is singular everywhere.
   if (const int n = model.robot.NumJoints(); control.dls_damping == 0.0 && n < 6) {
-    return fmt::format(
-        "control.dls_damping = 0 is not allowed for a chaser with {} joints in all ({} + {}): "
-        "the generalised Jacobian J_g is 6 x {}, so J_g J_g^T is singular and the damped "
-        "least-squares inverse needs control.dls_damping > 0",
-        n, model.robot.NumLinks(0), model.robot.NumLinks(1), n);
+    return ScenarioProblem{
+        "control.dls_damping",
+        fmt::format(
+            "control.dls_damping = 0 is not allowed for a chaser with {} joints in all ({} + "
+            "{}): the generalised Jacobian J_g is 6 x {}, so J_g J_g^T is singular and the "
+            "damped least-squares inverse needs control.dls_damping > 0",
+            n, model.robot.NumLinks(0), model.robot.NumLinks(1), n)};
   }
-  if (std::string e = model.Validate(); !e.empty()) return InFileTerms(*this, e);
-  if (std::string e = integrator.Validate(); !e.empty()) return e;
+  if (std::optional<dynamics::ModelProblem> p = model.Check()) return InFileTerms(*this, *p);
+  // The schema's ranges above cover every integrator key; this is the back-stop for options
+  // set in code outside them (e.g. an unknown kind).
+  if (std::string e = integrator.Validate(); !e.empty()) return ScenarioProblem{"", e};
   // Noise inside a continuously evaluated law would differ between integrator stages.
   if ((sensing.noise_position > 0 || sensing.noise_velocity > 0) && sensing.rate_hz == 0) {
-    return "control.noise_position and control.noise_velocity need sampled control: set "
-           "control.rate_hz > 0";
+    return ScenarioProblem{sensing.noise_position > 0 ? "control.noise_position"
+                                                      : "control.noise_velocity",
+                           "control.noise_position and control.noise_velocity need sampled "
+                           "control: set control.rate_hz > 0"};
   }
-  return GeometryProblem(*this);
+  // The start geometry is set by the joint angles and the target's place; the offset is the
+  // one value that moves the target alone.
+  if (std::string e = GeometryProblem(*this); !e.empty())
+    return ScenarioProblem{"target.offset", e};
+  return std::nullopt;
+}
+
+std::string Scenario::Validate() const {
+  const std::optional<ScenarioProblem> p = Check();
+  return p ? p->message : "";
 }
 
 Scenario PaperSimulationScenario() {

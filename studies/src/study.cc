@@ -6,13 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <numeric>
 #include <optional>
 #include <set>
 #include <sstream>
 #include <utility>
 
+#include "recap/planner/input_file.h"
 #include "recap/planner/output.h"
 
 namespace recap::studies {
@@ -48,20 +48,14 @@ constexpr const char* kAllowedDists =
 
 double StandardNormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
-// Errors carry "file:line:column: " like planner::InputError's from scenario files.
+// Errors carry "file:line:column: " like those of scenario files (planner/input_file.h).
 class Problems {
  public:
   explicit Problems(std::string source) : source_(std::move(source)) {}
 
   [[noreturn]] void Fail(const toml::node* where, const std::string& key,
                          const std::string& message) const {
-    int line = 0, column = 0;
-    if (where) {
-      line = static_cast<int>(where->source().begin.line);
-      column = static_cast<int>(where->source().begin.column);
-    }
-    throw planner::InputError(fmt::format("{}:{}:{}: {}", source_, line, column, message),
-                              source_, line, column, key);
+    planner::FailAt(source_, where, key, message);
   }
 
  private:
@@ -385,12 +379,8 @@ double DrawValue(const Distribution& d, SampleGenerator& gen) {
 }
 
 Study Study::FromFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw planner::InputError("cannot open study file '" + path + "'", path, 0, 0, "");
-  std::ostringstream text;
-  text << in.rdbuf();
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  return FromString(text.str(), path, dir.string());
+  return FromString(planner::ReadInputFile(path, "study"), path, dir.string());
 }
 
 Study Study::FromString(const std::string& text, const std::string& source_name,
@@ -399,16 +389,7 @@ Study Study::FromString(const std::string& text, const std::string& source_name,
   study.source_name_ = source_name;
   study.text_ = text;
   const Problems problems(source_name);
-  toml::table root;
-  try {
-    root = toml::parse(text, source_name);
-  } catch (const toml::parse_error& e) {
-    const int line = static_cast<int>(e.source().begin.line);
-    const int column = static_cast<int>(e.source().begin.column);
-    throw planner::InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, line,
-                                          column, e.description()),
-                              source_name, line, column, "");
-  }
+  const toml::table root = planner::ParseToml(text, source_name);
   for (auto&& [k, node] : root) {
     if (k.str() != "study" && k.str() != "distributions") {
       problems.Fail(&node, std::string(k.str()),

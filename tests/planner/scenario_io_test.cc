@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -548,6 +549,71 @@ TEST(ScenarioValidateTest, CodeScenariosAreCheckedInFileTerms) {
   EXPECT_THAT(problem([](Scenario& s) { s.sensing.noise_velocity = 1e-3; }),
               HasSubstr("need sampled control"));
   EXPECT_THAT(problem([](Scenario& s) { s.name = ""; }), HasSubstr("scenario.name is empty"));
+}
+
+// Check() names the key it found at fault, so a file's line can be found without reading
+// the message; the message names the same key.
+TEST(ScenarioValidateTest, EachProblemNamesTheFileKeyAtFault) {
+  const auto problem = [](auto change) {
+    Scenario s = PaperSimulationScenario();
+    change(s);
+    return s.Check();
+  };
+  const ScenarioDocument keys = ScenarioDocument::FromScenario(PaperSimulationScenario());
+  struct Case {
+    std::function<void(Scenario&)> change;
+    std::string key;
+  };
+  const std::vector<Case> cases = {
+      {[](Scenario& s) { s.control.k_h = 0.5; }, "control.k_h"},
+      {[](Scenario& s) { s.model.robot.arms[1].links[2].mass = -1; }, "chaser.arm2_links.mass[2]"},
+      {[](Scenario& s) { s.model.robot.arms[0].links[1].com = 0.9; },
+       "chaser.arm1_links.com[1]"},  // a cross-key check: com <= length
+      {[](Scenario& s) { s.initial.joint_angles[1].pop_back(); }, "chaser.arm2_joints_deg"},
+      {[](Scenario& s) { s.sensing.noise_velocity = 1e-3; }, "control.noise_velocity"},
+      {[](Scenario& s) { s.initial.target_offset = 0.1; }, "target.offset"},  // geometry
+  };
+  for (const Case& c : cases) {
+    const std::optional<ScenarioProblem> p = problem(c.change);
+    ASSERT_TRUE(p) << c.key;
+    EXPECT_EQ(p->key, c.key);
+    EXPECT_TRUE(keys.IsNumericKey(p->key) || p->key == "chaser.arm2_joints_deg") << p->key;
+    if (c.key != "target.offset") {
+      EXPECT_THAT(p->message, HasSubstr(c.key));
+    }
+  }
+  EXPECT_FALSE(problem([](Scenario&) {}));
+}
+
+// A model's own check says where the value is (arm, link, name) rather than in words, and a
+// scenario turns that into its file key: the shared chaser.links array when the arms agree.
+TEST(ScenarioValidateTest, ModelProblemsBecomeFileKeys) {
+  dynamics::Model model = PaperSimulationScenario().model;
+  model.robot.arms[1].links[0].inertia = -2;
+  const std::optional<dynamics::ModelProblem> p = model.Check();
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->arm, 1);
+  EXPECT_EQ(p->link, 0);
+  EXPECT_EQ(p->name, "inertia");
+  EXPECT_EQ(p->Text(), "arm2.link1.inertia = -2 is out of range: allowed >= 0");
+  EXPECT_EQ(model.Validate(), p->Text());
+
+  model = PaperSimulationScenario().model;
+  model.target.mass = 0;
+  ASSERT_TRUE(model.Check());
+  EXPECT_EQ(model.Check()->arm, -1);
+  EXPECT_EQ(model.Check()->Text(), "target.mass = 0 is out of range: allowed > 0");
+}
+
+TEST(ScenarioValidateTest, ACrossKeyProblemInAFilePointsAtItsElement) {
+  std::string text = ReadText(SourcePath("scenarios/paper-simulation.toml"));
+  ScenarioDocument doc = ScenarioDocument::FromString(text, "paper.toml");
+  doc.Set("chaser.links.com=[0.25, 0.9, 0.25]");  // com[1] beyond its link's length
+  const auto e = ErrorOf([&] { doc.Build(); });
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->key(), "chaser.links.com[1]");
+  EXPECT_THAT(e->what(), HasSubstr("--set chaser.links.com=[0.25, 0.9, 0.25]: chaser.links.com[1] "
+                                   "= 0.9 is out of range: allowed <= chaser.links.length[1]"));
 }
 
 // --- bad input files ------------------------------------------------------------------

@@ -3,8 +3,9 @@
 //
 // A Model is built once (from a scenario file or from code, see paper_model.h) and
 // never changes during a run; everything an algorithm computes lives in a workspace
-// (RobotData in kinematics.h). Model::Validate() reports the first invalid value
-// with its name and the allowed range, so callers can turn it into a user message.
+// (RobotData in kinematics.h). Model::Check() reports the first invalid value as a
+// ModelProblem (which arm and link, the value's name, the allowed range), so callers can
+// name it in their own terms (a scenario names its file key).
 //
 // Numbering: arm 0 is the paper's arm 1 (left), arm 1 the paper's arm 2 (right).
 // Generalised coordinates q = [x0, y0, theta0, phi_arm0 (n0), phi_arm1 (n1)].
@@ -12,12 +13,27 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace recap::dynamics {
 
 inline constexpr int kNumArms = 2;
+
+// The first invalid value of a model. `arm` and `link` are 0-based, -1 when the value is not
+// an arm's or a link's. `name` is the value's name within its part: "length", "com", "mass",
+// "inertia" for a link, "tip_radius" or "mount" for an arm ("" for its number of links),
+// "base.mass", "target.radius", "contact.stiffness", ... otherwise. `message` follows the
+// name: "= 0 is out of range: allowed > 0".
+struct ModelProblem {
+  int arm = -1;
+  int link = -1;
+  std::string name;
+  std::string message;
+  // The model's own terms: "arm1.link2.com = 0.6 is out of range: allowed 0 <= com <= length".
+  std::string Text() const;
+};
 inline constexpr int kMinLinksPerArm = 1;
 inline constexpr int kMaxLinksPerArm = 7;
 inline constexpr int kBaseDof = 3;
@@ -52,7 +68,8 @@ struct Robot {
   // Index in q of joint 0 of `arm`.
   int JointOffset(int arm) const { return kBaseDof + (arm == 0 ? 0 : NumLinks(0)); }
   double TotalMass() const;
-  std::string Validate() const;  // "" when valid
+  std::optional<ModelProblem> Check() const;  // nullopt when valid
+  std::string Validate() const;               // Check()'s text, "" when valid
 };
 
 // The disc target. Its mass, inertia and the contact parameters are what the
@@ -93,10 +110,11 @@ struct Model {
   Robot robot;
   Target target;
   Contact contact;
-  std::string Validate() const;  // "" when valid
+  std::optional<ModelProblem> Check() const;  // nullopt when valid
+  std::string Validate() const;               // Check()'s text, "" when valid
 };
 
-// Number of entries of the full state vector (state.h).
+// Number of entries of the full state vector (StateLayout in system.h).
 inline int StateSize(const Robot& robot) { return 2 * robot.Dof() + 6 + robot.NumJoints(); }
 
 // Mirror image about the y axis (x -> -x): arm 0 and arm 1 swap, joint angles and

@@ -10,11 +10,14 @@
 //
 // Calling pattern (the simulator does this):
 //   CaptureController controller(robot, target_radius, params, ApproachDirection(scenario));
-//   ControllerState state = controller.InitialState(initial_tips);
-//   ... at a located contact event of arm k:  controller.OnContactStart(k, input, state)
-//                                             controller.OnContactEnd(ended, input, state)
-//   ... whenever a command is needed:         controller.JointRates(state, input, ws, rates)
-//                                             controller.ServoTorques(...)
+//   ControllerState state;                     // APPROACH, no contact seen yet
+//   ... at a located contact onset of arm k:   controller.OnContactStart(k, state)
+//   ... at a release (the arms that ended):    controller.OnContactEnd(ended, input, state)
+//   ... in TRACK, when |v_t| crosses v_min:    controller.OnTargetSpeedCrossing(above, state)
+//   ... whenever a command is needed:          controller.JointRates(state, input, ws, rates)
+//                                              controller.ServoTorques(phi_ref, phi, phi_dot,
+//                                                                      rates, tau)
+// (ApproachDirection is in simulator.h: arm 0's tip towards arm 1's at t = 0.)
 #pragma once
 
 #include <Eigen/Cholesky>

@@ -1,5 +1,5 @@
 // The files of `recap simulate`: timeseries.csv, events.csv and summary.json.
-// Column names carry their units (docs/outputs.md); every file loads straight into
+// Column names carry their units (docs/simulation.md lists them); every file loads straight into
 // pandas (read_csv), MATLAB (readtable) or a spreadsheet.
 #pragma once
 

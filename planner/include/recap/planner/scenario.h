@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -79,6 +80,13 @@ struct RunParams {
 // converged value from 1e2 to 1e7 N/m; the paper's soft contact (900 N/m) is unchanged.
 inline constexpr double kToleranceReferenceStiffness = 1e3;  // [N/m]
 
+// A problem with a scenario: the file key it concerns ("chaser.links.com[2]", "" when no one
+// key is at fault) and the message, which names that key, the value and what is allowed.
+struct ScenarioProblem {
+  std::string key;
+  std::string message;
+};
+
 struct Scenario {
   std::string name = "scenario";
   dynamics::Model model;
@@ -89,8 +97,11 @@ struct Scenario {
   RunParams run;
   integrators::IntegratorOptions integrator;
   bool contact_scaled_tolerances = true;  // integrator.contact_scaled_tolerances
-  // "" when valid; else the first problem, naming the key in TOML terms.
-  std::string Validate() const;
+  // The first problem, in file terms (schema ranges first, then what needs several keys:
+  // joint counts, centres of mass within their links, the start geometry); nullopt when
+  // the scenario can be run.
+  std::optional<ScenarioProblem> Check() const;
+  std::string Validate() const;  // Check()'s message, "" when valid
 };
 
 // Where the run starts: the tip centres with the initial joint angles, and the target's
@@ -104,7 +115,7 @@ struct StartGeometry {
 StartGeometry InitialGeometry(const Scenario& s);
 
 // The integrator options a run uses: the scenario's, with rtol and atol both multiplied by
-// min(1, sqrt(kToleranceReferenceStiffness / K_n)) when contact_scaled_tolerances is on and
+// min(1, (kToleranceReferenceStiffness / K_n)^0.75) when contact_scaled_tolerances is on and
 // the law is the spring-damper (a Hunt-Crossley K_n is in other units and is not scaled).
 integrators::IntegratorOptions EffectiveIntegratorOptions(const Scenario& s);
 

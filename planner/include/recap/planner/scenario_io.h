@@ -7,7 +7,7 @@
 //   Scenario scenario = doc.Build();           // throws InputError on any problem
 //   summary["scenario"] = doc.ToJson();        // the resolved input, defaults filled in
 //
-// One schema (a table in scenario_io.cc) defines every key: its type, unit, default or
+// One schema (planner/src/schema.cc) defines every key: its type, unit, default or
 // "required", allowed range and meaning. It drives parsing, validation, defaults, SetNumber
 // and the key table of docs/scenarios.md (SchemaMarkdown()), so they cannot disagree.
 //
@@ -25,10 +25,10 @@
 
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 
+#include "recap/planner/input_file.h"  // InputError
 #include "recap/planner/scenario.h"
 
 namespace recap::planner {
@@ -36,24 +36,6 @@ namespace recap::planner {
 namespace internal {
 struct DocumentData;  // the toml::table and where each value came from
 }  // namespace internal
-
-// An error in user input: the file (or "--set"), line and column when known (0 otherwise)
-// and the key it concerns ("" for syntax errors). what() is the full message, starting with
-// "source:line:column: " and listing every problem found, one per line.
-class InputError : public std::runtime_error {
- public:
-  InputError(std::string message, std::string source, int line, int column, std::string key);
-  const std::string& source() const { return source_; }
-  int line() const { return line_; }
-  int column() const { return column_; }
-  const std::string& key() const { return key_; }
-
- private:
-  std::string source_;
-  int line_;
-  int column_;
-  std::string key_;
-};
 
 // The parsed (not yet validated) contents of a scenario file plus overrides.
 class ScenarioDocument {
@@ -105,14 +87,5 @@ class ScenarioDocument {
 // The key table of docs/scenarios.md (Markdown), generated from the schema: key, type, unit,
 // default, allowed range, meaning.
 std::string SchemaMarkdown();
-
-// The file key of `field` ("length", "com", "mass" or "inertia") of arm `arm`'s links
-// (0-based) in the file form of `scenario`: "chaser.links.mass" when both arms have the same
-// array, else the arm's own, "chaser.arm2_links.mass".
-std::string LinkFileKey(const Scenario& scenario, int arm, std::string_view field);
-
-// The schema's range, type and array-size checks applied to a Scenario built in code (file
-// units in the message). "" when every value is allowed. Scenario::Validate() calls it.
-std::string CheckSchemaRanges(const Scenario& scenario);
 
 }  // namespace recap::planner
