@@ -96,7 +96,8 @@ if(RECAP_WITH_PYTHON)
 endif()
 
 # --- libraries, bottom layer first (no folder includes a higher one; docs/architecture.md)
-foreach(layer dynamics integrators planner estimation studies reports cli python)
+foreach(layer common dynamics integrators optimization planner estimation studies tuning reports cli
+              python)
   if(layer STREQUAL "python" AND NOT RECAP_WITH_PYTHON)
     continue()
   endif()

@@ -11,7 +11,7 @@ set(recap_layers)
 if(RECAP_WITH_MPI AND TARGET recap::studies AND TARGET MPI::MPI_CXX)
   list(APPEND recap_layers MPI::MPI_CXX)
 endif()
-foreach(layer reports studies estimation planner integrators dynamics)
+foreach(layer reports studies estimation planner optimization integrators dynamics common)
   if(TARGET recap::${layer})
     list(APPEND recap_layers recap::${layer})
   endif()
@@ -19,7 +19,6 @@ endforeach()
 target_link_libraries(recap PRIVATE ${recap_layers} CLI11::CLI11 fmt::fmt)
 
 target_compile_definitions(recap PRIVATE
-  RECAP_VERSION="${PROJECT_VERSION}"
   RECAP_BUILD_TYPE="$<CONFIG>"
   RECAP_CXX_COMPILER_ID="${CMAKE_CXX_COMPILER_ID}"
   RECAP_CXX_COMPILER_VERSION="${CMAKE_CXX_COMPILER_VERSION}")

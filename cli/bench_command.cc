@@ -22,10 +22,10 @@
 #include <vector>
 
 #include "commands.h"
+#include "recap/common/output.h"
 #include "recap/estimation/estimator.h"
 #include "recap/estimation/observations.h"
 #include "recap/planner/observation_log.h"
-#include "recap/planner/output.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
@@ -256,7 +256,7 @@ void RunCoverage(const BenchOptions& opts) {
   fmt::print("target (every fit estimated, >= 90 % profile coverage, no |z| > 4): {}\n",
              met ? "met" : "MISSED");
   if (out.has_parent_path()) fs::create_directories(out.parent_path());
-  planner::WriteFileAtomically(out, report.dump(2) + "\n");
+  common::WriteFileAtomically(out, report.dump(2) + "\n");
   fmt::print("figures written to {}\n", out.string());
 }
 
@@ -322,10 +322,10 @@ void RunBench(const BenchOptions& opts) {
       fs::remove_all(p, ec);
     }
   } cleanup{tmp};
-  planner::WriteFileAtomically(tmp / "paper.toml",
+  common::WriteFileAtomically(tmp / "paper.toml",
                                planner::ScenarioDocument::FromScenario(base).ToToml());
   const int samples = opts.quick ? 20 : 200;
-  planner::WriteFileAtomically(
+  common::WriteFileAtomically(
       tmp / "study.toml",
       fmt::format("[study]\nscenario = \"paper.toml\"\nsamples = {}\nseed = 7\n\n[distributions]\n"
                   "\"target.mass\" = {{ dist = \"normal\", mean = 50.0, sd = 5.0 }}\n"
@@ -362,7 +362,7 @@ void RunBench(const BenchOptions& opts) {
   report["estimate"] = {{"wall_s", est_wall}};
 
   if (out.has_parent_path()) fs::create_directories(out.parent_path());
-  planner::WriteFileAtomically(out, report.dump(2) + "\n");
+  common::WriteFileAtomically(out, report.dump(2) + "\n");
   fmt::print("figures written to {}\n", out.string());
 }
 

@@ -10,10 +10,10 @@
 
 #include "commands.h"
 #include "validators.h"
+#include "recap/common/output.h"
 #include "recap/estimation/estimate_io.h"
 #include "recap/estimation/estimator.h"
 #include "recap/estimation/observations.h"
-#include "recap/planner/output.h"
 
 namespace recap::cli {
 namespace {
@@ -105,17 +105,17 @@ void RunEstimate(EstimateOptions opts) {
   const std::filesystem::path out =
       opts.out.empty() ? std::filesystem::path(opts.log).parent_path() / "estimate"
                        : std::filesystem::path(opts.out);
-  planner::ResultDirectory dir(out, opts.force);
+  common::ResultDirectory dir(out, opts.force);
   // NotIdentifiable (no impact) and bad input are std::invalid_argument: exit status 2.
   const estimation::EstimationResult r = estimation::Estimate(log, opts.fit);
   const std::string table = estimation::EstimateMarkdown(r);
   // An interrupted or failing run must not leave a half-written folder behind: every file
   // goes in at once by Commit().
-  planner::WriteFileAtomically(dir.Path("estimate.json"),
+  common::WriteFileAtomically(dir.Path("estimate.json"),
                                estimation::EstimateJson(r, log, opts.fit).dump(2) + "\n");
-  planner::WriteFileAtomically(dir.Path("estimate.csv"), estimation::EstimateCsv(r));
-  planner::WriteFileAtomically(dir.Path("estimate.md"), table);
-  planner::WriteFileAtomically(dir.Path("residuals.csv"), estimation::ResidualsCsv(r));
+  common::WriteFileAtomically(dir.Path("estimate.csv"), estimation::EstimateCsv(r));
+  common::WriteFileAtomically(dir.Path("estimate.md"), table);
+  common::WriteFileAtomically(dir.Path("residuals.csv"), estimation::ResidualsCsv(r));
   dir.Commit();
   const bool failed = r.outcome == estimation::Outcome::kNotConverged;
   if (!opts.quiet) Print(r, log, out);

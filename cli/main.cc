@@ -13,7 +13,8 @@
 #include <vector>
 
 #include "commands.h"
-#include "recap/planner/output.h"
+#include "recap/common/output.h"
+#include "recap/common/version.h"
 
 namespace recap::cli {
 namespace {
@@ -92,13 +93,13 @@ int Run(int argc, char** argv) {
   QuietLibraryLogging(argc > 0 ? argv[0] : "recap");
   // A batch job that should queue behind another writer of its folder (docs/reliability.md).
   if (const char* wait = std::getenv("RECAP_WAIT_LOCK"); wait && *wait && std::string(wait) != "0") {
-    planner::SetWaitForLocks(true);
+    common::SetWaitForLocks(true);
   }
   CLI::App app{
       "recap: capture of a spinning object by a free-floating dual-arm space robot through\n"
       "repeated impacts (Nagaoka, Kameoka and Yoshida, Front. Robot. AI 5:115, 2018).",
       "recap"};
-  app.set_version_flag("--version", "recap " RECAP_VERSION);
+  app.set_version_flag("--version", std::string("recap ") + common::RecapVersion());
   app.require_subcommand(1);
   app.footer("Exit status: 0 success, 1 internal error, 2 usage or input error.");
   RegisterCommands(app);

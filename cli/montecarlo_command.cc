@@ -21,7 +21,7 @@
 
 #include "batch.h"
 #include "commands.h"
-#include "recap/planner/output.h"
+#include "recap/common/output.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/studies/mpi_runner.h"
 #include "recap/studies/runner.h"
@@ -231,7 +231,7 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
                      "--force or --mpi");
   }
   if (!opts.from.empty() && !opts.merge) throw UsageError("--from is an option of --merge");
-  if (opts.wait_lock) planner::SetWaitForLocks(true);
+  if (opts.wait_lock) common::SetWaitForLocks(true);
   const bool use_mpi = !opts.merge && (opts.mpi || studies::LaunchedByMpi());
   if (use_mpi && !studies::MpiBuilt()) {
     throw UsageError("--mpi: this recap was built without MPI (configure with RECAP_WITH_MPI=ON "

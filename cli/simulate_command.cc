@@ -11,12 +11,12 @@
 
 #include "commands.h"
 #include "validators.h"
+#include "recap/common/output.h"
 #include "recap/planner/observation_log.h"
-#include "recap/planner/output.h"
-#include "recap/reports/report.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
+#include "recap/reports/report.h"
 #include "recap/studies/study.h"
 
 namespace recap::cli {
@@ -76,7 +76,7 @@ void RunSimulate(SimulateOptions opts) {
       opts.out.empty() ? std::filesystem::path("results") / std::filesystem::path(name).stem()
                        : std::filesystem::path(opts.out);
   // Refuse an existing folder before spending time on the run.
-  planner::ResultDirectory dir(out, opts.force);
+  common::ResultDirectory dir(out, opts.force);
   const planner::RunResult result = planner::Simulate(scenario);
   nlohmann::json summary = planner::SummaryJson(result, doc.ToJson());
   std::optional<planner::ErrorEstimate> error;
@@ -84,14 +84,14 @@ void RunSimulate(SimulateOptions opts) {
     error = planner::EstimateIntegrationError(scenario, result);
     summary["error_estimate"] = planner::ErrorEstimateJson(*error);
   }
-  planner::WriteFileAtomically(dir.Path("summary.json"), summary.dump(2) + "\n");
-  planner::WriteFileAtomically(dir.Path("timeseries.csv"), planner::TimeseriesCsv(result, scenario));
-  planner::WriteFileAtomically(dir.Path("events.csv"), planner::EventsCsv(result));
-  planner::WriteFileAtomically(dir.Path("scenario.toml"), doc.ToToml());
+  common::WriteFileAtomically(dir.Path("summary.json"), summary.dump(2) + "\n");
+  common::WriteFileAtomically(dir.Path("timeseries.csv"), planner::TimeseriesCsv(result, scenario));
+  common::WriteFileAtomically(dir.Path("events.csv"), planner::EventsCsv(result));
+  common::WriteFileAtomically(dir.Path("scenario.toml"), doc.ToToml());
   if (opts.observe.rate_hz > 0.0) {
-    planner::WriteFileAtomically(dir.Path("observations.csv"),
+    common::WriteFileAtomically(dir.Path("observations.csv"),
                                  planner::ObservationCsv(result, scenario, opts.observe));
-    planner::WriteFileAtomically(
+    common::WriteFileAtomically(
         dir.Path("observations.json"),
         planner::ObservationSidecar(scenario, opts.observe).dump(2) + "\n");
   }

@@ -19,7 +19,10 @@
 
 #include "batch.h"
 #include "commands.h"
-#include "recap/planner/output.h"
+#include "recap/common/format.h"
+#include "recap/common/output.h"
+#include "recap/common/version.h"
+#include "recap/optimization/minimize.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/tuning.h"
@@ -28,7 +31,7 @@
 namespace recap::cli {
 namespace {
 
-using planner::FormatNumber;
+using common::FormatNumber;
 using planner::TuningEvaluation;
 using planner::TuningParameter;
 
@@ -158,7 +161,7 @@ std::string TunedToml(const planner::ScenarioDocument& base, const TuneOptions& 
   std::string header = fmt::format(
       "# tuned.toml: written by recap {} tune.\n"
       "# Base scenario: {}",
-      planner::RecapVersion(), opts.scenario);
+      common::RecapVersion(), opts.scenario);
   for (const std::string& o : opts.overrides) header += " --set " + o;
   header += fmt::format("\n# {}.\n# Tuned values: {}.\n", how, values);
   header += fmt::format(
@@ -251,7 +254,7 @@ void RunTune(const TuneOptions& opts) {
     if (const std::string e = t.Validate(); !e.empty()) throw UsageError(e);
     const bool constrained = std::isfinite(opts.max_force) || std::isfinite(opts.max_torque) ||
                              std::isfinite(opts.max_attitude_deg);
-    if (!planner::IsKnownAlgorithm(opts.algorithm, constrained))
+    if (!optimization::IsKnownAlgorithm(opts.algorithm, constrained))
       throw UsageError(fmt::format(
           "--algorithm {}: unknown{}; allowed bobyqa, cobyla, sbplx, neldermead, direct-l, crs2, "
           "isres, mlsl, GLOBAL+LOCAL (e.g. direct-l+bobyqa), auto, ipopt",
@@ -264,7 +267,7 @@ void RunTune(const TuneOptions& opts) {
           ? std::filesystem::path("results") /
                 (std::filesystem::path(opts.scenario).stem().string() + "-tune")
           : std::filesystem::path(opts.out);
-  planner::ResultDirectory dir(out, opts.force);
+  common::ResultDirectory dir(out, opts.force);
 
   g_interrupted = false;
   auto previous = std::signal(SIGINT, OnInterrupt);
@@ -287,7 +290,7 @@ void RunTune(const TuneOptions& opts) {
         }());
       const std::vector<TuningEvaluation> grid = planner::EvaluateLandscape(scenario, axes, t);
       if (grid.empty()) throw std::runtime_error("interrupted: the landscape was not written");
-      planner::WriteFileAtomically(dir.Path("landscape.csv"),
+      common::WriteFileAtomically(dir.Path("landscape.csv"),
                                    planner::TuningHistoryCsv(grid, params));
       const TuningEvaluation* best = &grid.front();
       for (const TuningEvaluation& e : grid)
@@ -298,8 +301,8 @@ void RunTune(const TuneOptions& opts) {
       // The grid's own range is the box of a landscape.
       const std::vector<std::string> warnings = TuningWarnings(scenario, opts, params, *best);
       summary["warnings"] = warnings;
-      planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
-      planner::WriteFileAtomically(
+      common::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
+      common::WriteFileAtomically(
           dir.Path("tuned.toml"),
           TunedToml(doc, opts, params, *best,
                     fmt::format("The best point of a landscape of {} grid points", grid.size())));
@@ -328,10 +331,10 @@ void RunTune(const TuneOptions& opts) {
     const TuningEvaluation tuned = planner::TunedPoint(r);
     const std::vector<std::string> warnings = TuningWarnings(scenario, opts, t.parameters, tuned);
     summary["warnings"] = warnings;
-    planner::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
-    planner::WriteFileAtomically(dir.Path("history.csv"),
+    common::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
+    common::WriteFileAtomically(dir.Path("history.csv"),
                                  planner::TuningHistoryCsv(r.history, t.parameters));
-    planner::WriteFileAtomically(
+    common::WriteFileAtomically(
         dir.Path("tuned.toml"),
         TunedToml(doc, opts, t.parameters, tuned,
                   fmt::format("Tuned {} by {} in {} evaluations ({}{})", opts.params,

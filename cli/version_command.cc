@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "commands.h"
+#include "recap/common/version.h"
 
 namespace recap::cli {
 namespace {
@@ -17,7 +18,7 @@ constexpr bool kSanitized =
 #endif
 
 void PrintVersion(bool build) {
-  fmt::print("recap {}\n", RECAP_VERSION);
+  fmt::print("recap {}\n", common::RecapVersion());
   if (!build) return;
   fmt::print("build type: {}\n", RECAP_BUILD_TYPE);
   fmt::print("compiler: {} {}, C++ {}\n", RECAP_CXX_COMPILER_ID, RECAP_CXX_COMPILER_VERSION,

@@ -5,5 +5,5 @@ add_library(recap_estimation ${estimation_sources})
 add_library(recap::estimation ALIAS recap_estimation)
 target_include_directories(recap_estimation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(recap_estimation
-  PUBLIC recap::dynamics Ceres::ceres nlohmann_json::nlohmann_json
+  PUBLIC recap::common recap::dynamics Ceres::ceres nlohmann_json::nlohmann_json
   PRIVATE fmt::fmt)

@@ -6,6 +6,7 @@
 #include <exception>
 
 #include "bindings.h"
+#include "recap/common/version.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 
@@ -37,7 +38,7 @@ through repeated impacts (Nagaoka, Kameoka and Yoshida, Front. Robot. AI 5:115, 
     r.summary["capture_time_s"], r.timeseries["target_spin_deg_s"]
 
 See docs/python.md.)doc";
-  m.attr("__version__") = recap::planner::RecapVersion();
+  m.attr("__version__") = recap::common::RecapVersion();
 
   // recap.InputError: a bad scenario or study file, key or value (the CLI's exit status 2).
   static py::exception<recap::planner::InputError> input_error(m, "InputError",

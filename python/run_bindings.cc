@@ -21,7 +21,7 @@
 #include "recap/estimation/estimate_io.h"
 #include "recap/estimation/estimator.h"
 #include "recap/estimation/observations.h"
-#include "recap/planner/optimizers.h"
+#include "recap/optimization/minimize.h"
 #include "recap/planner/tuning.h"
 #include "recap/planner/tuning_io.h"
 #include "recap/studies/runner.h"
@@ -205,7 +205,7 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
   if (axes.empty()) {
     if (const std::string e = t.Validate(); !e.empty()) throw py::value_error("tune: " + e);
     const bool constrained = max_force || max_torque || max_attitude_deg;
-    if (!planner::IsKnownAlgorithm(algorithm, constrained))
+    if (!optimization::IsKnownAlgorithm(algorithm, constrained))
       throw py::value_error(fmt::format(
           "tune: algorithm {}: unknown{}; allowed bobyqa, cobyla, sbplx, neldermead, direct-l, "
           "crs2, isres, mlsl, GLOBAL+LOCAL (e.g. direct-l+bobyqa), auto, ipopt",

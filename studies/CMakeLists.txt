@@ -20,5 +20,5 @@ if(RECAP_WITH_MPI AND TARGET MPI::MPI_CXX)
   target_compile_definitions(recap_studies PRIVATE RECAP_STUDIES_WITH_MPI=1)
 endif()
 target_link_libraries(recap_studies
-  PUBLIC ${studies_mpi} recap::planner nlohmann_json::nlohmann_json
+  PUBLIC ${studies_mpi} recap::planner recap::common nlohmann_json::nlohmann_json
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt OpenMP::OpenMP_CXX Threads::Threads)

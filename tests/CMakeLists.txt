@@ -9,7 +9,8 @@ function(recap_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endfunction()
 
-foreach(suite dynamics integrators planner estimation studies reports cli python reliability)
+foreach(suite common dynamics integrators optimization planner estimation studies tuning reports cli
+              python reliability)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()

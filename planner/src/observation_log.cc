@@ -4,9 +4,11 @@
 #include <random>
 #include <stdexcept>
 
-#include "recap/planner/output.h"
+#include "recap/common/format.h"
 
 namespace recap::planner {
+
+using common::FormatNumber;
 namespace {
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * M_PI); }

@@ -4,9 +4,12 @@
 
 #include <cmath>
 
-#include "recap/planner/output.h"
+#include "recap/common/format.h"
+#include "recap/common/version.h"
 
 namespace recap::planner {
+
+using common::FormatNumber;
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
@@ -32,8 +35,6 @@ struct CsvRow final : RowSink {
 };
 
 }  // namespace
-
-const char* RecapVersion() { return RECAP_VERSION; }
 
 std::vector<std::string> TimeseriesColumns(const Scenario& s) {
   std::vector<std::string> columns = {
@@ -212,7 +213,7 @@ nlohmann::json ErrorEstimateJson(const ErrorEstimate& e) {
 nlohmann::json SummaryJson(const RunResult& r, const nlohmann::json& scenario_json) {
   nlohmann::json j = MetricsJson(r);
   j["wall_time_s"] = r.wall_time;
-  j["recap_version"] = RecapVersion();
+  j["recap_version"] = common::RecapVersion();
   j["scenario"] = scenario_json;
   return j;
 }

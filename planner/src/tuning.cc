@@ -342,14 +342,14 @@ TuningResult Tune(const Scenario& scenario, const TuningOptions& options,
     return std::min(t_max, 1.5 * best_capture + scenario.capture.dwell + 1.0);
   };
 
-  OptimizationProblem problem;
+  optimization::OptimizationProblem problem;
   for (const ParameterRange& r : options.parameters) {
     problem.lower.push_back(r.lower);
     problem.upper.push_back(r.upper);
     problem.start.push_back(std::clamp(GetParameter(scenario, r.parameter), r.lower, r.upper));
   }
   const size_t num_constraints = ConstraintValues(result.nominal, limits).size();
-  problem.constraints.assign(num_constraints, ConstraintKind::kInequality);
+  problem.constraints.assign(num_constraints, optimization::ConstraintKind::kInequality);
   problem.evaluate = [&](const std::vector<double>& x, std::vector<double>* c) {
     TuningEvaluation e = evaluator.Evaluate(x, cap(), threads, &cancelled);
     *c = ConstraintValues(e, limits);
@@ -368,9 +368,9 @@ TuningResult Tune(const Scenario& scenario, const TuningOptions& options,
     }
     return e.objective;
   };
-  OptimizerOptions optimizer = options.optimizer;
+  optimization::OptimizerOptions optimizer = options.optimizer;
   optimizer.cancel = options.cancel;
-  result.optimizer = Minimize(problem, optimizer);
+  result.optimizer = optimization::Minimize(problem, optimizer);
   result.feasible = result.optimizer.feasible;
   for (const TuningEvaluation& h : result.history)
     if (h.values == result.optimizer.x) {

@@ -5,9 +5,11 @@
 #include <cmath>
 #include <iterator>
 
-#include "recap/planner/output.h"
+#include "recap/common/format.h"
 
 namespace recap::planner {
+
+using common::FormatNumber;
 namespace {
 
 nlohmann::json TimeOrNull(double t) { return std::isfinite(t) ? nlohmann::json(t) : nullptr; }
@@ -47,7 +49,7 @@ nlohmann::json TuneJson(const nlohmann::json& scenario_json, const std::string& 
   nlohmann::json summary;
   summary["scenario"] = scenario_json;
   summary["scenario_file"] = scenario_file;
-  const OptimizerOptions& o = t.optimizer;
+  const optimization::OptimizerOptions& o = t.optimizer;
   const TargetSpread& spread = t.robust.spread;
   nlohmann::json options_json = {
       {"algorithm", o.algorithm}, {"max_evaluations", o.max_evaluations},

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "document.h"
-#include "recap/planner/output.h"
+#include "recap/common/output.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/reports/csv.h"
 
@@ -412,8 +412,8 @@ std::string WriteGif(ReportContext& ctx, const PoseReader& poses, const CsvTable
       fmt::arg("n", n), fmt::arg("name", name), fmt::arg("times", times),
       fmt::arg("x0", Num(x0 - pad)), fmt::arg("x1", Num(x1 + pad)), fmt::arg("y0", Num(y0 - pad)),
       fmt::arg("y1", Num(y1 + pad)), fmt::arg("nm1", n - 1));
-  planner::WriteFileAtomically(dir / (name + ".dat"), data);
-  planner::WriteFileAtomically(dir / (name + ".gp"), script);
+  common::WriteFileAtomically(dir / (name + ".dat"), data);
+  common::WriteFileAtomically(dir / (name + ".gp"), script);
   RunGnuplot(name + ".gp", dir, ctx.options().gnuplot);
   return name;
 }

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "recap/planner/output.h"
+#include "recap/common/format.h"
 
 namespace recap::reports {
 
@@ -111,7 +111,7 @@ std::string Table::ToCsv() const {
       if (c) out += ',';
       const Cell& cell = row[c];
       if (cell.kind == Cell::Kind::kNumber) {
-        out += planner::FormatNumber(cell.value);
+        out += common::FormatNumber(cell.value);
       } else if (cell.kind == Cell::Kind::kText) {
         std::string t = cell.text;
         for (char& ch : t) {

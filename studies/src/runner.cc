@@ -18,7 +18,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include "recap/planner/output.h"
+#include "recap/common/format.h"
+#include "recap/common/output.h"
 #include "recap/planner/simulator.h"
 #include "recap/studies/summary.h"
 
@@ -147,9 +148,9 @@ std::string FormatRow(const RunRow& row) {
     line += ',';
     line += text;
   };
-  for (double v : row.values) field(planner::FormatNumber(v));
+  for (double v : row.values) field(common::FormatNumber(v));
   field(row.outcome);
-  for (double v : row.metrics) field(planner::FormatNumber(v));
+  for (double v : row.metrics) field(common::FormatNumber(v));
   field(CsvSafe(row.message));
   field(fmt::format("{:.6f}", row.wall_time));
   line += '\n';
@@ -274,7 +275,7 @@ std::string RunningShards(const fs::path& dir) {
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
     if (!name.starts_with(".runs.samples-") || !name.ends_with(".lock")) continue;
-    const std::string holder = planner::FileLock::HeldBy(entry.path());
+    const std::string holder = common::FileLock::HeldBy(entry.path());
     if (!holder.empty()) {
       list += fmt::format("\n  {}: {}", name.substr(1, name.size() - 6), holder);
     }
@@ -283,15 +284,15 @@ std::string RunningShards(const fs::path& dir) {
 }
 
 // The folder's own lock, exclusive; a refusal lists the shards that hold it shared.
-std::unique_ptr<planner::FileLock> LockWholeFolder(const fs::path& dir) {
+std::unique_ptr<common::FileLock> LockWholeFolder(const fs::path& dir) {
   try {
-    return std::make_unique<planner::FileLock>(planner::FileLock::For(dir),
-                                               planner::FileLock::Mode::kExclusive,
+    return std::make_unique<common::FileLock>(common::FileLock::For(dir),
+                                               common::FileLock::Mode::kExclusive,
                                                "study folder " + dir.string());
-  } catch (const planner::FolderInUse& e) {
+  } catch (const common::FolderInUse& e) {
     const std::string shards = RunningShards(dir);
     if (shards.empty()) throw;
-    throw planner::FolderInUse(fmt::format("{}\nshards running in it:{}", e.what(), shards));
+    throw common::FolderInUse(fmt::format("{}\nshards running in it:{}", e.what(), shards));
   }
 }
 
@@ -324,8 +325,8 @@ StudyFolder::StudyFolder(const Study& study, fs::path path, bool force,
     }
     fs::create_directories(path_);
   } else {
-    folder_lock_ = std::make_unique<planner::FileLock>(
-        planner::FileLock::For(path_), planner::FileLock::Mode::kShared,
+    folder_lock_ = std::make_unique<common::FileLock>(
+        common::FileLock::For(path_), common::FileLock::Mode::kShared,
         "study folder " + path_.string());
     if (fs::exists(path_)) {
       CheckStudyFolder(study, path_,
@@ -333,18 +334,18 @@ StudyFolder::StudyFolder(const Study& study, fs::path path, bool force,
                        "restarts one shard, not the folder)");
     }
     fs::create_directories(path_);
-    shard_lock_ = std::make_unique<planner::FileLock>(
-        planner::FileLock::For(runs), planner::FileLock::Mode::kExclusive,
+    shard_lock_ = std::make_unique<common::FileLock>(
+        common::FileLock::For(runs), common::FileLock::Mode::kExclusive,
         fmt::format("shard {} of study folder {}", runs.filename().string(), path_.string()));
     if (force) fs::remove(runs);
   }
   // The fingerprint first: a folder with any other file of ours always has one. Shards
   // write the same bytes, each by an atomic rename, so they may race.
-  if (!fs::exists(fingerprint)) planner::WriteFileAtomically(fingerprint, expected);
-  planner::WriteFileAtomically(path_ / "study.toml", study.text());
-  planner::WriteFileAtomically(path_ / "scenario.toml", study.base().ToToml());
+  if (!fs::exists(fingerprint)) common::WriteFileAtomically(fingerprint, expected);
+  common::WriteFileAtomically(path_ / "study.toml", study.text());
+  common::WriteFileAtomically(path_ / "scenario.toml", study.base().ToToml());
   const std::string header = CsvHeader(study);
-  if (!fs::exists(runs)) planner::WriteFileAtomically(runs, header);
+  if (!fs::exists(runs)) common::WriteFileAtomically(runs, header);
 
   // Resume: keep every whole row, cut off a torn last line.
   std::string text = ReadFile(runs);
@@ -354,7 +355,7 @@ StudyFolder::StudyFolder(const Study& study, fs::path path, bool force,
     text.resize(keep);
   }
   if (text.empty()) {  // killed before the header reached the disk: write it again
-    planner::WriteFileAtomically(runs, header);
+    common::WriteFileAtomically(runs, header);
     text = header;
   }
   const std::vector<std::string> lines = SplitLines(text);
@@ -517,7 +518,7 @@ MergeResult MergeShards(const Study& study, const fs::path& folder_in,
   }
   std::vector<fs::path> folders = {folder};
   folders.insert(folders.end(), more.begin(), more.end());
-  std::vector<std::unique_ptr<planner::FileLock>> locks;
+  std::vector<std::unique_ptr<common::FileLock>> locks;
   for (const fs::path& dir : folders) {
     if (!fs::is_directory(dir)) {
       throw std::invalid_argument(dir.string() + ": no such study folder");
@@ -600,10 +601,10 @@ MergeResult MergeShards(const Study& study, const fs::path& folder_in,
     rows.push_back(*slot);
   }
   result.rows = static_cast<int64_t>(rows.size());
-  planner::WriteFileAtomically(folder / "runs.csv", csv);
+  common::WriteFileAtomically(folder / "runs.csv", csv);
   const nlohmann::json summary = StudySummary(study, rows);
-  planner::WriteFileAtomically(folder / "summary.json", summary.dump(2) + "\n");
-  planner::WriteFileAtomically(folder / "summary.md", SummaryMarkdown(summary));
+  common::WriteFileAtomically(folder / "summary.json", summary.dump(2) + "\n");
+  common::WriteFileAtomically(folder / "summary.md", SummaryMarkdown(summary));
   return result;
 }
 

@@ -13,7 +13,7 @@
 #include <sstream>
 #include <utility>
 
-#include "recap/planner/output.h"
+#include "recap/common/format.h"
 
 namespace recap::studies {
 namespace {
@@ -175,7 +175,7 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
       d.b = number("max");
       if (d.a > d.b) {
         fail_at("max", fmt::format("needs min <= max, got min = {} and max = {}",
-                                   planner::FormatNumber(d.a), planner::FormatNumber(d.b)));
+                                   common::FormatNumber(d.a), common::FormatNumber(d.b)));
       }
       break;
     case DistributionKind::kUniformInteger:
@@ -184,31 +184,31 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
       for (const auto& [param, v] : {std::pair<const char*, double>{"min", d.a}, {"max", d.b}}) {
         if (v != std::floor(v) || std::abs(v) > 0x1p53) {
           fail_at(param, fmt::format("{} = {} must be an integer (|value| <= 2^53)", param,
-                                     planner::FormatNumber(v)));
+                                     common::FormatNumber(v)));
         }
       }
       if (d.a > d.b) {
         fail_at("max", fmt::format("needs min <= max, got min = {} and max = {}",
-                                   planner::FormatNumber(d.a), planner::FormatNumber(d.b)));
+                                   common::FormatNumber(d.a), common::FormatNumber(d.b)));
       }
       break;
     case DistributionKind::kNormal:
     case DistributionKind::kTruncatedNormal:
       d.a = number("mean");
       d.b = number("sd");
-      if (d.b < 0) fail_at("sd", fmt::format("sd = {} must be >= 0", planner::FormatNumber(d.b)));
+      if (d.b < 0) fail_at("sd", fmt::format("sd = {} must be >= 0", common::FormatNumber(d.b)));
       if (d.kind == DistributionKind::kTruncatedNormal) {
         d.min = number("min");
         d.max = number("max");
         if (d.min > d.max) {
           fail_at("max", fmt::format("needs min <= max, got min = {} and max = {}",
-                                     planner::FormatNumber(d.min), planner::FormatNumber(d.max)));
+                                     common::FormatNumber(d.min), common::FormatNumber(d.max)));
         }
         const bool inside = d.min <= d.a && d.a <= d.max;
         if (d.b == 0 && !inside) {
           fail_at("mean", fmt::format("with sd = 0 the mean {} must lie in [min, max] = [{}, {}]",
-                                      planner::FormatNumber(d.a), planner::FormatNumber(d.min),
-                                      planner::FormatNumber(d.max)));
+                                      common::FormatNumber(d.a), common::FormatNumber(d.min),
+                                      common::FormatNumber(d.max)));
         }
         if (d.b > 0) {
           const double mass =
@@ -216,7 +216,7 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
           if (mass < kMinTruncatedMass) {
             fail_at("min", fmt::format("[min, max] = [{}, {}] holds only {:.2g} of the normal's "
                                        "probability (at least {} needed): use dist = \"uniform\"",
-                                       planner::FormatNumber(d.min), planner::FormatNumber(d.max),
+                                       common::FormatNumber(d.min), common::FormatNumber(d.max),
                                        mass, kMinTruncatedMass));
           }
         }
@@ -225,12 +225,12 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
     case DistributionKind::kLogNormal:
       d.b = number("sigma");
       if (d.b < 0) {
-        fail_at("sigma", fmt::format("sigma = {} must be >= 0", planner::FormatNumber(d.b)));
+        fail_at("sigma", fmt::format("sigma = {} must be >= 0", common::FormatNumber(d.b)));
       }
       if (table.contains("median")) {
         const double median = number("median");
         if (median <= 0) {
-          fail_at("median", fmt::format("median = {} must be > 0", planner::FormatNumber(median)));
+          fail_at("median", fmt::format("median = {} must be > 0", common::FormatNumber(median)));
         }
         d.a = std::log(median);
       } else {
@@ -302,7 +302,7 @@ void CollectDistributions(const toml::table& table, const std::string& prefix,
 }  // namespace
 
 std::string Distribution::Describe() const {
-  using planner::FormatNumber;
+  using common::FormatNumber;
   switch (kind) {
     case DistributionKind::kUniform:
       return fmt::format("dist = \"uniform\", min = {}, max = {}", FormatNumber(a), FormatNumber(b));
@@ -530,7 +530,7 @@ Study Study::FromString(const std::string& text, const std::string& source_name,
       } catch (const planner::InputError& e) {
         problems.Fail(table, key,
                       fmt::format("[distributions] {}: {} is not an allowed value: {}", key,
-                                  planner::FormatNumber(value), e.what()));
+                                  common::FormatNumber(value), e.what()));
       }
     }
     study.distributions_.push_back(std::move(d));

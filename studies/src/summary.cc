@@ -6,7 +6,7 @@
 #include <cmath>
 #include <map>
 
-#include "recap/planner/output.h"
+#include "recap/common/output.h"
 #include "recap/studies/statistics.h"
 
 namespace recap::studies {
@@ -110,8 +110,8 @@ std::string SummaryMarkdown(const nlohmann::json& s) {
 
 void WriteSummaries(const Study& study, const StudyFolder& folder) {
   const nlohmann::json s = StudySummary(study, folder.Rows());
-  planner::WriteFileAtomically(folder.path() / "summary.json", s.dump(2) + "\n");
-  planner::WriteFileAtomically(folder.path() / "summary.md", SummaryMarkdown(s));
+  common::WriteFileAtomically(folder.path() / "summary.json", s.dump(2) + "\n");
+  common::WriteFileAtomically(folder.path() / "summary.md", SummaryMarkdown(s));
 }
 
 }  // namespace recap::studies

@@ -11,7 +11,7 @@
 #include <sstream>
 #include <nlohmann/json.hpp>
 
-#include "recap/planner/output.h"
+#include "recap/common/output.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
@@ -38,14 +38,14 @@ class ShortRunReport : public ::testing::Test {
     const auto scenario = doc.Build();
     const auto result = recap::planner::Simulate(scenario);
     {
-      recap::planner::ResultDirectory out(dir_, true);
-      recap::planner::WriteFileAtomically(
+      recap::common::ResultDirectory out(dir_, true);
+      recap::common::WriteFileAtomically(
           out.Path("summary.json"), recap::planner::SummaryJson(result, doc.ToJson()).dump(2));
-      recap::planner::WriteFileAtomically(out.Path("timeseries.csv"),
+      recap::common::WriteFileAtomically(out.Path("timeseries.csv"),
                                           recap::planner::TimeseriesCsv(result, scenario));
-      recap::planner::WriteFileAtomically(out.Path("events.csv"),
+      recap::common::WriteFileAtomically(out.Path("events.csv"),
                                           recap::planner::EventsCsv(result));
-      recap::planner::WriteFileAtomically(out.Path("scenario.toml"), doc.ToToml());
+      recap::common::WriteFileAtomically(out.Path("scenario.toml"), doc.ToToml());
       out.Commit();
     }
     recap::reports::ReportOptions o;

@@ -41,6 +41,4 @@ std::string ImpactSequence(const RunResult& result);
 // The same for every force-law contact (events.csv's rows), grazes included.
 std::string ContactSequence(const RunResult& result);
 
-const char* RecapVersion();
-
 }  // namespace recap::planner

@@ -46,7 +46,7 @@
 #include <string>
 #include <vector>
 
-#include "recap/planner/optimizers.h"
+#include "recap/optimization/minimize.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
 
@@ -93,7 +93,7 @@ struct TuningOptions {
   std::vector<ParameterRange> parameters;  // the variables, in this order
   TuningConstraints constraints;
   RobustOptions robust;
-  OptimizerOptions optimizer;      // algorithm "ipopt" selects the surrogate objective
+  optimization::OptimizerOptions optimizer;      // algorithm "ipopt" selects the surrogate objective
   bool shorten_runs = true;
   double soft_energy_fraction = 1e-2;  // E_c / E(0) of the Ipopt surrogate
   double surrogate_rtol = 1e-10;       // integrator rtol of the surrogate's runs
@@ -121,7 +121,7 @@ struct TuningResult {
   // surrogate); empty otherwise.
   std::optional<TuningEvaluation> best_true;
   std::vector<TuningEvaluation> history;
-  OptimizerResult optimizer;
+  optimization::OptimizerResult optimizer;
   bool feasible = false;
   double wall_time = 0.0;
 };

@@ -22,7 +22,7 @@
 // The kind of each input folder is detected from the files in it (DetectResultKind). Figures
 // are drawn by gnuplot (gnuplot.h), one child process per figure; a missing gnuplot is a
 // GnuplotError that says what to install. The output folder is staged and renamed into
-// place (planner::ResultDirectory), so a failed report never leaves half a folder; an
+// place (common::ResultDirectory), so a failed report never leaves half a folder; an
 // existing one is replaced only with `force`.
 #pragma once
 

@@ -32,11 +32,11 @@
 // of shards share one folder; MergeShards then writes runs.csv (sorted by sample) and the
 // summaries of them all, equal to a single run's.
 //
-// Locks (planner::FileLock): a whole-study run and MergeShards hold the folder's lock
+// Locks (common::FileLock): a whole-study run and MergeShards hold the folder's lock
 // `.NAME.lock` (beside the folder) exclusively; a shard holds it shared and its rows file's
 // lock `NAME/.runs.samples-A-B.csv.lock` exclusively. So shards run side by side, but never
 // two copies of one shard, nor a shard beside a whole-study run, a merge or --force. A
-// refused open throws planner::FolderInUse naming the holder.
+// refused open throws common::FolderInUse naming the holder.
 #pragma once
 
 #include <atomic>
@@ -49,7 +49,7 @@
 #include <string>
 #include <vector>
 
-#include "recap/planner/output.h"
+#include "recap/common/output.h"
 #include "recap/studies/study.h"
 
 namespace recap::studies {
@@ -107,7 +107,7 @@ class StudyFolder {
   // Creates the folder, or opens one started by the same study: throws std::invalid_argument
   // when the folder belongs to a different or changed study (the message lists what changed)
   // or is not a study folder, unless `force` (then it starts afresh), and
-  // planner::FolderInUse when another process holds it (see Locks above).
+  // common::FolderInUse when another process holds it (see Locks above).
   // With `shard`, only its samples and its own rows file; `force` then discards that file
   // alone, and a folder of another study is refused even with `force` (other shards may be
   // using it).
@@ -135,7 +135,7 @@ class StudyFolder {
   std::filesystem::path path_, rows_path_;
   std::optional<SampleRange> shard_;
   SampleRange range_;
-  std::unique_ptr<planner::FileLock> folder_lock_, shard_lock_;
+  std::unique_ptr<common::FileLock> folder_lock_, shard_lock_;
   int64_t samples_ = 0;
   size_t keys_ = 0;
   int fd_ = -1;
@@ -183,7 +183,7 @@ struct MergeResult {
 // Combines runs.csv and every runs.samples-*.csv of `folder`, and of each folder in `more`
 // (shards run elsewhere and copied back), into `folder`/runs.csv sorted by sample, and writes
 // summary.json and summary.md: the same files, wall_time_s aside, as one run of the whole
-// study. Holds the lock of every folder exclusively, so it refuses (planner::FolderInUse)
+// study. Holds the lock of every folder exclusively, so it refuses (common::FolderInUse)
 // while a shard still runs. Throws std::invalid_argument for a folder of a different study
 // (its fingerprint.txt), a row whose seed or drawn values are not this study's sample (a
 // shard copied in from another study), or a sample found twice with different results.

@@ -11,9 +11,9 @@
 #include <memory>
 #include <stdexcept>
 
-#include "tuning_backends.h"
+#include "backends.h"
 
-namespace recap::planner::internal {
+namespace recap::optimization::internal {
 namespace {
 
 struct AlgorithmInfo {
@@ -179,4 +179,4 @@ OptimizerResult MinimizeNlopt(ScaledEvaluator& evaluator, const std::string& alg
   return r;
 }
 
-}  // namespace recap::planner::internal
+}  // namespace recap::optimization::internal

@@ -6,10 +6,10 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "recap/planner/optimizers.h"
-#include "tuning_backends.h"
+#include "recap/optimization/minimize.h"
+#include "backends.h"
 
-namespace recap::planner {
+namespace recap::optimization {
 namespace internal {
 
 ScaledEvaluator::ScaledEvaluator(const OptimizationProblem& problem,
@@ -203,4 +203,4 @@ OptimizerResult Minimize(const OptimizationProblem& problem, const OptimizerOpti
   return result;
 }
 
-}  // namespace recap::planner
+}  // namespace recap::optimization

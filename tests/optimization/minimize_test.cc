@@ -6,9 +6,9 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "recap/planner/optimizers.h"
+#include "recap/optimization/minimize.h"
 
-namespace recap::planner {
+namespace recap::optimization {
 namespace {
 
 // Branin-Hoo on [-5, 10] x [0, 15]: f* = 10 (1 - 1/(8 pi)) + ... = 0.397887 at (-pi, 12.275),
@@ -223,4 +223,4 @@ TEST(Optimizers, StochasticMethodsRepeatExactlyWithTheSameSeed) {
 }
 
 }  // namespace
-}  // namespace recap::planner
+}  // namespace recap::optimization

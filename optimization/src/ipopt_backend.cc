@@ -11,9 +11,9 @@
 #include <exception>
 #include <vector>
 
-#include "tuning_backends.h"
+#include "backends.h"
 
-namespace recap::planner::internal {
+namespace recap::optimization::internal {
 namespace {
 
 using Ipopt::Index;
@@ -217,4 +217,4 @@ OptimizerResult MinimizeIpopt(ScaledEvaluator& evaluator, const std::vector<doub
   return r;
 }
 
-}  // namespace recap::planner::internal
+}  // namespace recap::optimization::internal

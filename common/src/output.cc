@@ -1,4 +1,4 @@
-#include "recap/planner/output.h"
+#include "recap/common/output.h"
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -12,7 +12,6 @@
 #include <chrono>
 #include <thread>
 #include <cerrno>
-#include <charconv>
 #include <cstring>
 #include <ctime>
 #include <fstream>
@@ -20,7 +19,7 @@
 #include <stdexcept>
 #include <system_error>
 
-namespace recap::planner {
+namespace recap::common {
 namespace fs = std::filesystem;
 
 namespace {
@@ -205,12 +204,6 @@ FileLock::~FileLock() {
   ::close(fd_);  // releases the lock
 }
 
-std::string FormatNumber(double value) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, value);
-  return std::string(buf, r.ptr);
-}
-
 void WriteFileAtomically(const fs::path& path, const std::string& content) {
   const fs::path tmp =
       path.parent_path() / fmt::format(".{}.tmp-{}", path.filename().string(), UniqueSuffix());
@@ -301,4 +294,4 @@ void ResultDirectory::Commit() {
   if (!old.empty()) fs::remove_all(old, ec);
 }
 
-}  // namespace recap::planner
+}  // namespace recap::common

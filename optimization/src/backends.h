@@ -1,7 +1,7 @@
-// Shared machinery of the optimiser back-ends (optimizers.h): the scaled evaluator that
-// counts evaluations, caches the last point, keeps the best point, honours the budget and
-// the cancel flag, and holds an exception thrown by the user's function until the C solver
-// has returned.
+// Shared machinery of the optimiser back-ends (recap/optimization/minimize.h): the scaled
+// evaluator that counts evaluations, caches the last point, keeps the best point, honours
+// the budget and the cancel flag, and holds an exception thrown by the user's function until
+// the C solver has returned.
 #pragma once
 
 #include <exception>
@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "recap/planner/optimizers.h"
+#include "recap/optimization/minimize.h"
 
-namespace recap::planner::internal {
+namespace recap::optimization::internal {
 
 class ScaledEvaluator {
  public:
@@ -75,4 +75,4 @@ bool IsNloptAlgorithm(const std::string& name);
 bool NloptHandlesConstraints(const std::string& name);
 bool IsGlobalNloptAlgorithm(const std::string& name);
 
-}  // namespace recap::planner::internal
+}  // namespace recap::optimization::internal

@@ -36,14 +36,11 @@
 #include <stdexcept>
 #include <string>
 
-namespace recap::planner {
+namespace recap::common {
 
 // Writes `content` to a temporary file beside `path`, flushes it and renames it over `path`.
 // Throws std::runtime_error with the path and the system's reason on failure.
 void WriteFileAtomically(const std::filesystem::path& path, const std::string& content);
-
-// Lexically sane number formatting for CSV/JSON: shortest round-trip representation.
-std::string FormatNumber(double value);
 
 // A folder (or shard) held by another process: a usage error (exit status 2).
 class FolderInUse : public std::invalid_argument {
@@ -105,4 +102,4 @@ class ResultDirectory {
   std::unique_ptr<FileLock> lock_;
 };
 
-}  // namespace recap::planner
+}  // namespace recap::common

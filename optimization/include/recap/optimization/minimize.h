@@ -31,7 +31,7 @@
 #include <string>
 #include <vector>
 
-namespace recap::planner {
+namespace recap::optimization {
 
 enum class ConstraintKind { kInequality, kEquality };  // c(x) <= 0, c(x) = 0
 
@@ -87,4 +87,4 @@ bool IsKnownAlgorithm(const std::string& name, bool with_constraints = false);
 // rethrows whatever `evaluate` threw.
 OptimizerResult Minimize(const OptimizationProblem& problem, const OptimizerOptions& options);
 
-}  // namespace recap::planner
+}  // namespace recap::optimization
