@@ -10,22 +10,10 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "recap/common/csv.h"
+
 namespace recap::python {
 namespace {
-
-std::vector<std::string_view> SplitCells(std::string_view line) {
-  std::vector<std::string_view> cells;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) {
-      cells.push_back(line.substr(start));
-      return cells;
-    }
-    cells.push_back(line.substr(start, comma - start));
-    start = comma + 1;
-  }
-}
 
 template <typename T>
 bool ParseWhole(std::string_view cell, T* value) {
@@ -100,31 +88,27 @@ py::object JsonToPython(const nlohmann::json& j) {
 }
 
 Table ParseCsv(const std::string& csv, const std::vector<std::string>& integer_columns) {
-  std::string_view text(csv);
-  const size_t header_end = text.find('\n');
   Table table;
-  for (std::string_view name : SplitCells(text.substr(0, header_end)))
-    table.names.emplace_back(name);
-  const size_t n = table.names.size();
-  std::vector<std::vector<std::string_view>> cells(n);
-  size_t start = header_end == std::string_view::npos ? text.size() : header_end + 1;
-  int line_number = 1;
-  while (start < text.size()) {
-    size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    ++line_number;
-    const std::vector<std::string_view> row = SplitCells(text.substr(start, end - start));
-    if (row.size() != n) {
-      throw std::runtime_error(fmt::format("recap: CSV line {} has {} cells, the header {}",
-                                           line_number, row.size(), n));
+  std::vector<std::vector<std::string>> cells;
+  bool header = true;
+  common::ForEachCsvRecord(csv, "", {}, [&](const common::CsvRecord& r) {
+    if (header) {
+      table.names = r.fields;
+      cells.resize(r.fields.size());
+      header = false;
+      return;
     }
-    for (size_t c = 0; c < n; ++c) cells[c].push_back(row[c]);
-    start = end + 1;
-  }
-  for (size_t c = 0; c < n; ++c) {
+    if (r.fields.size() != cells.size()) {
+      throw std::runtime_error(fmt::format("recap: CSV line {} has {} cells, the header {}",
+                                           r.line, r.fields.size(), cells.size()));
+    }
+    for (size_t c = 0; c < cells.size(); ++c) cells[c].push_back(r.fields[c]);
+  });
+  for (size_t c = 0; c < cells.size(); ++c) {
     const bool integer = std::find(integer_columns.begin(), integer_columns.end(),
                                    table.names[c]) != integer_columns.end();
-    table.columns.push_back(TypedColumn(cells[c], integer));
+    const std::vector<std::string_view> views(cells[c].begin(), cells[c].end());
+    table.columns.push_back(TypedColumn(views, integer));
   }
   return table;
 }

@@ -36,8 +36,9 @@ struct Table {
   std::vector<Column> columns;
 };
 
-// Needs no GIL. `csv`: a header line and rows, comma-separated, no quoting (recap's files).
-// Throws std::runtime_error for a row with the wrong number of cells.
+// Needs no GIL. `csv`: a header record and rows, RFC 4180 (recap/common/csv.h: runs.csv's
+// messages are quoted when they hold commas). Throws std::runtime_error for a row with the
+// wrong number of cells, common::ParseError for malformed quoting.
 Table ParseCsv(const std::string& csv, const std::vector<std::string>& integer_columns);
 
 // A dict {column name: numpy array} in the file's column order.

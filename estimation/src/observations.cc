@@ -10,31 +10,26 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "recap/common/csv.h"
+#include "recap/common/diagnostics.h"
+#include "recap/common/units.h"
+
 namespace recap::estimation {
 namespace {
 
-std::vector<std::string> SplitCsvLine(std::string line) {
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  std::vector<std::string> cells;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) {
-    while (!cell.empty() && (cell.back() == '\r' || cell.back() == ' ')) cell.pop_back();
-    while (!cell.empty() && cell.front() == ' ') cell.erase(cell.begin());
-    cells.push_back(cell);
-  }
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  return cells;
+// An error at a line of the log: common::ParseError (an std::invalid_argument), "file:line: ...".
+[[noreturn]] void FailAt(const std::string& source, int line, std::string message) {
+  throw common::ParseError({source, line, 0, std::move(message)});
 }
 
 // Positions beyond 100 m are millimetres: the robot and target fit in a few metres.
 void CheckPosition(double v, const std::string& column, const std::string& source, int line) {
   constexpr double kMaxPosition = 100.0;  // [m]
   if (std::abs(v) > kMaxPosition) {
-    throw std::invalid_argument(fmt::format(
-        "{}:{}: column {} = {} is beyond {} m: the positions look like millimetres; columns "
-        "ending in _m are metres",
-        source, line, column, v, kMaxPosition));
+    FailAt(source, line,
+           fmt::format("column {} = {} is beyond {} m: the positions look like millimetres; "
+                       "columns ending in _m are metres",
+                       column, v, kMaxPosition));
   }
 }
 
@@ -63,9 +58,9 @@ void DetectDegrees(const std::vector<double>& v, const std::vector<int>& lines,
                    const std::string& column, bool is_attitude, const std::string& source) {
   if (v.empty()) return;
   auto fail = [&](size_t i, const std::string& why) {
-    throw std::invalid_argument(fmt::format(
-        "{}:{}: column {} = {} {}: the angles look like degrees; {}", source, lines[i],
-        column, v[i], why, kDeclareAdvice));
+    FailAt(source, lines[i],
+           fmt::format("column {} = {} {}: the angles look like degrees; {}", column, v[i], why,
+                       kDeclareAdvice));
   };
   if (is_attitude) {
     for (size_t i = 1; i < v.size(); ++i) {
@@ -113,17 +108,17 @@ AngleUnit ParseAngleUnit(const std::string& name) {
 
 ObservationLog ParseObservationCsv(const std::string& text, const std::string& source,
                                    AngleUnit unit) {
-  std::istringstream in(text);
-  std::string line;
-  int line_number = 0;
+  // RFC 4180 (quoted fields allowed), '#' comment lines and spaces around cells allowed:
+  // logs come from motion-capture exports and hand edits. Bad quoting: file:line:col.
+  common::CsvReadOptions csv;
+  csv.comments = true;
+  csv.trim = true;
+  const std::vector<common::CsvRecord> records = common::ReadCsv(text, source, csv);
   std::map<std::string, int> column;
   std::vector<std::string> header;
-  while (std::getline(in, line)) {
-    ++line_number;
-    if (line.empty() || line[0] == '#') continue;
-    header = SplitCsvLine(line);
+  if (!records.empty()) {
+    header = records.front().fields;
     for (int i = 0; i < static_cast<int>(header.size()); ++i) column[header[i]] = i;
-    break;
   }
   auto require = [&](const std::string& name) {
     auto it = column.find(name);
@@ -179,14 +174,12 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
   auto name_of = [&](int c) { return header[c]; };
   ObservationLog log;
   std::vector<int> lines;  // file line of each kept sample
-  while (std::getline(in, line)) {
-    ++line_number;
-    if (line.empty() || line == "\r" || line[0] == '#') continue;
-    const auto cells = SplitCsvLine(line);
+  for (size_t r = 1; r < records.size(); ++r) {
+    const int line_number = records[r].line;
+    const std::vector<std::string>& cells = records[r].fields;
     if (static_cast<int>(cells.size()) != columns) {
-      throw std::invalid_argument(fmt::format(
-          "{}:{}: {} cells, but the header has {} columns{}", source, line_number, cells.size(),
-          columns,
+      FailAt(source, line_number, fmt::format(
+          "{} cells, but the header has {} columns{}", cells.size(), columns,
           static_cast<int>(cells.size()) < columns
               ? fmt::format(" (column {} and after are missing)", name_of(static_cast<int>(cells.size())))
               : std::string()));
@@ -196,8 +189,7 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
     auto number = [&](int c) {
       if (IsDropout(cells[c])) {
         if (c == c_t) {
-          throw std::invalid_argument(
-              fmt::format("{}:{}: column {}: the time is missing", source, line_number, name_of(c)));
+          FailAt(source, line_number, fmt::format("column {}: the time is missing", name_of(c)));
         }
         dropout = true;
         return 0.0;
@@ -210,8 +202,8 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
         used = 0;
       }
       if (used != cells[c].size() || !std::isfinite(v)) {
-        throw std::invalid_argument(fmt::format("{}:{}: column {}: '{}' is not a finite number",
-                                                source, line_number, name_of(c), cells[c]));
+        FailAt(source, line_number,
+               fmt::format("column {}: '{}' is not a finite number", name_of(c), cells[c]));
       }
       return v;
     };
@@ -228,8 +220,8 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
       }
     }
     if (!log.samples.empty() && !(s.t > log.samples.back().t)) {
-      throw std::invalid_argument(fmt::format("{}:{}: column {}: time {} does not increase",
-                                              source, line_number, name_of(c_t), s.t));
+      FailAt(source, line_number,
+             fmt::format("column {}: time {} does not increase", name_of(c_t), s.t));
     }
     if (dropout) {
       log.skipped_lines.push_back(line_number);
@@ -251,7 +243,7 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
   auto process = [&](const AngleColumn& c, bool is_attitude, bool is_rate, auto&& get) {
     for (size_t i = 0; i < n; ++i) v[i] = get(log.samples[i]);
     if (c.degrees) {
-      for (double& x : v) x *= M_PI / 180.0;
+      for (double& x : v) x *= common::kDegToRad;
       log.angles_in_degrees = true;
     } else if (unit == AngleUnit::kUndeclared && !is_rate) {
       DetectDegrees(v, lines, c.name, is_attitude, source);

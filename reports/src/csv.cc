@@ -7,19 +7,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "recap/common/csv.h"
+
 namespace recap::reports {
-namespace {
-
-std::vector<std::string> SplitLine(const std::string& line) {
-  std::vector<std::string> fields;
-  std::string field;
-  std::istringstream in(line);
-  while (std::getline(in, field, ',')) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
-}  // namespace
 
 int CsvTable::Column(const std::string& name) const {
   for (size_t i = 0; i < header.size(); ++i) {
@@ -58,21 +48,17 @@ std::vector<double> CsvTable::NumberColumn(const std::string& name) const {
   return out;
 }
 
-CsvTable ParseCsv(const std::string& text) {
+CsvTable ParseCsv(const std::string& text, const std::string& source) {
   CsvTable table;
-  std::istringstream in(text);
-  std::string line;
   bool first = true;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
+  common::ForEachCsvRecord(text, source, {}, [&](const common::CsvRecord& r) {
     if (first) {
-      table.header = SplitLine(line);
+      table.header = r.fields;
       first = false;
     } else {
-      table.rows.push_back(SplitLine(line));
+      table.rows.push_back(r.fields);
     }
-  }
+  });
   return table;
 }
 
@@ -84,6 +70,8 @@ std::string ReadTextFile(const std::filesystem::path& path) {
   return s.str();
 }
 
-CsvTable ReadCsvFile(const std::filesystem::path& path) { return ParseCsv(ReadTextFile(path)); }
+CsvTable ReadCsvFile(const std::filesystem::path& path) {
+  return ParseCsv(ReadTextFile(path), path.string());
+}
 
 }  // namespace recap::reports

@@ -12,7 +12,6 @@
 #include "recap/common/output.h"
 #include "recap/common/version.h"
 #include "recap/dynamics/kinematics.h"
-#include "recap/planner/run_io.h"
 #include "recap/reports/csv.h"
 
 namespace recap::reports {

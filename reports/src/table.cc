@@ -6,6 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "recap/common/csv.h"
 #include "recap/common/format.h"
 
 namespace recap::reports {
@@ -113,11 +114,7 @@ std::string Table::ToCsv() const {
       if (cell.kind == Cell::Kind::kNumber) {
         out += common::FormatNumber(cell.value);
       } else if (cell.kind == Cell::Kind::kText) {
-        std::string t = cell.text;
-        for (char& ch : t) {
-          if (ch == ',') ch = ';';
-        }
-        out += t;
+        out += common::CsvField(cell.text);  // quoted when it holds a comma
       }
     }
     out += '\n';

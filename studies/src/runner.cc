@@ -18,6 +18,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "recap/common/csv.h"
 #include "recap/common/format.h"
 #include "recap/common/output.h"
 #include "recap/planner/simulator.h"
@@ -54,27 +55,9 @@ std::vector<std::string> SplitLines(const std::string& text) {
   return lines;
 }
 
-std::vector<std::string> SplitFields(const std::string& line) {
-  std::vector<std::string> fields;
-  size_t start = 0;
-  for (;;) {
-    const size_t comma = line.find(',', start);
-    fields.push_back(line.substr(start, comma - start));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return fields;
-}
-
-// A message as one plain CSV field: commas become semicolons, double quotes single ones,
-// line breaks spaces (so that runs.csv needs no quoting and every row stays one line).
-std::string CsvSafe(std::string text) {
-  for (char& c : text) {
-    if (c == ',') c = ';';
-    if (c == '"') c = '\'';
-    if (c == '\n' || c == '\r') c = ' ';
-  }
-  return text;
+// The header row's fields as written (CsvHeader), for comparing with a file's.
+std::vector<std::string> HeaderFields(const std::string& header) {
+  return common::ReadCsv(header, "the header").front().fields;
 }
 
 double ParseDouble(const std::string& field) {
@@ -151,14 +134,16 @@ std::string FormatRow(const RunRow& row) {
   for (double v : row.values) field(common::FormatNumber(v));
   field(row.outcome);
   for (double v : row.metrics) field(common::FormatNumber(v));
-  field(CsvSafe(row.message));
+  field(common::CsvField(row.message));
   field(fmt::format("{:.6f}", row.wall_time));
   line += '\n';
   return line;
 }
 
-RunRow ParseRow(const std::string& line, size_t keys) {
-  const std::vector<std::string> fields = SplitFields(line);
+namespace {
+
+// A record of runs.csv, read by common::ReadCsv, as a row; throws std::runtime_error.
+RunRow ParseRowFields(const std::vector<std::string>& fields, size_t keys) {
   const size_t expected = 2 + keys + 1 + MetricColumns().size() + 2;
   if (fields.size() != expected) {
     throw std::runtime_error(
@@ -174,6 +159,22 @@ RunRow ParseRow(const std::string& line, size_t keys) {
   row.message = fields[i++];
   row.wall_time = ParseDouble(fields[i++]);
   return row;
+}
+
+}  // namespace
+
+RunRow ParseRow(const std::string& line, size_t keys) {
+  std::vector<common::CsvRecord> records;
+  try {
+    records = common::ReadCsv(line, "");
+  } catch (const common::ParseError& e) {
+    throw std::runtime_error(
+        fmt::format("column {}: {}", e.diagnostic().column, e.diagnostic().message));
+  }
+  if (records.size() != 1) {
+    throw std::runtime_error(fmt::format("holds {} records, not one", records.size()));
+  }
+  return ParseRowFields(records.front().fields, keys);
 }
 
 RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* cancel) {
@@ -347,35 +348,40 @@ StudyFolder::StudyFolder(const Study& study, fs::path path, bool force,
   const std::string header = CsvHeader(study);
   if (!fs::exists(runs)) common::WriteFileAtomically(runs, header);
 
-  // Resume: keep every whole row, cut off a torn last line.
+  // Resume: keep every whole record, cut off a torn last one (a record ends with its line
+  // break outside quotes: a message may hold quoted commas and line breaks).
   std::string text = ReadFile(runs);
-  if (!text.empty() && text.back() != '\n') {
-    const size_t keep = text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1;
-    if (::truncate(runs.c_str(), static_cast<off_t>(keep)) != 0) FailErrno("cannot truncate", runs);
-    text.resize(keep);
+  common::CsvCompleteRecords complete = common::ReadCompleteCsvRecords(text, runs.string());
+  if (complete.length < text.size()) {
+    if (::truncate(runs.c_str(), static_cast<off_t>(complete.length)) != 0) {
+      FailErrno("cannot truncate", runs);
+    }
+    text.resize(complete.length);
   }
-  if (text.empty()) {  // killed before the header reached the disk: write it again
+  if (complete.records.empty()) {  // killed before the header reached the disk: write it again
     common::WriteFileAtomically(runs, header);
     text = header;
+    complete = common::ReadCompleteCsvRecords(text, runs.string());
   }
-  const std::vector<std::string> lines = SplitLines(text);
-  if (lines.front() + "\n" != header) {
+  const std::vector<common::CsvRecord>& records = complete.records;
+  if (records.front().fields != HeaderFields(header)) {
     throw std::invalid_argument(fmt::format("{}: unexpected header '{}', expected '{}'",
-                                            runs.string(), lines.front(),
+                                            runs.string(), text.substr(0, text.find('\n')),
                                             header.substr(0, header.size() - 1)));
   }
   done_.assign(static_cast<size_t>(samples_), false);
-  for (size_t i = 1; i < lines.size(); ++i) {
+  for (size_t i = 1; i < records.size(); ++i) {
     RunRow row;
+    const int line = records[i].line;
     try {
-      row = ParseRow(lines[i], keys_);
+      row = ParseRowFields(records[i].fields, keys_);
     } catch (const std::exception& e) {
-      throw std::runtime_error(fmt::format("{}:{}: {}", runs.string(), i + 1, e.what()));
+      throw std::runtime_error(fmt::format("{}:{}: {}", runs.string(), line, e.what()));
     }
     if (row.sample < range_.begin || row.sample >= range_.end ||
         done_[static_cast<size_t>(row.sample)]) {
       throw std::runtime_error(fmt::format("{}:{}: sample {} is out of range or repeated",
-                                           runs.string(), i + 1, row.sample));
+                                           runs.string(), line, row.sample));
     }
     done_[static_cast<size_t>(row.sample)] = true;
     rows_.push_back(std::move(row));
@@ -532,6 +538,7 @@ MergeResult MergeShards(const Study& study, const fs::path& folder_in,
   }
 
   const std::string header = CsvHeader(study);
+  const std::vector<std::string> header_fields = HeaderFields(header);
   const size_t keys = study.keys().size();
   MergeResult result;
   std::vector<std::optional<RunRow>> by_sample(static_cast<size_t>(study.samples()));
@@ -545,21 +552,22 @@ MergeResult MergeShards(const Study& study, const fs::path& folder_in,
     }
     std::sort(files.begin(), files.end());  // runs.csv before runs.samples-*: a fixed order
     for (const fs::path& file : files) {
-      std::string text = ReadFile(file);
-      if (!text.empty() && text.back() != '\n') text.resize(text.rfind('\n') + 1);  // torn
-      const std::vector<std::string> lines = SplitLines(text);
-      if (lines.empty()) continue;  // killed before its header was written
-      if (lines.front() + "\n" != header) {
+      const std::string text = ReadFile(file);
+      // A torn last record (a shard killed mid-write) is left out.
+      const std::vector<common::CsvRecord> records =
+          common::ReadCompleteCsvRecords(text, file.string()).records;
+      if (records.empty()) continue;  // killed before its header was written
+      if (records.front().fields != header_fields) {
         throw std::invalid_argument(fmt::format(
             "{}: its header is not this study's: '{}', expected '{}'", file.string(),
-            lines.front(), header.substr(0, header.size() - 1)));
+            text.substr(0, text.find('\n')), header.substr(0, header.size() - 1)));
       }
       result.files.push_back(file);
-      for (size_t i = 1; i < lines.size(); ++i) {
-        const std::string at = fmt::format("{}:{}", file.string(), i + 1);
+      for (size_t i = 1; i < records.size(); ++i) {
+        const std::string at = fmt::format("{}:{}", file.string(), records[i].line);
         RunRow row;
         try {
-          row = ParseRow(lines[i], keys);
+          row = ParseRowFields(records[i].fields, keys);
         } catch (const std::exception& e) {
           throw std::runtime_error(fmt::format("{}: {}", at, e.what()));
         }

@@ -105,6 +105,33 @@ TEST(ObservationLog, MalformedLogsNameTheProblem) {
   }
 }
 
+// Observation logs are RFC 4180 CSV: a spreadsheet's export may quote cells and end lines
+// with CRLF, a comment line may stand between rows; malformed quoting is an error at
+// file:line:col.
+TEST(ObservationLog, QuotedCellsCrlfAndCommentsReadAndABadQuoteNamesLineAndColumn) {
+  const std::string header =
+      "t_s,target_x_m,target_y_m,target_attitude_rad,tip_1_x_m,tip_1_y_m,link_1_angle_rad,"
+      "tip_2_x_m,tip_2_y_m,link_2_angle_rad\n";
+  const std::string plain = header + "0,0.5,0,0,0,0,0,0,0,0\n0.01,0.5,0,0,0,0,0,0,0,0\n";
+  const std::string quoted =
+      "# exported by hand\r\n\"t_s\",target_x_m,target_y_m,target_attitude_rad,tip_1_x_m,"
+      "tip_1_y_m,link_1_angle_rad,tip_2_x_m,tip_2_y_m,link_2_angle_rad\r\n"
+      "0, \"0.5\" ,0,0,0,0,0,0,0,0\r\n# a comment between rows\r\n0.01,\"0.5\",0,0,0,0,0,0,0,0\r\n";
+  const ObservationLog a = ParseObservationCsv(plain, "plain.csv");
+  const ObservationLog b = ParseObservationCsv(quoted, "quoted.csv");
+  ASSERT_EQ(b.samples.size(), 2u);
+  EXPECT_EQ(b.samples[1].t, a.samples[1].t);
+  EXPECT_EQ(b.samples[1].target, a.samples[1].target);
+  try {
+    ParseObservationCsv(header + "0,0,0,0,0,0,0,0,0,0\n0.01,0,0\"5,0,0,0,0,0,0,0\n", "q.csv");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("q.csv:3:9: a double quote inside an unquoted field"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // The paper log's CSV text, its rows split into cells (header first).
 std::vector<std::vector<std::string>> PaperCells() {
   const planner::Scenario sc = testing::Paper100Hz();

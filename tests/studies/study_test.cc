@@ -5,7 +5,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
 #include <cmath>
 #include <map>
 #include <string>
@@ -226,7 +230,7 @@ TEST(StudyFile, RefusesAContinuousDistributionOnAnIntegerKey) {
   EXPECT_EQ(LoadError("\"control.noise_seed\" = { dist = \"choice\", values = [1, 2, 5] }\n"), "");
 }
 
-TEST(RunsCsv, RowsRoundTripExactly) {
+TEST(RunsCsv, RowsRoundTripExactlyWithTheMessageAsWritten) {
   RunRow row;
   row.sample = 12;
   row.seed = 18446744073709551615ull;
@@ -238,10 +242,11 @@ TEST(RunsCsv, RowsRoundTripExactly) {
   row.message = "generalised Jacobian singular, \"J_g\"\nbelow 1e-6";
   row.wall_time = 0.25;
   std::string line = FormatRow(row);
-  // One line, no quoting needed: the message's commas, quotes and newlines are replaced.
-  EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1);
-  EXPECT_EQ(std::count(line.begin(), line.end(), ','),
-            static_cast<long>(2 + 2 + 1 + MetricColumns().size() + 1));
+  // The message is one RFC 4180 field: quoted, its quotes doubled, its comma and line
+  // break kept (before issue 18 they became "; ' " and a space).
+  EXPECT_NE(line.find(",\"generalised Jacobian singular, \"\"J_g\"\"\nbelow 1e-6\","),
+            std::string::npos)
+      << line;
   ASSERT_EQ(line.back(), '\n');
   line.pop_back();
   const RunRow back = ParseRow(line, 2);
@@ -251,9 +256,71 @@ TEST(RunsCsv, RowsRoundTripExactly) {
   EXPECT_EQ(back.outcome, "CAPTURED");
   EXPECT_EQ(back.metrics[0], row.metrics[0]);
   EXPECT_TRUE(std::isnan(back.metrics[1]));
-  EXPECT_EQ(back.message, "generalised Jacobian singular; 'J_g' below 1e-6");
+  EXPECT_EQ(back.message, row.message);
   EXPECT_EQ(back.wall_time, 0.25);
   EXPECT_THROW(ParseRow("1,2,3", 2), std::runtime_error);
+  EXPECT_THROW(ParseRow(line + "\n" + line, 2), std::runtime_error);  // two records
+}
+
+TEST(RunsCsv, AMessageWithoutCommasQuotesOrLineBreaksIsWrittenUnquoted) {
+  RunRow row;
+  row.sample = 1;
+  row.seed = 2;
+  row.outcome = "FAULT";
+  row.metrics.assign(MetricColumns().size(), 1.0);
+  row.message = "CVODE error -3 at t = 1.5 s";
+  const std::string line = FormatRow(row);
+  EXPECT_EQ(line.find('"'), std::string::npos) << line;
+  EXPECT_NE(line.find(",CVODE error -3 at t = 1.5 s,"), std::string::npos) << line;
+}
+
+// Resume after a kill: rows whose messages hold quoted commas and line breaks are kept whole,
+// and a record torn inside its quoted message (the line break written, the closing quote not)
+// is cut off, not read as a row.
+TEST(RunsCsv, ResumeKeepsQuotedMessagesAndCutsARecordTornInsideItsQuotes) {
+  const Study study = Load("\"target.mass\" = { dist = \"uniform\", min = 100, max = 200 }\n",
+                           "samples = 4\nseed = 7\n");
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() /
+      ("recap-study-test-resume-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  auto row_of = [&](int64_t sample, const std::string& message) {
+    RunRow row;
+    row.sample = sample;
+    row.seed = SampleSeed(study.seed(), sample);
+    row.values = study.Draw(sample);
+    row.outcome = "FAULT";
+    row.metrics.assign(MetricColumns().size(), NAN);
+    row.message = message;
+    row.wall_time = 0.5;
+    return row;
+  };
+  const std::string first = "CVODE: at t = 1.5, \"mxstep\" reached\nsecond line";
+  {
+    StudyFolder folder(study, dir, false);
+    folder.Append(row_of(0, first));
+    folder.Append(row_of(2, "plain"));
+  }
+  const std::filesystem::path runs = dir / "runs.csv";
+  const std::string whole = FormatRow(row_of(1, "torn, here\nand"));
+  {
+    std::ofstream out(runs, std::ios::app | std::ios::binary);
+    out << whole.substr(0, whole.find("here\n") + 5);  // up to the line break in the quotes
+  }
+  {
+    StudyFolder folder(study, dir, false);
+    EXPECT_EQ(folder.resumed(), 2);
+    const std::vector<RunRow> rows = folder.Rows();
+    ASSERT_EQ(rows.size(), 2u);
+    EXPECT_EQ(rows[0].message, first);
+    EXPECT_EQ(rows[1].message, "plain");
+    EXPECT_EQ(folder.Pending(), (std::vector<int64_t>{1, 3}));
+    folder.Append(row_of(1, "torn, here\nand"));
+  }
+  StudyFolder again(study, dir, false);
+  EXPECT_EQ(again.resumed(), 3);
+  EXPECT_EQ(again.Rows()[2].message, "torn, here\nand");
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -15,7 +15,9 @@
 // Angles may be wrapped or already unwrapped: the reader unwraps each angle column in time.
 // A row with an empty or NaN cell (a motion-capture dropout) is a missing observation: it
 // is skipped and counted (ObservationLog::skipped_lines); any other bad cell is an error
-// naming the file, line and column.
+// naming the file, line and column. The file is RFC 4180 CSV (recap/common/csv.h): cells
+// may be quoted, lines end in LF or CRLF, lines starting with '#' between rows are comments
+// and spaces around cells are ignored; malformed quoting is an error at file:line:col.
 #pragma once
 
 #include <Eigen/Core>
@@ -77,7 +79,8 @@ struct ObservationLog {
   bool angles_in_degrees = false;  // the file's angles were degrees (converted to radians)
 };
 
-// Throws std::invalid_argument naming the file, line and column of a malformed log.
+// Throws std::invalid_argument naming the file, line and column of a malformed log (a
+// common::ParseError, "file:line: ..." or "file:line:col: ...", when it is at a line).
 // `unit`: the angle unit declared outside the file (the sidecar, an option); a column's own
 // suffix (_rad, _deg) must agree with it.
 ObservationLog ParseObservationCsv(const std::string& text, const std::string& source = "log",

@@ -1,5 +1,5 @@
-// A small reader for the CSV files recap writes (a header row, then one record a line,
-// comma-separated, no quoting: recap never writes commas inside a field).
+// The CSV files recap writes as a table: a header row, then the records, read by the one
+// RFC 4180 reader (recap/common/csv.h; quoted fields may hold commas, quotes, line breaks).
 //
 //   CsvTable t = ReadCsvFile("results/paper-simulation/timeseries.csv");
 //   int c = t.Column("t_s");                  // -1 when absent
@@ -26,7 +26,9 @@ struct CsvTable {
   std::vector<double> NumberColumn(const std::string& name) const;  // empty when absent
 };
 
-CsvTable ParseCsv(const std::string& text);
+// `source` names the text in errors: malformed quoting throws common::ParseError
+// ("runs.csv:3:17: ...").
+CsvTable ParseCsv(const std::string& text, const std::string& source = "");
 // Throws std::runtime_error naming the path when it cannot be read.
 CsvTable ReadCsvFile(const std::filesystem::path& path);
 std::string ReadTextFile(const std::filesystem::path& path);

@@ -65,8 +65,8 @@ struct RunRow {
   std::vector<double> values;   // one per Study::keys(), file units
   std::string outcome;          // CAPTURED, ESCAPED, TIMEOUT, FAULT or INVALID
   std::vector<double> metrics;  // one per MetricColumns(); NaN when not defined
-  std::string message;          // why, for FAULT and INVALID; runs.csv writes ',' as ';',
-                                // '"' as ', line breaks as spaces
+  std::string message;          // why, for FAULT and INVALID; runs.csv quotes it (RFC 4180)
+                                // when it holds a comma, '"' or a line break
   double wall_time = 0.0;       // [s], the one column that differs between runs
 };
 
@@ -78,7 +78,8 @@ size_t MetricIndex(const std::string& name);
 
 std::string CsvHeader(const Study& study);   // with the newline
 std::string FormatRow(const RunRow& row);    // with the newline; numbers round-trip exactly
-// Parses a line of runs.csv (no newline) for a study with `keys` sampled keys; throws
+// Parses a record of runs.csv (FormatRow's text, with or without its newline; a quoted
+// message may hold commas and line breaks) for a study with `keys` sampled keys; throws
 // std::runtime_error naming the problem.
 RunRow ParseRow(const std::string& line, size_t keys);
 
