@@ -3,4 +3,4 @@
 add_library(recap_dynamics src/model.cc)
 add_library(recap::dynamics ALIAS recap_dynamics)
 target_include_directories(recap_dynamics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(recap_dynamics PUBLIC Eigen3::Eigen)
+target_link_libraries(recap_dynamics PUBLIC Eigen3::Eigen PRIVATE recap::common)

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "recap/common/units.h"
 #include "recap/dynamics/paper_model.h"
 
 namespace recap::dynamics {
@@ -130,7 +131,7 @@ Model PaperExperimentModel() {
 }
 
 namespace {
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = common::kDegToRad;
 }
 
 std::array<std::vector<double>, kNumArms> PaperSimulationJointAngles() {

@@ -21,6 +21,7 @@
 #include "recap/common/csv.h"
 #include "recap/common/format.h"
 #include "recap/common/output.h"
+#include "recap/common/units.h"
 #include "recap/planner/simulator.h"
 #include "recap/studies/summary.h"
 
@@ -28,7 +29,7 @@ namespace recap::studies {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+using common::kRadToDeg;
 constexpr double kSyncInterval = 2.0;  // [s] between fsyncs of runs.csv
 
 double SteadySeconds() {
