@@ -42,7 +42,8 @@ TEST(CsvRead, PlainRecordsSplitAtCommasAndLineBreaks) {
 }
 
 TEST(CsvRead, QuotedFieldsKeepCommasLineBreaksAndDoubledQuotes) {
-  const auto rows = Read("id,message\n1,\"step failed, h = 0\"\n2,\"two\nlines\"\n3,\"say \"\"hi\"\"\"\n");
+  const auto rows =
+      Read("id,message\n1,\"step failed, h = 0\"\n2,\"two\nlines\"\n3,\"say \"\"hi\"\"\"\n");
   ASSERT_EQ(rows.size(), 4u);
   EXPECT_EQ(rows[1], (Fields{"1", "step failed, h = 0"}));
   EXPECT_EQ(rows[2], (Fields{"2", "two\nlines"}));

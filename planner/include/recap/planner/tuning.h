@@ -93,7 +93,7 @@ struct TuningOptions {
   std::vector<ParameterRange> parameters;  // the variables, in this order
   TuningConstraints constraints;
   RobustOptions robust;
-  optimization::OptimizerOptions optimizer;      // algorithm "ipopt" selects the surrogate objective
+  optimization::OptimizerOptions optimizer;  // algorithm "ipopt" selects the surrogate objective
   bool shorten_runs = true;
   double soft_energy_fraction = 1e-2;  // E_c / E(0) of the Ipopt surrogate
   double surrogate_rtol = 1e-10;       // integrator rtol of the surrogate's runs
