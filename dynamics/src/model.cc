@@ -4,6 +4,7 @@
 #include <sstream>
 #include <utility>
 
+#include "recap/common/units.h"
 #include "recap/dynamics/paper_model.h"
 
 namespace recap::dynamics {
@@ -153,7 +154,7 @@ Model PaperExperimentModel() {
 }
 
 namespace {
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = common::kDegToRad;
 }
 
 std::array<std::vector<double>, kNumArms> PaperSimulationJointAngles() {
