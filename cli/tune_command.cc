@@ -1,6 +1,7 @@
-// `recap tune SCENARIO [--params theta_h,k_h] [--algorithm A] [--max-evals N] [--robust N]
+// `recap tune SCENARIO [--params control.theta_h_deg,control.k_h] [--algorithm A]
+//                      [--max-evals N] [--study FILE.study.toml [--robust N]]
 //                      [--landscape theta_h=10:80:15,k_h=1:20:20] [--out DIR] [--force]`
-// Offline tuning of the controller's parameters (planner/tuning.h, docs/tuning.md).
+// Offline tuning of the controller's parameters (tuning/tuning.h, docs/tuning.md).
 #include <fmt/core.h>
 #include <fmt/format.h>
 #include <unistd.h>
@@ -25,20 +26,20 @@
 #include "recap/optimization/minimize.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario_io.h"
-#include "recap/planner/tuning.h"
-#include "recap/planner/tuning_io.h"
+#include "recap/studies/study.h"
+#include "recap/tuning/tuning.h"
+#include "recap/tuning/tuning_io.h"
 
 namespace recap::cli {
 namespace {
 
 using common::FormatNumber;
-using planner::TuningEvaluation;
-using planner::TuningParameter;
+using tuning::TuningEvaluation;
 
 struct TuneOptions {
   std::string scenario;
   std::vector<std::string> overrides;
-  std::string params = "theta_h,k_h";
+  std::string params = "control.theta_h_deg,control.k_h";
   std::string bounds;
   std::string algorithm = "auto";
   int max_evals = 60;
@@ -46,6 +47,7 @@ struct TuneOptions {
   std::uint64_t seed = 1;
   double max_force = INFINITY, max_torque = INFINITY, max_attitude_deg = INFINITY;
   int robust = 0;
+  std::string study;
   std::string spread;
   double quantile = -1;
   std::uint64_t robust_seed = 1;
@@ -97,16 +99,17 @@ std::pair<std::string, std::vector<double>> ParseAssignment(const std::string& i
   return {item.substr(0, eq), numbers};
 }
 
-TuningParameter ParameterNamed(const std::string& name, const std::string& option) {
+// The scenario key of a --params, --bounds or --landscape name (a key or its alias).
+std::string ParameterNamed(const std::string& name, const std::string& option) {
   try {
-    return planner::ParseTuningParameter(name);
+    return tuning::ParameterKey(name);
   } catch (const std::invalid_argument& e) {
     throw UsageError(option + ": " + e.what());
   }
 }
 
-planner::TargetSpread ParseSpread(const std::string& text) {
-  planner::TargetSpread s;
+tuning::TargetSpread ParseSpread(const std::string& text) {
+  tuning::TargetSpread s;
   for (const std::string& item : SplitList(text)) {
     const size_t eq = item.find('=');
     const std::string name = item.substr(0, eq);
@@ -125,36 +128,19 @@ planner::TargetSpread ParseSpread(const std::string& text) {
 }
 
 std::string Describe(const std::vector<double>& values,
-                     const std::vector<planner::ParameterRange>& params) {
-  std::string s;
-  for (size_t i = 0; i < values.size(); ++i) {
-    const std::string unit = planner::UnitOf(params[i].parameter);
-    s += fmt::format("{}{} = {:.4g}{}", i ? ", " : "", planner::ToString(params[i].parameter),
-                     values[i], unit == "-" ? "" : (unit == "deg" ? " deg" : " m/s"));
-  }
-  return s;
-}
-
-// The scenario key that a tuning parameter sets (docs/scenarios.md).
-std::string ScenarioKey(TuningParameter p) {
-  switch (p) {
-    case TuningParameter::kThetaP: return "control.theta_p_deg";
-    case TuningParameter::kThetaH: return "control.theta_h_deg";
-    case TuningParameter::kKh: return "control.k_h";
-    case TuningParameter::kApproachSpeed: return "control.approach_speed";
-  }
-  return "?";
+                     const std::vector<tuning::ParameterRange>& params) {
+  return tuning::DescribeValues(values, params);
 }
 
 // tuned.toml: the base scenario (with its --set overrides) and the tuned values, resolved,
 // behind a header that says how it was made. `recap simulate tuned.toml` replays the point.
 std::string TunedToml(const planner::ScenarioDocument& base, const TuneOptions& opts,
-                      const std::vector<planner::ParameterRange>& params,
+                      const std::vector<tuning::ParameterRange>& params,
                       const TuningEvaluation& best, const std::string& how) {
   planner::ScenarioDocument doc = base;
   std::string values;
   for (size_t i = 0; i < params.size() && i < best.values.size(); ++i) {
-    const std::string key = ScenarioKey(params[i].parameter);
+    const std::string& key = params[i].key;
     doc.Set(key + "=" + FormatNumber(best.values[i]));
     values += fmt::format("{}{} = {}", i ? ", " : "", key, FormatNumber(best.values[i]));
   }
@@ -170,19 +156,23 @@ std::string TunedToml(const planner::ScenarioDocument& base, const TuneOptions& 
           ? fmt::format("{} at t_c = {} s", best.outcome, FormatNumber(best.capture_time))
           : best.outcome,
       best.peak_contact_force, best.peak_joint_torque);
-  header += opts.robust > 0
-                ? fmt::format("# Robust objective over {} sampled targets; `recap simulate "
-                              "tuned.toml` runs the nominal target.\n",
-                              opts.robust)
+  header += best.samples > 1 || !opts.study.empty() || !opts.spread.empty()
+                ? fmt::format("# Robust objective over {} samples of {}; `recap simulate "
+                              "tuned.toml` runs the nominal scenario.\n",
+                              best.samples, opts.study.empty() ? "--spread " + opts.spread
+                                                               : opts.study)
                 : "# `recap simulate tuned.toml` replays this point.\n";
   return header + "\n" + doc.ToToml();
 }
 
 std::vector<std::string> TuningWarnings(const planner::Scenario& scenario, const TuneOptions& opts,
-                                        const std::vector<planner::ParameterRange>& params,
-                                        const TuningEvaluation& point) {
-  return planner::TuningWarnings(scenario, opts.max_force, opts.max_torque, opts.max_attitude_deg,
-                                 params, point);
+                                        const std::vector<tuning::ParameterRange>& params,
+                                        const TuningEvaluation& point,
+                                        const std::vector<std::string>& notes) {
+  std::vector<std::string> w = tuning::TuningWarnings(
+      scenario, opts.max_force, opts.max_torque, opts.max_attitude_deg, params, point);
+  w.insert(w.begin(), notes.begin(), notes.end());
+  return w;
 }
 
 std::string PeaksText(const TuningEvaluation& e, const planner::Scenario& scenario) {
@@ -207,23 +197,36 @@ void RunTune(const TuneOptions& opts) {
     throw UsageError(e.what());
   }
 
-  planner::TuningOptions t;
-  for (const std::string& name : SplitList(opts.params))
-    t.parameters.push_back(planner::DefaultRange(ParameterNamed(name, "--params")));
+  tuning::TuningOptions t;
+  for (const std::string& name : SplitList(opts.params)) {
+    const std::string key = ParameterNamed(name, "--params");
+    // A key without a tuning range in the schema needs --bounds (checked below).
+    tuning::ParameterRange range{key, NAN, NAN};
+    try {
+      range = tuning::DefaultRange(key);
+    } catch (const std::invalid_argument&) {
+    }
+    t.parameters.push_back(range);
+  }
   for (const std::string& item : SplitList(opts.bounds)) {
     const auto [name, numbers] = ParseAssignment(item, "--bounds", 2);
-    const TuningParameter p = ParameterNamed(name, "--bounds");
+    const std::string key = ParameterNamed(name, "--bounds");
     bool found = false;
-    for (planner::ParameterRange& r : t.parameters)
-      if (r.parameter == p) {
+    for (tuning::ParameterRange& r : t.parameters)
+      if (r.key == key) {
         r.lower = numbers[0];
         r.upper = numbers[1];
         found = true;
       }
     if (!found)
-      throw UsageError(fmt::format("--bounds {}: {} is not in --params", item, name));
+      throw UsageError(fmt::format("--bounds {}: {} is not in --params", item, key));
   }
-  std::vector<planner::LandscapeAxis> axes;
+  for (const tuning::ParameterRange& r : t.parameters)
+    if (std::isnan(r.lower))
+      throw UsageError(fmt::format("--params {}: {} has no tuning range in the schema: give "
+                                   "--bounds {}=LOW:HIGH",
+                                   opts.params, r.key, r.key));
+  std::vector<tuning::LandscapeAxis> axes;
   for (const std::string& item : SplitList(opts.landscape)) {
     const auto [name, numbers] = ParseAssignment(item, "--landscape", 3);
     if (numbers[2] < 1 || numbers[2] != std::floor(numbers[2]))
@@ -234,12 +237,38 @@ void RunTune(const TuneOptions& opts) {
   t.constraints.max_contact_force = opts.max_force;
   t.constraints.max_joint_torque = opts.max_torque;
   t.constraints.max_base_attitude = opts.max_attitude_deg * M_PI / 180;
+  // Robust mode: the study's distributions (or the --spread shorthand's) over the scenario.
+  std::vector<std::string> notes;
+  if (!opts.study.empty() && !opts.spread.empty())
+    throw UsageError("--study and --spread: give one (--spread is a shorthand for a study)");
+  if (opts.robust < 0) throw UsageError(fmt::format("--robust {}: allowed >= 1", opts.robust));
+  if (!opts.spread.empty() && opts.robust < 1)
+    throw UsageError("--spread needs --robust N (the number of samples)");
+  if (opts.robust > 0 && opts.study.empty() && opts.spread.empty())
+    throw UsageError(fmt::format(
+        "--robust {}: robust tuning needs the samples' distributions: --study FILE.study.toml "
+        "or --spread mass=...,friction=...",
+        opts.robust));
+  try {
+    if (!opts.study.empty()) {
+      auto study = std::make_shared<studies::Study>(studies::Study::FromFile(opts.study));
+      if (study->base().Hash() != doc.Hash())
+        notes.push_back(fmt::format(
+            "the study's base scenario ({}{}) differs from {}: its distributions apply to {}",
+            study->scenario_path(), study->overrides().empty() ? "" : " with its [study] set",
+            opts.scenario, opts.scenario));
+      t.robust.study = std::move(study);
+    } else if (!opts.spread.empty()) {
+      t.robust.study = std::make_shared<studies::Study>(
+          tuning::SpreadStudy(doc, ParseSpread(opts.spread), opts.robust, opts.robust_seed));
+    }
+  } catch (const planner::InputError& e) {
+    throw UsageError(e.what());
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(fmt::format("--spread {}: {}", opts.spread, e.what()));
+  }
   t.robust.samples = opts.robust;
-  t.robust.spread = ParseSpread(opts.spread);
   t.robust.quantile = opts.quantile;
-  t.robust.seed = opts.robust_seed;
-  if (opts.quantile != -1 && !(opts.quantile > 0 && opts.quantile <= 1))
-    throw UsageError(fmt::format("--quantile {}: allowed > 0 and <= 1", opts.quantile));
   t.optimizer.algorithm = opts.algorithm;
   t.optimizer.max_evaluations = opts.max_evals;
   t.optimizer.xtol_rel = opts.xtol;
@@ -251,7 +280,7 @@ void RunTune(const TuneOptions& opts) {
   t.shorten_runs = !opts.no_shorten;
   t.cancel = &g_interrupted;
   if (axes.empty()) {
-    if (const std::string e = t.Validate(); !e.empty()) throw UsageError(e);
+    if (const std::string e = t.Validate(doc); !e.empty()) throw UsageError(e);
     const bool constrained = std::isfinite(opts.max_force) || std::isfinite(opts.max_torque) ||
                              std::isfinite(opts.max_attitude_deg);
     if (!optimization::IsKnownAlgorithm(opts.algorithm, constrained))
@@ -276,30 +305,36 @@ void RunTune(const TuneOptions& opts) {
     throw UsageError(fmt::format("--progress-interval {}: allowed > 0 [s]", opts.progress_interval));
   Progress evaluations("tune", "evaluations", !opts.quiet, opts.progress_interval);
   nlohmann::json summary =
-      planner::TuneJson(doc.ToJson(), opts.scenario, t, opts.max_attitude_deg);
+      tuning::TuneJson(doc.ToJson(), opts.scenario, t, opts.max_attitude_deg);
   const auto start = std::chrono::steady_clock::now();
 
   try {
     if (!axes.empty()) {
-      std::vector<planner::ParameterRange> params;
-      for (const planner::LandscapeAxis& a : axes) params.push_back(a.range);
+      std::vector<tuning::ParameterRange> params;
+      for (const tuning::LandscapeAxis& a : axes) params.push_back(a.range);
       if (progress) fmt::print(stderr, "evaluating a grid of {} points...\n", [&] {
           int n = 1;
           for (const auto& a : axes) n *= a.points;
           return n;
         }());
-      const std::vector<TuningEvaluation> grid = planner::EvaluateLandscape(scenario, axes, t);
+      std::vector<TuningEvaluation> grid;
+      try {
+        grid = tuning::EvaluateLandscape(doc, axes, t);
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+      }
       if (grid.empty()) throw std::runtime_error("interrupted: the landscape was not written");
       common::WriteFileAtomically(dir.Path("landscape.csv"),
-                                   planner::TuningHistoryCsv(grid, params));
+                                  tuning::TuningHistoryCsv(grid, params));
       const TuningEvaluation* best = &grid.front();
       for (const TuningEvaluation& e : grid)
         if (e.objective < best->objective) best = &e;
-      planner::AddLandscapeResult(
+      tuning::AddLandscapeResult(
           &summary, grid, params,
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
       // The grid's own range is the box of a landscape.
-      const std::vector<std::string> warnings = TuningWarnings(scenario, opts, params, *best);
+      const std::vector<std::string> warnings =
+          TuningWarnings(scenario, opts, params, *best, notes);
       summary["warnings"] = warnings;
       common::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
       common::WriteFileAtomically(
@@ -310,7 +345,7 @@ void RunTune(const TuneOptions& opts) {
       std::signal(SIGINT, previous);
       if (!opts.quiet) {
         fmt::print("{}: {} grid points in {:.1f} s; best {}: {}\n", scenario.name, grid.size(),
-                   summary["wall_time"].get<double>(), Describe(best->values, params),
+                   summary["wall_time_s"].get<double>(), Describe(best->values, params),
                    TimeText(*best));
         fmt::print("  peaks:   {}\n", PeaksText(*best, scenario));
         for (const std::string& w : warnings) fmt::print("warning: {}\n", w);
@@ -324,16 +359,22 @@ void RunTune(const TuneOptions& opts) {
       evaluations.Update(e.index + 1, fmt::format("best {} ({})", TimeText(best),
                                                   Describe(best.values, t.parameters)));
     };
-    const planner::TuningResult r = planner::Tune(scenario, t, observer);
+    tuning::TuningResult r;
+    try {
+      r = tuning::Tune(doc, t, observer);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    }
     evaluations.Finish();
-    planner::AddTuneResult(&summary, r, t, opts.max_attitude_deg, g_interrupted);
+    tuning::AddTuneResult(&summary, r, t, opts.max_attitude_deg, g_interrupted);
     const TuningEvaluation& shown = r.best_true ? *r.best_true : r.best;
-    const TuningEvaluation tuned = planner::TunedPoint(r);
-    const std::vector<std::string> warnings = TuningWarnings(scenario, opts, t.parameters, tuned);
+    const TuningEvaluation tuned = tuning::TunedPoint(r);
+    const std::vector<std::string> warnings =
+        TuningWarnings(scenario, opts, t.parameters, tuned, notes);
     summary["warnings"] = warnings;
     common::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
     common::WriteFileAtomically(dir.Path("history.csv"),
-                                 planner::TuningHistoryCsv(r.history, t.parameters));
+                                tuning::TuningHistoryCsv(r.history, t.parameters));
     common::WriteFileAtomically(
         dir.Path("tuned.toml"),
         TunedToml(doc, opts, t.parameters, tuned,
@@ -365,16 +406,17 @@ void RunTune(const TuneOptions& opts) {
 
 void RegisterTune(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
-      "tune", "Tune theta_p, theta_h, k_h, approach speed for the fastest capture (tune.json)");
+      "tune", "Tune controller keys (theta_h, k_h, ...) for the fastest capture, nominal or over a study (tune.json)");
   auto o = std::make_shared<TuneOptions>();
   cmd->add_option("SCENARIO", o->scenario, "Scenario file (TOML, docs/scenarios.md)")->required();
   cmd->add_option("--set", o->overrides, "Override a scenario key (repeatable)")
       ->type_name("KEY=VALUE");
   cmd->add_option("--params", o->params,
-                  "Parameters to tune: theta_p, theta_h, k_h, approach_speed")->capture_default_str();
+                  "Scenario keys to tune, comma-separated; aliases theta_p, theta_h, k_h, "
+                  "approach_speed (docs/tuning.md)")->capture_default_str();
   cmd->add_option("--bounds", o->bounds,
-                  "Bounds in file units, e.g. theta_h=10:80,k_h=1:20 (defaults: theta_p -30:30, "
-                  "theta_h 5:90, k_h 1:20, approach_speed 0.01:0.1)");
+                  "Bounds in file units, e.g. control.theta_h_deg=10:80,k_h=1:20 (defaults: the "
+                  "schema's tuning range, docs/scenarios.md)");
   cmd->add_option("--algorithm", o->algorithm,
                   "bobyqa, cobyla, sbplx, neldermead, direct-l, crs2, isres, mlsl, GLOBAL+LOCAL, "
                   "auto (direct-l+bobyqa; isres+cobyla with constraints) or ipopt")->capture_default_str();
@@ -390,17 +432,22 @@ void RegisterTune(CLI::App& app) {
   cmd->add_option("--max-torque", o->max_torque, "Constraint: peak joint torque <= T [N m]");
   cmd->add_option("--max-attitude-deg", o->max_attitude_deg,
                   "Constraint: peak base attitude |theta0| <= A [deg]");
-  cmd->add_option("--robust", o->robust, "Robust mode: N sampled targets per evaluation");
+  cmd->add_option("--study", o->study,
+                  "Robust mode: the objective over this study file's [distributions] applied to "
+                  "SCENARIO (docs/montecarlo.md), the samples of recap montecarlo");
+  cmd->add_option("--robust", o->robust,
+                  "Robust mode: N samples per evaluation (with --study: its first N; default all)");
   cmd->add_option("--spread", o->spread,
-                  "Robust spreads: mass, inertia, friction, spin relative (sigma of the factor), "
-                  "offset absolute [m], e.g. mass=0.1,friction=0.2,offset=0.005");
+                  "Shorthand for a study: truncated-normal spreads of mass, inertia, friction, "
+                  "spin (relative sd) and offset (sd [m]), e.g. mass=0.1,friction=0.2,offset=0.005");
   cmd->add_option("--quantile", o->quantile, "Robust statistic: this quantile (default: mean)");
-  cmd->add_option("--robust-seed", o->robust_seed, "Seed of the robust samples")->capture_default_str();
+  cmd->add_option("--robust-seed", o->robust_seed,
+                  "Seed of the --spread study (a study file has its own)")->capture_default_str();
   cmd->add_option("--threads", o->threads, "Threads for robust samples and grids (0: the CPUs it may run on, at most OMP_NUM_THREADS/SLURM_CPUS_PER_TASK)")->capture_default_str();
   cmd->add_option("--progress-interval", o->progress_interval,
                   "Seconds between progress lines when stderr is not a terminal")->capture_default_str();
   cmd->add_option("--landscape", o->landscape,
-                  "Evaluate a grid instead, e.g. theta_h=10:80:15,k_h=1:20:20 (landscape.csv)");
+                  "Evaluate a grid instead, e.g. control.theta_h_deg=10:80:15,k_h=1:20:20 (landscape.csv)");
   cmd->add_flag("--no-shorten", o->no_shorten,
                 "Run every evaluation to t_max (default: stop at 1.5 x best t_c + dwell + 1 s)");
   cmd->add_option("--out", o->out, "Result folder (default: results/<scenario>-tune)");

@@ -22,11 +22,12 @@
 #include "recap/estimation/estimator.h"
 #include "recap/estimation/observations.h"
 #include "recap/optimization/minimize.h"
-#include "recap/planner/tuning.h"
-#include "recap/planner/tuning_io.h"
+#include "recap/planner/metrics.h"
 #include "recap/studies/runner.h"
 #include "recap/studies/study.h"
 #include "recap/studies/summary.h"
+#include "recap/tuning/tuning.h"
+#include "recap/tuning/tuning_io.h"
 #include "run_without_gil.h"
 
 namespace recap::python {
@@ -90,8 +91,10 @@ StudyResult MonteCarlo(const std::string& study_path, int threads,
                   [](const auto& a, const auto& b) { return a.sample < b.sample; });
         std::string csv = studies::CsvHeader(study);
         for (const studies::RunRow& row : rows) csv += studies::FormatRow(row);
-        w.runs = ParseCsv(csv, {"sample", "seed", "impacts_arm_1", "impacts_arm_2",
-                                "physical_impacts"});
+        std::vector<std::string> integers = {"sample", "seed"};
+        for (const planner::Metric& m : planner::RunMetrics())  // the counts
+          if (m.integer) integers.push_back(m.name);
+        w.runs = ParseCsv(csv, integers);
         return w;
       },
       &cancel);
@@ -108,9 +111,9 @@ struct TuneResult {
   py::object summary, history;
 };
 
-planner::TuningParameter ParameterNamed(const std::string& name, const char* argument) {
+std::string ParameterNamed(const std::string& name, const char* argument) {
   try {
-    return planner::ParseTuningParameter(name);
+    return tuning::ParameterKey(name);
   } catch (const std::invalid_argument& e) {
     throw py::value_error(fmt::format("tune: {}: {}", argument, e.what()));
   }
@@ -129,8 +132,8 @@ std::vector<double> Numbers(const py::handle& value, size_t count, const std::st
 
 double OrInfinity(const std::optional<double>& v) { return v ? *v : INFINITY; }
 
-planner::TargetSpread Spread(const py::dict& spread) {
-  planner::TargetSpread s;
+tuning::TargetSpread Spread(const py::dict& spread) {
+  tuning::TargetSpread s;
   for (const auto& [key, value] : spread) {
     const std::string name = py::str(key);
     const double v = value.cast<double>();
@@ -150,29 +153,40 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
                 const py::dict& bounds, const std::string& algorithm, int max_evals, double xtol,
                 double ftol, double global_fraction, double fd_step, uint64_t seed,
                 std::optional<double> max_force, std::optional<double> max_torque,
-                std::optional<double> max_attitude_deg, int robust, const py::dict& spread,
-                std::optional<double> quantile, uint64_t robust_seed, int threads,
-                const py::dict& landscape, bool shorten) {
+                std::optional<double> max_attitude_deg, std::optional<std::string> study,
+                int robust, const py::dict& spread, std::optional<double> quantile,
+                uint64_t robust_seed, int threads, const py::dict& landscape, bool shorten) {
   const planner::ScenarioDocument doc = ScenarioArgument(scenario_arg);
   const planner::Scenario scenario = doc.Build();
   // What cli/tune_command.cc does with its flags, with the same defaults.
-  planner::TuningOptions t;
-  for (const std::string& name : params)
-    t.parameters.push_back(planner::DefaultRange(ParameterNamed(name, "params")));
+  tuning::TuningOptions t;
+  for (const std::string& name : params) {
+    tuning::ParameterRange range{ParameterNamed(name, "params"), NAN, NAN};
+    try {
+      range = tuning::DefaultRange(range.key);
+    } catch (const std::invalid_argument&) {  // no tuning range: bounds must give it
+    }
+    t.parameters.push_back(range);
+  }
   for (const auto& [key, value] : bounds) {
     const std::string name = py::str(key);
-    const planner::TuningParameter p = ParameterNamed(name, "bounds");
+    const std::string k = ParameterNamed(name, "bounds");
     const std::vector<double> numbers = Numbers(value, 2, "bounds " + name + " (low, high)");
     bool found = false;
-    for (planner::ParameterRange& r : t.parameters)
-      if (r.parameter == p) {
+    for (tuning::ParameterRange& r : t.parameters)
+      if (r.key == k) {
         r.lower = numbers[0];
         r.upper = numbers[1];
         found = true;
       }
     if (!found) throw py::value_error(fmt::format("tune: bounds: {} is not in params", name));
   }
-  std::vector<planner::LandscapeAxis> axes;
+  for (const tuning::ParameterRange& r : t.parameters)
+    if (std::isnan(r.lower))
+      throw py::value_error(fmt::format(
+          "tune: params: {} has no tuning range in the schema: give bounds {{\"{}\": (low, high)}}",
+          r.key, r.key));
+  std::vector<tuning::LandscapeAxis> axes;
   for (const auto& [key, value] : landscape) {
     const std::string name = py::str(key);
     const std::vector<double> n = Numbers(value, 3, "landscape " + name + " (low, high, points)");
@@ -185,12 +199,24 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
   t.constraints.max_contact_force = OrInfinity(max_force);
   t.constraints.max_joint_torque = OrInfinity(max_torque);
   t.constraints.max_base_attitude = attitude_deg * M_PI / 180;
+  if (study && !spread.empty())
+    throw py::value_error("tune: study and spread: give one (spread is a shorthand for a study)");
+  if (!spread.empty() && robust < 1)
+    throw py::value_error("tune: spread needs robust = N (the number of samples)");
+  if (robust > 0 && !study && spread.empty())
+    throw py::value_error("tune: robust needs the samples' distributions: study or spread");
+  if (study) {
+    t.robust.study = std::make_shared<studies::Study>(studies::Study::FromFile(*study));
+  } else if (!spread.empty()) {
+    try {
+      t.robust.study = std::make_shared<studies::Study>(
+          tuning::SpreadStudy(doc, Spread(spread), robust, robust_seed));
+    } catch (const std::invalid_argument& e) {
+      throw py::value_error(fmt::format("tune: spread: {}", e.what()));
+    }
+  }
   t.robust.samples = robust;
-  t.robust.spread = Spread(spread);
   t.robust.quantile = quantile ? *quantile : -1;
-  t.robust.seed = robust_seed;
-  if (quantile && !(*quantile > 0 && *quantile <= 1))
-    throw py::value_error(fmt::format("tune: quantile {}: allowed > 0 and <= 1", *quantile));
   t.optimizer.algorithm = algorithm;
   t.optimizer.max_evaluations = max_evals;
   t.optimizer.xtol_rel = xtol;
@@ -203,7 +229,7 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
   std::atomic<bool> cancel{false};
   t.cancel = &cancel;
   if (axes.empty()) {
-    if (const std::string e = t.Validate(); !e.empty()) throw py::value_error("tune: " + e);
+    if (const std::string e = t.Validate(doc); !e.empty()) throw py::value_error("tune: " + e);
     const bool constrained = max_force || max_torque || max_attitude_deg;
     if (!optimization::IsKnownAlgorithm(algorithm, constrained))
       throw py::value_error(fmt::format(
@@ -212,7 +238,7 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
           algorithm, constrained ? " or ignores the constraints (use cobyla, isres, "
                                    "isres+cobyla, auto or ipopt)" : ""));
   }
-  nlohmann::json summary = planner::TuneJson(doc.ToJson(), doc.source_name(), t, attitude_deg);
+  nlohmann::json summary = tuning::TuneJson(doc.ToJson(), doc.source_name(), t, attitude_deg);
   struct Work {
     nlohmann::json summary;
     Table history;
@@ -223,27 +249,29 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
         w.summary = std::move(summary);
         if (!axes.empty()) {
           const auto start = std::chrono::steady_clock::now();
-          std::vector<planner::ParameterRange> ranges;
-          for (const planner::LandscapeAxis& a : axes) ranges.push_back(a.range);
-          const std::vector<planner::TuningEvaluation> grid =
-              planner::EvaluateLandscape(scenario, axes, t);
-          planner::AddLandscapeResult(
+          std::vector<tuning::ParameterRange> ranges;
+          for (const tuning::LandscapeAxis& a : axes) ranges.push_back(a.range);
+          const std::vector<tuning::TuningEvaluation> grid =
+              tuning::EvaluateLandscape(doc, axes, t);
+          tuning::AddLandscapeResult(
               &w.summary, grid, ranges,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-          const planner::TuningEvaluation* best = &grid.front();
-          for (const planner::TuningEvaluation& e : grid)
+          const tuning::TuningEvaluation* best = &grid.front();
+          for (const tuning::TuningEvaluation& e : grid)
             if (e.objective < best->objective) best = &e;
-          w.summary["warnings"] = planner::TuningWarnings(
+          w.summary["warnings"] = tuning::TuningWarnings(
               scenario, t.constraints.max_contact_force, t.constraints.max_joint_torque,
               attitude_deg, ranges, *best);
-          w.history = ParseCsv(planner::TuningHistoryCsv(grid, ranges), {"index"});
+          w.history = ParseCsv(tuning::TuningHistoryCsv(grid, ranges),
+                               {"index", "captured_samples", "samples"});
         } else {
-          const planner::TuningResult r = planner::Tune(scenario, t);
-          planner::AddTuneResult(&w.summary, r, t, attitude_deg, /*interrupted=*/false);
-          w.summary["warnings"] = planner::TuningWarnings(
+          const tuning::TuningResult r = tuning::Tune(doc, t);
+          tuning::AddTuneResult(&w.summary, r, t, attitude_deg, /*interrupted=*/false);
+          w.summary["warnings"] = tuning::TuningWarnings(
               scenario, t.constraints.max_contact_force, t.constraints.max_joint_torque,
-              attitude_deg, t.parameters, planner::TunedPoint(r));
-          w.history = ParseCsv(planner::TuningHistoryCsv(r.history, t.parameters), {"index"});
+              attitude_deg, t.parameters, tuning::TunedPoint(r));
+          w.history = ParseCsv(tuning::TuningHistoryCsv(r.history, t.parameters),
+                               {"index", "captured_samples", "samples"});
         }
         return w;
       },
@@ -393,22 +421,26 @@ What `recap tune` writes, in memory:
         return fmt::format("<recap.TuneResult {}>", py::repr(r.summary["best"]).cast<std::string>());
       });
   m.def("tune", &Tune, py::arg("scenario"),
-        py::arg("params") = std::vector<std::string>{"theta_h", "k_h"},
+        py::arg("params") = std::vector<std::string>{"control.theta_h_deg", "control.k_h"},
         py::arg("bounds") = py::dict(), py::arg("algorithm") = "auto", py::arg("max_evals") = 60,
         py::arg("xtol") = 1e-4, py::arg("ftol") = 1e-6, py::arg("global_fraction") = 0.7,
         py::arg("fd_step") = 2e-3, py::arg("seed") = 1, py::arg("max_force") = py::none(),
         py::arg("max_torque") = py::none(), py::arg("max_attitude_deg") = py::none(),
-        py::arg("robust") = 0, py::arg("spread") = py::dict(), py::arg("quantile") = py::none(),
+        py::arg("study") = py::none(), py::arg("robust") = 0, py::arg("spread") = py::dict(),
+        py::arg("quantile") = py::none(),
         py::arg("robust_seed") = 1, py::arg("threads") = 0, py::arg("landscape") = py::dict(),
         py::arg("shorten") = true, R"doc(
 Tune the controller, as `recap tune` (docs/tuning.md), and return a recap.TuneResult.
 
-The arguments are the CLI's options with the same defaults: params ["theta_h", "k_h"];
-bounds {"theta_h": (10, 80)} (file units); algorithm; max_evals; xtol; ftol;
-global_fraction; fd_step; seed; max_force [N], max_torque [N m], max_attitude_deg [deg]
-(constraints, None: none); robust (N sampled targets), spread {"mass": 0.1, ...}, quantile
-(None: the mean), robust_seed; threads; landscape {"theta_h": (10, 80, 15), ...} evaluates
-a grid instead; shorten=False is --no-shorten. Ctrl-C stops and raises KeyboardInterrupt.
+The arguments are the CLI's options with the same defaults: params (scenario keys or the
+aliases theta_p, theta_h, k_h, approach_speed; default ["control.theta_h_deg",
+"control.k_h"]); bounds {"control.theta_h_deg": (10, 80)} (file units); algorithm;
+max_evals; xtol; ftol; global_fraction; fd_step; seed; max_force [N], max_torque [N m],
+max_attitude_deg [deg] (constraints, None: none); study (a study file: the objective over its
+[distributions]), robust (N samples), spread {"mass": 0.1, ...} (the shorthand study),
+quantile (None: the mean), robust_seed (of the spread study); threads; landscape
+{"theta_h": (10, 80, 15), ...} evaluates a grid instead; shorten=False is --no-shorten.
+Ctrl-C stops and raises KeyboardInterrupt.
 )doc");
 
   py::class_<EstimateResult>(m, "EstimateResult", R"doc(

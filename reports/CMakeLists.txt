@@ -7,5 +7,5 @@ add_library(recap::reports ALIAS recap_reports)
 target_include_directories(recap_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(recap_reports
-  PUBLIC recap::planner recap::dynamics recap::common nlohmann_json::nlohmann_json
+  PUBLIC recap::tuning recap::planner recap::dynamics recap::common nlohmann_json::nlohmann_json
   PRIVATE fmt::fmt)

@@ -6,6 +6,7 @@
 
 #include "recap/common/format.h"
 #include "recap/common/version.h"
+#include "recap/planner/metrics.h"
 
 namespace recap::planner {
 
@@ -17,9 +18,10 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 // A JSON number, or null for NaN/inf (JSON has no NaN).
 nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
+// A missing value (NaN, inf) is an empty cell (metrics.h).
 void Append(std::string& row, double v) {
   if (!row.empty()) row += ',';
-  row += std::isfinite(v) ? FormatNumber(v) : std::string("nan");
+  if (std::isfinite(v)) row += FormatNumber(v);
 }
 void Append(std::string& row, const std::string& v) {
   if (!row.empty()) row += ',';
@@ -155,38 +157,39 @@ std::string EventsCsv(const RunResult& r) {
 }
 
 namespace {
-std::string ArmSequence(const RunResult& r, bool seen_only) {
-  std::string seq;
+std::vector<int> ArmSequence(const RunResult& r, bool seen_only) {
+  std::vector<int> seq;
   for (const ImpactRecord& e : r.impact_log) {
     if (seen_only && !e.SeenByController()) continue;
-    if (!seq.empty()) seq += ',';
-    seq += std::to_string(e.arm + 1);
+    seq.push_back(e.arm + 1);
   }
   return seq;
 }
+std::string Joined(const std::vector<int>& seq) {
+  std::string s;
+  for (int arm : seq) {
+    if (!s.empty()) s += ',';
+    s += std::to_string(arm);
+  }
+  return s;
+}
 }  // namespace
 
-std::string ImpactSequence(const RunResult& r) { return ArmSequence(r, true); }
-std::string ContactSequence(const RunResult& r) { return ArmSequence(r, false); }
+std::vector<int> ImpactArms(const RunResult& r) { return ArmSequence(r, true); }
+std::vector<int> ContactArms(const RunResult& r) { return ArmSequence(r, false); }
+std::string ImpactSequence(const RunResult& r) { return Joined(ImpactArms(r)); }
+std::string ContactSequence(const RunResult& r) { return Joined(ContactArms(r)); }
 
 nlohmann::json MetricsJson(const RunResult& r) {
   nlohmann::json j;
-  j["outcome"] = ToString(r.outcome);
+  j[metric::kOutcome] = ToString(r.outcome);
   j["message"] = r.message;
-  j["capture_time_s"] = Number(r.capture_time);
-  j["end_time_s"] = r.end_time;
-  j["impacts"] = {{"arm_1", r.impacts[0]}, {"arm_2", r.impacts[1]}};
-  j["impact_sequence"] = ImpactSequence(r);
-  j["physical_impacts"] = r.impact_log.size();
-  j["contact_sequence"] = ContactSequence(r);
-  j["peak_contact_force_N"] = r.peak_contact_force;
-  j["peak_joint_torque_Nm"] = r.peak_joint_torque;
-  j["peak_base_attitude_deg"] = r.peak_base_attitude * kRadToDeg;
-  j["final_target_spin_deg_s"] = r.final_target_spin * kRadToDeg;
-  j["final_relative_speed_m_s"] = r.final_relative_speed;
-  j["momentum_drift"] = {{"linear", r.momentum_drift_linear}, {"angular", r.momentum_drift_angular}};
-  j["energy_dissipated_J"] = r.energy_dissipated;
-  j["min_singular_value"] = Number(r.min_singular_value);
+  for (const Metric& m : RunMetrics()) {
+    const double v = m.get(r);
+    j[m.name] = m.integer ? nlohmann::json(static_cast<int64_t>(v)) : Number(v);
+  }
+  j["impact_sequence"] = ImpactArms(r);
+  j["contact_sequence"] = ContactArms(r);
   const auto& s = r.stats;
   j["integrator"] = {{"rtol", r.rtol},
                      {"atol", r.atol},
@@ -212,7 +215,7 @@ nlohmann::json ErrorEstimateJson(const ErrorEstimate& e) {
 
 nlohmann::json SummaryJson(const RunResult& r, const nlohmann::json& scenario_json) {
   nlohmann::json j = MetricsJson(r);
-  j["wall_time_s"] = r.wall_time;
+  j[metric::kWallTime] = r.wall_time;
   j["recap_version"] = common::RecapVersion();
   j["scenario"] = scenario_json;
   return j;

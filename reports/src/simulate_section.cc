@@ -8,6 +8,7 @@
 
 #include "document.h"
 #include "recap/common/output.h"
+#include "recap/planner/metrics.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/reports/csv.h"
 
@@ -15,6 +16,7 @@ namespace recap::reports::internal {
 namespace {
 
 namespace fs = std::filesystem;
+namespace metric = planner::metric;
 constexpr double kDegToRad = M_PI / 180.0;
 
 double JsonNumber(const nlohmann::json& j, const char* key) {
@@ -485,30 +487,30 @@ Table SummaryTable(const nlohmann::json& s, const std::string& name) {
     t.AddRow({Cell::Text(label, latex), value, Cell::Text(unit, LatexUnit(unit))});
   };
   row("outcome", "", Cell::Text(s.value("outcome", "?")), "");
-  row("capture time t_c", "capture time $t_c$", Cell::Number(JsonNumber(s, "capture_time_s"), 3),
+  row("capture time t_c", "capture time $t_c$", Cell::Number(JsonNumber(s, metric::kCaptureTime), 3),
       "s");
-  row("end time", "", Cell::Number(JsonNumber(s, "end_time_s"), 3), "s");
-  if (s.contains("impacts")) {
-    row("impacts, arm 1", "", Cell::Int(s["impacts"].value("arm_1", 0)), "");
-    row("impacts, arm 2", "", Cell::Int(s["impacts"].value("arm_2", 0)), "");
+  row("end time", "", Cell::Number(JsonNumber(s, metric::kEndTime), 3), "s");
+  if (s.contains(metric::kImpactsArm1)) {
+    row("impacts, arm 1", "", Cell::Int(s.value(metric::kImpactsArm1, 0)), "");
+    row("impacts, arm 2", "", Cell::Int(s.value(metric::kImpactsArm2, 0)), "");
   }
   row("peak contact force", "",
-      Cell::Number(JsonNumber(s, "peak_contact_force_N"), 3), "N");
+      Cell::Number(JsonNumber(s, metric::kPeakContactForce), 3), "N");
   row("peak joint torque", "",
-      Cell::Number(JsonNumber(s, "peak_joint_torque_Nm"), 3), "N m");
+      Cell::Number(JsonNumber(s, metric::kPeakJointTorque), 3), "N m");
   row("peak base attitude", "",
-      Cell::Number(JsonNumber(s, "peak_base_attitude_deg"), 3), "deg");
+      Cell::Number(JsonNumber(s, metric::kPeakBaseAttitude), 3), "deg");
   row("final target spin", "",
-      Cell::Number(JsonNumber(s, "final_target_spin_deg_s"), 3), "deg/s");
-  row("final relative speed", "", Cell::Number(JsonNumber(s, "final_relative_speed_m_s"), 5),
+      Cell::Number(JsonNumber(s, metric::kFinalTargetSpin), 3), "deg/s");
+  row("final relative speed", "", Cell::Number(JsonNumber(s, metric::kFinalRelativeSpeed), 5),
       "m/s");
-  if (s.contains("momentum_drift")) {
+  if (s.contains(metric::kMomentumDriftLinear)) {
     row("momentum drift, linear", "",
-        Cell::Scientific(JsonNumber(s["momentum_drift"], "linear"), 2), "");
+        Cell::Scientific(JsonNumber(s, metric::kMomentumDriftLinear), 2), "");
     row("momentum drift, angular", "",
-        Cell::Scientific(JsonNumber(s["momentum_drift"], "angular"), 2), "");
+        Cell::Scientific(JsonNumber(s, metric::kMomentumDriftAngular), 2), "");
   }
-  row("energy dissipated", "", Cell::Number(JsonNumber(s, "energy_dissipated_J"), 4), "J");
+  row("energy dissipated", "", Cell::Number(JsonNumber(s, metric::kEnergyDissipated), 4), "J");
   return t;
 }
 
@@ -579,16 +581,20 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
   sec.title = "Simulation " + name;
 
   const std::string outcome = summary.value("outcome", "?");
-  const double t_c = JsonNumber(summary, "capture_time_s");
-  const double end = JsonNumber(summary, "end_time_s");
+  const double t_c = JsonNumber(summary, metric::kCaptureTime);
+  const double end = JsonNumber(summary, metric::kEndTime);
   std::string lead = fmt::format("Scenario `{}` ({} rows of timeseries.csv, {} impacts in "
                                  "events.csv): outcome {}",
                                  name, ts.rows.size(), ev.rows.size(), outcome);
   if (std::isfinite(t_c)) lead += fmt::format(" at t_c = {:.3f} s", t_c);
-  if (summary.contains("impact_sequence") && summary["impact_sequence"].is_string() &&
-      !summary["impact_sequence"].get<std::string>().empty()) {
-    lead += fmt::format("; arms of the successive impacts: {}",
-                        summary["impact_sequence"].get<std::string>());
+  if (summary.contains("impact_sequence") && summary["impact_sequence"].is_array() &&
+      !summary["impact_sequence"].empty()) {
+    std::string arms;
+    for (const auto& arm : summary["impact_sequence"]) {
+      if (!arms.empty()) arms += ',';
+      arms += arm.dump();
+    }
+    lead += "; arms of the successive impacts: " + arms;
   }
   const std::string message = summary.value("message", "");
   if (!message.empty()) lead += " (" + message + ")";

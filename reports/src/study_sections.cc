@@ -11,13 +11,18 @@
 #include <sstream>
 
 #include "document.h"
-#include "recap/planner/tuning.h"
+#include "recap/planner/metrics.h"
 #include "recap/reports/csv.h"
+#include "recap/tuning/tuning.h"
 
 namespace recap::reports::internal {
 namespace {
 
 namespace fs = std::filesystem;
+namespace metric = planner::metric;
+
+// tune.json's and history.csv's objective (tuning/tuning_io.h).
+constexpr const char* kObjective = "objective_s";
 
 double JNum(const nlohmann::json& j, const std::string& key) {
   if (!j.is_object() || !j.contains(key) || !j[key].is_number()) return NAN;
@@ -48,35 +53,37 @@ void AddFigureBlock(Section& sec, Figure f) {
   sec.blocks.push_back(std::move(b));
 }
 
-// The tuning parameter columns of history.csv / landscape.csv: those between "index" and
-// "objective".
+// The tuning parameter columns of history.csv / landscape.csv (scenario keys): those between
+// "index" and "objective_s".
 std::vector<std::string> ParameterColumns(const CsvTable& t) {
   std::vector<std::string> out;
-  const int a = t.Column("index"), b = t.Column("objective");
+  const int a = t.Column("index"), b = t.Column(kObjective);
   if (a < 0 || b < 0) return out;
   for (int c = a + 1; c < b; ++c) out.push_back(t.header[c]);
   return out;
 }
 
-std::string AxisLabel(const std::string& column) {
-  if (column == "theta_h_deg") return "θ_h [deg]";
-  if (column == "theta_p_deg") return "θ_p [deg]";
-  if (column == "k_h") return "k_h [-]";
-  if (column == "approach_speed_m_s") return "approach speed [m/s]";
-  return column;
-}
-
-std::string AxisLatex(const std::string& column) {
-  if (column == "theta_h_deg") return "$\\theta_h$ [$^\\circ$]";
-  if (column == "theta_p_deg") return "$\\theta_p$ [$^\\circ$]";
-  if (column == "k_h") return "$k_h$";
-  if (column == "approach_speed_m_s") return "approach speed [m/s]";
-  return "\\texttt{" + EscapeLatex(column) + "}";
-}
-
 // A sampled key as an axis label: as written (no enhanced text) and in \texttt for LaTeX.
 std::string KeyLabel(const std::string& key) {
   return L(key, "\\texttt{" + EscapeLatex(key) + "}") + " noenhanced";
+}
+
+// The unit of a scenario key as the schema gives it ("" when it is none or not a key).
+std::string KeyUnit(const std::string& key) {
+  try {
+    return tuning::UnitOf(key);
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+// A tuned key as a plot axis: the key and its unit, control.theta_h_deg [deg].
+std::string ParameterAxisLabel(const std::string& key) {
+  const std::string unit = KeyUnit(key);
+  const std::string suffix = unit.empty() ? "" : " [" + unit + "]";
+  return L(key + suffix, "\\texttt{" + EscapeLatex(key) + "}" +
+                             (unit.empty() ? "" : " [" + LatexUnit(unit) + "]")) +
+         " noenhanced";
 }
 
 // The objective of every evaluation on a log axis. Evaluations that did not capture carry a
@@ -86,8 +93,8 @@ Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
   std::string data =
       "# index objective_s best_so_far_s capture_time_s captured best_captured_so_far_s\n";
   double best = INFINITY, best_captured = INFINITY, lo = INFINITY, hi = -INFINITY;
-  const int ci = h.Column("index"), co = h.Column("objective"), ct = h.Column("capture_time"),
-            cout = h.Column("outcome");
+  const int ci = h.Column("index"), co = h.Column(kObjective), ct = h.Column(metric::kCaptureTime),
+            cout = h.Column(metric::kOutcome);
   int penalties = 0;
   for (size_t r = 0; r < h.rows.size(); ++r) {
     const double obj = h.Number(r, co);
@@ -170,8 +177,8 @@ AxisExtent Extent(const CsvTable& t, int column) {
 
 Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string& ax,
                        const std::string& ay) {
-  const int cx = l.Column(ax), cy = l.Column(ay), co = l.Column("objective"),
-            ct = l.Column("capture_time");
+  const int cx = l.Column(ax), cy = l.Column(ay), co = l.Column(kObjective),
+            ct = l.Column(metric::kCaptureTime);
   // Rows grouped by the first axis, blank lines between groups (gnuplot's grid layout, for
   // users who restyle the figure with pm3d).
   std::map<double, std::vector<size_t>> groups;
@@ -205,32 +212,14 @@ Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string&
       "       datafile index 1 using 1:2 with points pt 6 ps 2.6 lw 3 lc rgb 'black' "
       "title 'best grid point', \\\n"
       "       datafile index 1 using 1:2 with points pt 6 ps 2.2 lw 1.5 lc rgb 'white' notitle",
-      L(AxisLabel(ax), AxisLatex(ax)), L(AxisLabel(ay), AxisLatex(ay)), Num(ex.lo - ex.half_step), Num(ex.hi + ex.half_step),
+      ParameterAxisLabel(ax), ParameterAxisLabel(ay), Num(ex.lo - ex.half_step), Num(ex.hi + ex.half_step),
       Num(ey.lo - ey.half_step), Num(ey.hi + ey.half_step), Num(ex.half_step), Num(ey.half_step));
   return ctx.AddFigure(
       "tune-landscape", "Tuning: objective landscape",
       fmt::format("The tuning objective (t_c when captured) over the grid of {} and {} "
                   "(landscape.csv), as a heat map; the circle marks the best grid point.",
-                  AxisLabel(ax), AxisLabel(ay)),
+                  ax, ay),
       data, plot);
-}
-
-// The unit of a tuning parameter as tune.json names it (theta_h, k_h, ...).
-std::string ParameterUnit(const std::string& name) {
-  try {
-    return planner::UnitOf(planner::ParseTuningParameter(name));
-  } catch (const std::exception&) {
-    return "";
-  }
-}
-
-// A tuning parameter's symbol in LaTeX: theta_h -> $\theta_h$.
-std::string ParameterLatex(const std::string& name) {
-  if (name == "theta_p") return "$\\theta_p$";
-  if (name == "theta_h") return "$\\theta_h$";
-  if (name == "k_h") return "$k_h$";
-  if (name == "approach_speed") return "approach speed";
-  return "";
 }
 
 // Before (tune.json "nominal": the scenario's own parameters) and after ("best") for an
@@ -249,22 +238,27 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
     if (tune.contains("best")) cols.push_back({"after", &tune["best"]});
   }
   for (const auto& c : cols) t.AddColumn(c.first);
-  // Parameters in the order of the tuning's documentation, then any others.
-  std::vector<std::string> params = {"theta_p", "theta_h", "k_h", "approach_speed"};
-  std::vector<std::string> present;
+  // Parameters (scenario keys) in the order of tune.json's options.bounds, the order of
+  // --params, then any others.
+  std::vector<std::string> params;
+  if (tune.contains("options") && tune["options"].contains("bounds")) {
+    for (auto it = tune["options"]["bounds"].begin(); it != tune["options"]["bounds"].end(); ++it)
+      params.push_back(it.key());
+  }
   for (const auto& c : cols) {
     const nlohmann::json& p = c.second->value("parameters", nlohmann::json::object());
     for (auto it = p.begin(); it != p.end(); ++it) {
       if (std::find(params.begin(), params.end(), it.key()) == params.end())
         params.push_back(it.key());
-      if (std::find(present.begin(), present.end(), it.key()) == present.end())
-        present.push_back(it.key());
     }
   }
   for (const std::string& p : params) {
-    if (std::find(present.begin(), present.end(), p) == present.end()) continue;
-    std::vector<Cell> row = {Cell::Text(p, ParameterLatex(p)),
-                             Cell::Text(ParameterUnit(p), LatexUnit(ParameterUnit(p)))};
+    bool present = false;
+    for (const auto& c : cols)
+      present = present || c.second->value("parameters", nlohmann::json::object()).contains(p);
+    if (!present) continue;
+    std::vector<Cell> row = {Cell::Text(p, "\\texttt{" + EscapeLatex(p) + "}"),
+                             Cell::Text(KeyUnit(p), LatexUnit(KeyUnit(p)))};
     for (const auto& c : cols) {
       row.push_back(
           Cell::Number(JNum(c.second->value("parameters", nlohmann::json::object()), p), 4));
@@ -279,13 +273,12 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
     const char* latex;
   };
   static const Metric kMetrics[] = {
-      {"capture time t_c", "capture_time", "s", 3, "capture time $t_c$"},
-      {"objective", "objective", "s", 3, ""},
-      {"surrogate objective", "surrogate", "s", 3, ""},
-      {"peak contact force", "peak_contact_force", "N", 3, ""},
-      {"peak joint torque", "peak_joint_torque", "N m", 3, ""},
-      {"peak base attitude", "peak_base_attitude_deg", "deg", 3,
-       ""}};
+      {"capture time t_c", metric::kCaptureTime, "s", 3, "capture time $t_c$"},
+      {"objective", kObjective, "s", 3, ""},
+      {"surrogate objective", "surrogate_s", "s", 3, ""},
+      {"peak contact force", metric::kPeakContactForce, "N", 3, ""},
+      {"peak joint torque", metric::kPeakJointTorque, "N m", 3, ""},
+      {"peak base attitude", metric::kPeakBaseAttitude, "deg", 3, ""}};
   for (const Metric& m : kMetrics) {
     bool any = false;
     for (const auto& c : cols) any = any || c.second->contains(m.key);
@@ -395,7 +388,7 @@ Figure SuccessMapFigure(ReportContext& ctx, const CsvTable& runs, const std::str
 // t_c of the captured runs against each sampled key, one panel a key.
 Figure CaptureTimeByKeyFigure(ReportContext& ctx, const CsvTable& runs,
                               const std::vector<std::string>& keys) {
-  const int co = runs.Column("outcome"), ct = runs.Column("capture_time_s");
+  const int co = runs.Column(metric::kOutcome), ct = runs.Column(metric::kCaptureTime);
   std::string data = "# captured runs: capture_time_s sample, then one column per key:";
   for (const std::string& k : keys) data += " " + k;
   data += "\n";
@@ -437,8 +430,8 @@ Section TuneSection(const fs::path& folder, ReportContext& ctx) {
     lead += fmt::format(", {} evaluations", tune["evaluations"].dump());
   if (tune.contains("points")) lead += fmt::format(", {} grid points", tune["points"].dump());
   if (tune.contains("status")) lead += ", status " + tune["status"].get<std::string>();
-  if (std::isfinite(JNum(tune, "wall_time")))
-    lead += fmt::format(", {:.1f} s", JNum(tune, "wall_time"));
+  if (std::isfinite(JNum(tune, metric::kWallTime)))
+    lead += fmt::format(", {:.1f} s", JNum(tune, metric::kWallTime));
   sec.Paragraph(lead + ").");
   if (fs::is_regular_file(folder / "tuned.toml")) {
     sec.Paragraph("`tuned.toml` in the result folder is the scenario with the tuned values: `recap "
@@ -455,15 +448,16 @@ Section TuneSection(const fs::path& folder, ReportContext& ctx) {
                                 landscape));
   if (fs::is_regular_file(folder / "history.csv")) {
     const CsvTable h = ReadCsvFile(folder / "history.csv");
-    if (h.Has("objective") && !h.rows.empty()) AddFigureBlock(sec, ConvergenceFigure(ctx, h));
+    if (h.Has(kObjective) && !h.rows.empty()) AddFigureBlock(sec, ConvergenceFigure(ctx, h));
   }
   if (fs::is_regular_file(folder / "landscape.csv")) {
     const CsvTable l = ReadCsvFile(folder / "landscape.csv");
     std::vector<std::string> p = ParameterColumns(l);
     // θ_h x k_h when both were gridded, else the first two axes.
-    if (std::find(p.begin(), p.end(), "theta_h_deg") != p.end() &&
-        std::find(p.begin(), p.end(), "k_h") != p.end()) {
-      p = {"theta_h_deg", "k_h"};
+    const std::string theta_h = tuning::ParameterKey("theta_h"), k_h = tuning::ParameterKey("k_h");
+    if (std::find(p.begin(), p.end(), theta_h) != p.end() &&
+        std::find(p.begin(), p.end(), k_h) != p.end()) {
+      p = {theta_h, k_h};
     }
     const std::vector<std::string> all = ParameterColumns(l);
     if (p.size() >= 2 && all.size() > 2) {
@@ -472,7 +466,7 @@ Section TuneSection(const fs::path& folder, ReportContext& ctx) {
       CsvTable slice = l;
       slice.rows.clear();
       size_t best = 0;
-      const int co = l.Column("objective");
+      const int co = l.Column(kObjective);
       for (size_t r = 0; r < l.rows.size(); ++r) {
         if (l.Number(r, co) < l.Number(best, co)) best = r;
       }
@@ -641,7 +635,7 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
   Section sec;
   sec.id = ctx.prefix + "montecarlo";
   sec.title = "Monte-Carlo " + FolderName(folder);
-  const int co = runs.Column("outcome"), ct = runs.Column("capture_time_s");
+  const int co = runs.Column(metric::kOutcome), ct = runs.Column(metric::kCaptureTime);
   std::map<std::string, int> outcomes = {
       {"CAPTURED", 0}, {"ESCAPED", 0}, {"TIMEOUT", 0}, {"FAULT", 0}, {"INVALID", 0}};
   std::vector<double> tc;
@@ -671,13 +665,13 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
   }
   AddTableBlock(sec, ctx, success);
 
-  if (s.contains("capture_time_s")) {
+  if (s.contains(metric::kCaptureTime)) {
     Table t(ctx.prefix + "mc-capture-time", "Capture time over the captured runs (summary.json)",
             "Capture time $t_c$ over the captured runs (\\texttt{summary.json})");
     for (const char* c : {"mean", "min", "median", "p90", "p99", "max"}) t.AddColumn(c, "s");
     std::vector<Cell> row;
     for (const char* c : {"mean", "min", "median", "p90", "p99", "max"}) {
-      row.push_back(Cell::Number(JNum(s["capture_time_s"], c), 3));
+      row.push_back(Cell::Number(JNum(s[metric::kCaptureTime], c), 3));
     }
     t.AddRow(row);
     AddTableBlock(sec, ctx, t);

@@ -21,7 +21,7 @@
 #include "recap/common/csv.h"
 #include "recap/common/format.h"
 #include "recap/common/output.h"
-#include "recap/common/units.h"
+#include "recap/planner/metrics.h"
 #include "recap/planner/simulator.h"
 #include "recap/studies/summary.h"
 
@@ -29,7 +29,6 @@ namespace recap::studies {
 namespace fs = std::filesystem;
 namespace {
 
-using common::kRadToDeg;
 constexpr double kSyncInterval = 2.0;  // [s] between fsyncs of runs.csv
 
 double SteadySeconds() {
@@ -62,6 +61,7 @@ std::vector<std::string> HeaderFields(const std::string& header) {
 }
 
 double ParseDouble(const std::string& field) {
+  if (field.empty()) return NAN;  // a missing value
   double value = 0;
   const auto r = std::from_chars(field.data(), field.data() + field.size(), value);
   if (r.ec != std::errc() || r.ptr != field.data() + field.size()) {
@@ -80,48 +80,25 @@ Int ParseInteger(const std::string& field) {
   return value;
 }
 
-std::vector<double> Metrics(const planner::RunResult& r) {
-  return {r.capture_time,
-          r.end_time,
-          static_cast<double>(r.impacts[0]),
-          static_cast<double>(r.impacts[1]),
-          static_cast<double>(r.impact_log.size()),
-          r.peak_contact_force,
-          r.peak_joint_torque,
-          r.peak_base_attitude * kRadToDeg,
-          r.final_target_spin * kRadToDeg,
-          r.final_relative_speed,
-          r.momentum_drift_linear,
-          r.momentum_drift_angular,
-          r.energy_dissipated,
-          r.min_singular_value};
-}
-
 }  // namespace
 
 const std::vector<std::string>& MetricColumns() {
-  static const std::vector<std::string> columns = {
-      "capture_time_s",         "end_time_s",           "impacts_arm_1",
-      "impacts_arm_2",          "physical_impacts",     "peak_contact_force_N",
-      "peak_joint_torque_Nm",   "peak_base_attitude_deg", "final_target_spin_deg_s",
-      "final_relative_speed_m_s", "momentum_drift_linear", "momentum_drift_angular",
-      "energy_dissipated_J",    "min_singular_value"};
+  static const std::vector<std::string> columns = [] {
+    std::vector<std::string> names;
+    for (const planner::Metric& m : planner::RunMetrics()) names.push_back(m.name);
+    return names;
+  }();
   return columns;
 }
 
-size_t MetricIndex(const std::string& name) {
-  const auto& columns = MetricColumns();
-  const auto it = std::find(columns.begin(), columns.end(), name);
-  if (it == columns.end()) throw std::invalid_argument("no metric column " + name);
-  return static_cast<size_t>(it - columns.begin());
-}
+size_t MetricIndex(const std::string& name) { return planner::MetricIndex(name); }
 
 std::string CsvHeader(const Study& study) {
   std::string header = "sample,seed";
   for (const std::string& key : study.keys()) header += fmt::format(",{}", key);
-  header += ",outcome";
+  header += fmt::format(",{}", planner::metric::kOutcome);
   for (const std::string& column : MetricColumns()) header += fmt::format(",{}", column);
-  header += ",message,wall_time_s\n";
+  header += fmt::format(",message,{}\n", planner::metric::kWallTime);
   return header;
 }
 
@@ -134,7 +111,8 @@ std::string FormatRow(const RunRow& row) {
   };
   for (double v : row.values) field(common::FormatNumber(v));
   field(row.outcome);
-  for (double v : row.metrics) field(common::FormatNumber(v));
+  // A metric that is not defined (t_c without capture) is an empty cell (metrics.h).
+  for (double v : row.metrics) field(std::isfinite(v) ? common::FormatNumber(v) : std::string());
   field(common::CsvField(row.message));
   field(fmt::format("{:.6f}", row.wall_time));
   line += '\n';
@@ -201,7 +179,7 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
   options.cancel = cancel;
   const planner::RunResult result = planner::Simulate(scenario, options);
   row.outcome = planner::ToString(result.outcome);
-  row.metrics = Metrics(result);
+  row.metrics = planner::MetricValues(result);
   if (result.outcome == planner::Outcome::kFault) row.message = result.message;
   row.wall_time = SteadySeconds() - start;
   return row;
@@ -452,37 +430,53 @@ int AvailableCpus() {
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
+void ParallelFor(int64_t count, int threads, const std::function<void(int64_t)>& fn) {
+  if (threads <= 0) threads = AvailableCpus();
+  if (threads == 1 || count <= 1) {
+    for (int64_t i = 0; i < count; ++i) fn(i);
+    return;
+  }
+  std::atomic<bool> stop{false};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  // One index per chunk: the assignment of indices to threads changes no number, since each
+  // call owns its slot (and each study sample its generator).
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (int64_t i = 0; i < count; ++i) {
+    if (stop.load()) continue;
+    try {
+      fn(i);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      stop = true;
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
+}
+
 RunStats RunStudy(const Study& study, StudyFolder& folder, const RunOptions& options) {
   const std::vector<int64_t> pending = folder.Pending();
-  const int threads = options.threads > 0 ? options.threads : AvailableCpus();
   const double start = SteadySeconds();
-  std::atomic<bool> stop{false};
   std::atomic<int64_t> done{0};
   std::mutex progress_mutex;
-  std::exception_ptr failure;
   const int64_t total = static_cast<int64_t>(pending.size());
   const std::atomic<bool>* cancel = options.cancel;
-
-  // One sample per chunk: run times differ by an order of magnitude between an early
-  // escape and a run to t_max. Each sample owns its generator, so the assignment of samples
-  // to threads does not change any number.
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (int64_t i = 0; i < total; ++i) {
-    if (stop.load() || (cancel && cancel->load())) continue;
-    try {
+  std::exception_ptr failure;
+  try {
+    ParallelFor(total, options.threads, [&](int64_t i) {
+      if (cancel && cancel->load()) return;
       const RunRow row = RunSample(study, pending[static_cast<size_t>(i)], cancel);
-      if (cancel && cancel->load()) continue;  // possibly cut short: run it next time
+      if (cancel && cancel->load()) return;  // possibly cut short: run it next time
       folder.Append(row);
       const int64_t finished = ++done;
       if (options.progress) {
         std::lock_guard<std::mutex> lock(progress_mutex);
         options.progress(finished, total);
       }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      if (!failure) failure = std::current_exception();
-      stop = true;
-    }
+    });
+  } catch (...) {
+    failure = std::current_exception();
   }
   folder.Sync();
   if (failure) std::rethrow_exception(failure);

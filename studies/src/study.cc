@@ -538,9 +538,51 @@ std::vector<double> Study::Draw(int64_t sample) const {
 planner::ScenarioDocument Study::Resolve(int64_t sample) const { return Resolve(Draw(sample)); }
 
 planner::ScenarioDocument Study::Resolve(const std::vector<double>& values) const {
-  planner::ScenarioDocument doc = base_;
+  return ApplyTo(base_, values);
+}
+
+planner::ScenarioDocument Study::ApplyTo(planner::ScenarioDocument doc,
+                                         const std::vector<double>& values) const {
   for (size_t i = 0; i < distributions_.size(); ++i) doc.SetNumber(distributions_[i].key, values[i]);
   return doc;
+}
+
+Study Study::FromDistributions(planner::ScenarioDocument base,
+                               std::vector<Distribution> distributions, int64_t samples,
+                               uint64_t seed, const std::string& source_name) {
+  Study study;
+  study.source_name_ = source_name;
+  study.scenario_path_ = base.source_name();
+  study.samples_ = samples;
+  study.seed_ = seed;
+  auto fail = [&](const std::string& key, const std::string& message) {
+    throw planner::InputError(fmt::format("{}: {}", source_name, message), source_name, 0, 0, key);
+  };
+  if (samples < 1) fail("samples", fmt::format("samples = {}: need >= 1", samples));
+  base.Build();
+  std::set<std::string> seen;
+  for (const Distribution& d : distributions) {
+    if (!base.IsNumericKey(d.key)) fail(d.key, d.key + ": not a numeric scenario key");
+    if (!seen.insert(d.key).second) fail(d.key, d.key + " is given twice");
+    if (d.kind == DistributionKind::kTruncatedNormal && !(d.b > 0 && d.min < d.max))
+      fail(d.key, fmt::format("{}: {}: need sd > 0 and min < max", d.key, d.Describe()));
+    for (double value : ExtremeValues(d)) {
+      planner::ScenarioDocument copy = base;
+      try {
+        copy.SetNumber(d.key, value);
+      } catch (const planner::InputError& e) {
+        fail(d.key, fmt::format("{}: {} is not an allowed value: {}", d.key,
+                                common::FormatNumber(value), e.what()));
+      }
+    }
+  }
+  std::sort(distributions.begin(), distributions.end(),
+            [](const Distribution& x, const Distribution& y) { return x.key < y.key; });
+  study.distributions_ = std::move(distributions);
+  study.base_ = std::move(base);
+  for (const Distribution& d : study.distributions_)
+    study.text_ += fmt::format("\"{}\" = {{ {} }}\n", d.key, d.Describe());
+  return study;
 }
 
 std::vector<std::string> Study::Fingerprint() const {

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "recap/common/output.h"
+#include "recap/planner/metrics.h"
 #include "recap/studies/statistics.h"
 
 namespace recap::studies {
@@ -26,7 +27,7 @@ std::string Cell(const nlohmann::json& v, const char* format = "{:.3f}") {
 nlohmann::json StudySummary(const Study& study, std::vector<RunRow> rows) {
   std::sort(rows.begin(), rows.end(),
             [](const RunRow& a, const RunRow& b) { return a.sample < b.sample; });
-  const size_t tc = MetricIndex("capture_time_s");
+  const size_t tc = MetricIndex(planner::metric::kCaptureTime);
   std::vector<double> capture_times;
   std::map<std::string, int64_t> outcomes = {
       {"CAPTURED", 0}, {"ESCAPED", 0}, {"TIMEOUT", 0}, {"FAULT", 0}, {kInvalidOutcome, 0}};
@@ -49,7 +50,7 @@ nlohmann::json StudySummary(const Study& study, std::vector<RunRow> rows) {
                   {"runs", n},
                   {"rate", n > 0 ? Number(static_cast<double>(captured) / n) : nullptr},
                   {"wilson_95", {ci.low, ci.high}}};
-  s["capture_time_s"] = {{"runs", capture_times.size()},
+  s[planner::metric::kCaptureTime] = {{"runs", capture_times.size()},
                          {"mean", Number(Mean(capture_times))},
                          {"min", Number(Percentile(capture_times, 0.0))},
                          {"median", Number(Percentile(capture_times, 0.5))},
@@ -93,7 +94,7 @@ std::string SummaryMarkdown(const nlohmann::json& s) {
   for (const char* outcome : {"CAPTURED", "ESCAPED", "TIMEOUT", "FAULT", kInvalidOutcome}) {
     md += fmt::format("| {} | {} |\n", outcome, s["outcomes"][outcome].get<int64_t>());
   }
-  const nlohmann::json& t = s["capture_time_s"];
+  const nlohmann::json& t = s[planner::metric::kCaptureTime];
   md += fmt::format("\n## Capture time t_c over {} captured runs [s]\n\n", t["runs"].get<size_t>());
   md += "| mean | min | median | p90 | p99 | max |\n| ---: | ---: | ---: | ---: | ---: | ---: |\n";
   md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", Cell(t["mean"]), Cell(t["min"]),

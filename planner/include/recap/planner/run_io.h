@@ -1,5 +1,6 @@
 // The files of `recap simulate`: timeseries.csv, events.csv and summary.json.
-// Column names carry their units (docs/simulation.md lists them); every file loads straight into
+// Column names carry their units (metrics.h, docs/simulation.md); a missing value is an
+// empty CSV cell and JSON null. Every file loads straight into
 // pandas (read_csv), MATLAB (readtable) or a spreadsheet.
 #pragma once
 
@@ -19,7 +20,7 @@ std::string TimeseriesCsv(const RunResult& result, const Scenario& scenario);
 class RowSink {
  public:
   virtual ~RowSink() = default;
-  virtual void Number(double v) = 0;  // written "nan" when not finite
+  virtual void Number(double v) = 0;  // an empty cell in CSV when not finite
   virtual void Integer(int64_t v) = 0;
   virtual void Text(const std::string& v) = 0;
 };
@@ -29,16 +30,22 @@ void TimeseriesRow(const Sample& sample, RowSink& row);
 std::string EventsCsv(const RunResult& result);
 // Outcome and metrics; `scenario_json` is the resolved scenario (ScenarioDocument::ToJson).
 nlohmann::json SummaryJson(const RunResult& result, const nlohmann::json& scenario_json);
-// The metrics alone (no scenario, no wall time): what studies and tests compare.
+// The metrics alone (no scenario, no wall time): outcome, message, every metric of
+// RunMetrics() (metrics.h) by its name (null when not defined, counts as integers),
+// impact_sequence and contact_sequence (arrays of arms), integrator statistics. What studies
+// and tests compare.
 nlohmann::json MetricsJson(const RunResult& result);
 // summary.json's "error_estimate" block (recap simulate --error-estimate).
 nlohmann::json ErrorEstimateJson(const ErrorEstimate& e);
 // A few human lines: outcome, t_c, impacts, drift, wall time.
 std::string HumanSummary(const RunResult& result);
-// "2,1,2,1,..." arms (1-based) of the impacts, the contacts the controller saw (its contact
-// onsets), in order: it agrees with RunResult::impacts.
-std::string ImpactSequence(const RunResult& result);
+// The arms (1-based) of the impacts, the contacts the controller saw (its contact onsets), in
+// order: it agrees with RunResult::impacts. summary.json's impact_sequence.
+std::vector<int> ImpactArms(const RunResult& result);
 // The same for every force-law contact (events.csv's rows), grazes included.
+std::vector<int> ContactArms(const RunResult& result);
+// The same as text, "2,1,2,1,...", for people.
+std::string ImpactSequence(const RunResult& result);
 std::string ContactSequence(const RunResult& result);
 
 }  // namespace recap::planner

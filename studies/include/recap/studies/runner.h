@@ -64,14 +64,15 @@ struct RunRow {
   uint64_t seed = 0;            // SampleSeed(study seed, sample)
   std::vector<double> values;   // one per Study::keys(), file units
   std::string outcome;          // CAPTURED, ESCAPED, TIMEOUT, FAULT or INVALID
-  std::vector<double> metrics;  // one per MetricColumns(); NaN when not defined
+  std::vector<double> metrics;  // one per MetricColumns(); NaN when not defined (empty cell)
   std::string message;          // why, for FAULT and INVALID; runs.csv quotes it (RFC 4180)
                                 // when it holds a comma, '"' or a line break
   double wall_time = 0.0;       // [s], the one column that differs between runs
 };
 
-// The metric columns after `outcome`, with units in the names as in summary.json of
-// `recap simulate`: capture_time_s, end_time_s, impacts_arm_1, ...
+// The metric columns after `outcome`: the names of planner::RunMetrics() (metrics.h), as in
+// summary.json of `recap simulate`: capture_time_s, end_time_s, impacts_arm_1, ... A metric
+// that is not defined is an empty cell.
 const std::vector<std::string>& MetricColumns();
 // Index of `name` in MetricColumns().
 size_t MetricIndex(const std::string& name);
@@ -165,8 +166,17 @@ struct RunStats {
 // binding), at least 1.
 int AvailableCpus();
 
-// Runs folder.Pending() in parallel (OpenMP, dynamic schedule: capture runs vary in length).
-// An exception in a worker (an I/O error) stops the run and is rethrown.
+// Runs fn(i) for i in [0, count) on `threads` threads (0: AvailableCpus()): the parallel
+// engine of RunStudy and of robust tuning (tuning/). OpenMP, dynamic schedule, one index per
+// chunk (capture runs differ in length by an order of magnitude). Each call must write only
+// its own slot, so that results do not depend on the thread count. After an exception the
+// indices not yet started are skipped, and the first one is rethrown once every thread has
+// stopped. One thread (or count <= 1) runs in the calling thread, so a caller inside another
+// ParallelFor may pass 1.
+void ParallelFor(int64_t count, int threads, const std::function<void(int64_t)>& fn);
+
+// Runs folder.Pending() in parallel (ParallelFor). An exception in a worker (an I/O error)
+// stops the run and is rethrown.
 RunStats RunStudy(const Study& study, StudyFolder& folder, const RunOptions& options);
 
 }  // namespace recap::studies

@@ -80,6 +80,12 @@ class Study {
   static Study FromFile(const std::string& path);
   static Study FromString(const std::string& text, const std::string& source_name,
                           const std::string& base_dir);
+  // A study built in code (recap tune --spread): `base` with `distributions` (file units,
+  // checked as a file's are: numeric keys, extreme values allowed), named `source_name`.
+  // Throws planner::InputError.
+  static Study FromDistributions(planner::ScenarioDocument base,
+                                 std::vector<Distribution> distributions, int64_t samples,
+                                 uint64_t seed, const std::string& source_name);
 
   const std::string& source_name() const { return source_name_; }
   const std::string& text() const { return text_; }  // the study file as read
@@ -99,6 +105,10 @@ class Study {
   // the key's range; Build() may still reject cross-key problems.
   planner::ScenarioDocument Resolve(int64_t sample) const;
   planner::ScenarioDocument Resolve(const std::vector<double>& values) const;
+  // Another scenario with `values` (one per key) applied: what robust tuning runs
+  // (recap tune --study), the same sample on the tuned scenario.
+  planner::ScenarioDocument ApplyTo(planner::ScenarioDocument doc,
+                                    const std::vector<double>& values) const;
 
   // One canonical line per setting (samples, seed, set, each distribution, the base
   // scenario's hash): what a result folder records to refuse a changed study.

@@ -3,13 +3,18 @@
 //
 //   nlohmann::json j = TuneJson(doc.ToJson(), "scenarios/paper-simulation.toml", options,
 //                               max_attitude_deg);
-//   const TuningResult r = Tune(scenario, options);
+//   const TuningResult r = Tune(doc, options);
 //   AddTuneResult(&j, r, options, max_attitude_deg, /*interrupted=*/false);
 //   WriteFileAtomically(dir.Path("tune.json"), j.dump(2) + "\n");
 //   WriteFileAtomically(dir.Path("history.csv"), TuningHistoryCsv(r.history, options.parameters));
 //
 // A grid (EvaluateLandscape) goes through AddLandscapeResult instead, and its rows through
 // TuningHistoryCsv into landscape.csv.
+//
+// Names: a parameter is its scenario key (control.theta_h_deg) in every file; the metrics
+// have the names of planner::RunMetrics() (capture_time_s, peak_contact_force_N, ...), the
+// objective is objective_s. A value that is not defined is null in JSON and an empty cell in
+// CSV; `captured` is a boolean (every sample captured), `captured_samples` of `samples` a count.
 //
 // Pitfall: the limit on the base attitude is echoed in degrees as the user gave it
 // (`max_attitude_deg`, infinite for none). TuningConstraints holds radians, and degrees ->
@@ -20,15 +25,17 @@
 #include <string>
 #include <vector>
 
-#include "recap/planner/tuning.h"
+#include "recap/tuning/tuning.h"
 
-namespace recap::planner {
+namespace recap::tuning {
 
-// "theta_h_deg", "k_h", "approach_speed_m_s": a parameter's column in history.csv.
-std::string HistoryColumnName(TuningParameter p);
+// The metric columns of an evaluation, after the parameters: objective_s, capture_time_s,
+// outcome, captured, captured_samples, samples, peak_contact_force_N, peak_joint_torque_Nm,
+// peak_base_attitude_deg.
+const std::vector<std::string>& EvaluationColumns();
 
-// One evaluation: its parameter values by name, objective, t_c (null without capture),
-// outcome and peaks.
+// One evaluation: its parameter values by key, objective, t_c (null without capture),
+// outcome, captured, peaks.
 nlohmann::json TuningEvaluationJson(const TuningEvaluation& e,
                                     const std::vector<ParameterRange>& params);
 
@@ -47,15 +54,15 @@ void AddTuneResult(nlohmann::json* tune_json, const TuningResult& result,
 void AddLandscapeResult(nlohmann::json* tune_json, const std::vector<TuningEvaluation>& grid,
                         const std::vector<ParameterRange>& params, double wall_time);
 
-// history.csv / landscape.csv: index, one column per parameter, objective, capture_time,
-// outcome, peaks, elapsed_s.
+// history.csv / landscape.csv: index, one column per parameter (its scenario key), the
+// EvaluationColumns(), elapsed_s.
 std::string TuningHistoryCsv(const std::vector<TuningEvaluation>& rows,
                              const std::vector<ParameterRange>& params);
 
 // What the user should know about a tuned point (tune.json's "warnings"): the servos at
 // tau_max, a constraint within 1 % of its limit (each inactive when not finite; the attitude
 // limit in degrees), a parameter on a bound of its box.
-std::vector<std::string> TuningWarnings(const Scenario& scenario, double max_force,
+std::vector<std::string> TuningWarnings(const planner::Scenario& scenario, double max_force,
                                         double max_torque, double max_attitude_deg,
                                         const std::vector<ParameterRange>& params,
                                         const TuningEvaluation& point);
@@ -63,4 +70,8 @@ std::vector<std::string> TuningWarnings(const Scenario& scenario, double max_for
 // on a surrogate (Ipopt).
 TuningEvaluation TunedPoint(const TuningResult& result);
 
-}  // namespace recap::planner
+// "control.theta_h_deg = 19.17 deg, control.k_h = 4.167": values with their keys and units.
+std::string DescribeValues(const std::vector<double>& values,
+                           const std::vector<ParameterRange>& params);
+
+}  // namespace recap::tuning

@@ -1,0 +1,446 @@
+// Tune() and EvaluateLandscape() (tuning.h): parameters as scenario keys, the capture
+// objective, robust evaluation over a study's samples with common random numbers on the
+// studies' parallel engine, and the bridge to Minimize().
+#include "recap/tuning/tuning.h"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "recap/common/format.h"
+#include "recap/studies/runner.h"
+#include "schema_stub.h"
+
+namespace recap::tuning {
+namespace {
+
+using planner::Outcome;
+using planner::RunResult;
+using planner::Scenario;
+using planner::ScenarioDocument;
+
+int ThreadCount(int requested) { return requested > 0 ? requested : studies::AvailableCpus(); }
+
+double InitialRelativeSpeed(const Scenario& s) {
+  const double v = s.initial.target_velocity.norm() +
+                   std::abs(s.initial.target_spin) * s.model.target.radius;
+  return v > 1e-3 ? v : 1e-3;
+}
+
+// The objective of one sample run and what the constraints need of it.
+struct SampleOutcome {
+  double objective = 0.0;
+  RunResult run;  // without samples
+  bool cancelled = false;
+};
+
+// One evaluation's context: the sample documents, the options, the run length.
+struct Evaluator {
+  const std::vector<ScenarioDocument>* samples;
+  const TuningOptions* options;
+  bool surrogate = false;
+  std::chrono::steady_clock::time_point start;
+
+  SampleOutcome RunOne(const ScenarioDocument& sample, const std::vector<double>& values,
+                       double t_max_cap) const {
+    SampleOutcome out;
+    ScenarioDocument doc = sample;
+    Scenario s;
+    try {
+      for (size_t k = 0; k < values.size(); ++k)
+        doc.SetNumber(options->parameters[k].key, values[k]);
+      s = doc.Build();
+    } catch (const planner::InputError& e) {
+      // A cross-key check the tuned values break: the worst objective, like a FAULT.
+      out.run.outcome = Outcome::kFault;
+      out.run.message = e.what();
+      out.objective = 3 * sample.Build().run.t_max;
+      return out;
+    }
+    const Scenario reference = s;  // the penalty refers to the unshortened run
+    planner::SimulationOptions sim;
+    sim.cancel = options->cancel;
+    sim.record_samples = surrogate;
+    if (surrogate) {
+      s.integrator.rtol = std::min(s.integrator.rtol, options->surrogate_rtol);
+      s.integrator.atol = std::min(s.integrator.atol, options->surrogate_rtol * 1e-2);
+    } else {
+      s.run.t_max = std::min(s.run.t_max, t_max_cap);
+    }
+    RunResult r = planner::Simulate(s, sim);
+    out.cancelled = options->cancel != nullptr && options->cancel->load() &&
+                    r.outcome == Outcome::kFault;
+    out.objective = surrogate ? SoftCaptureTime(r, reference, options->soft_energy_fraction)
+                              : CaptureObjective(r, reference);
+    r.samples.clear();
+    r.samples.shrink_to_fit();
+    out.run = std::move(r);
+    return out;
+  }
+
+  TuningEvaluation Evaluate(const std::vector<double>& values, double t_max_cap, int threads,
+                            bool* cancelled) const {
+    const int64_t n = static_cast<int64_t>(samples->size());
+    std::vector<SampleOutcome> out(static_cast<size_t>(n));
+    studies::ParallelFor(n, threads, [&](int64_t i) {
+      out[static_cast<size_t>(i)] = RunOne((*samples)[static_cast<size_t>(i)], values, t_max_cap);
+    });
+    TuningEvaluation e;
+    e.values = values;
+    e.samples = static_cast<int>(n);
+    std::vector<double> objectives;
+    double tc_sum = 0.0;
+    for (const SampleOutcome& o : out) {
+      if (o.cancelled) *cancelled = true;
+      objectives.push_back(o.objective);
+      if (o.run.outcome == Outcome::kCaptured) {
+        ++e.captured;
+        tc_sum += o.run.capture_time;
+      }
+      e.peak_contact_force = std::max(e.peak_contact_force, o.run.peak_contact_force);
+      e.peak_joint_torque = std::max(e.peak_joint_torque, o.run.peak_joint_torque);
+      e.peak_base_attitude = std::max(e.peak_base_attitude, o.run.peak_base_attitude);
+    }
+    if (e.captured > 0) e.capture_time = tc_sum / e.captured;
+    const double q = options->robust.quantile;
+    if (q > 0 && q <= 1 && n > 1) {
+      // The nearest-rank quantile: the smallest value with at least q N values <= it.
+      std::sort(objectives.begin(), objectives.end());
+      const int64_t rank = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(q * n - 1e-12)));
+      e.objective = objectives[static_cast<size_t>(rank - 1)];
+    } else {
+      double sum = 0.0;
+      for (double v : objectives) sum += v;
+      e.objective = sum / static_cast<double>(n);
+    }
+    e.outcome = options->robust.study ? fmt::format("{}/{} captured", e.captured, n)
+                                      : planner::ToString(out[0].run.outcome);
+    e.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return e;
+  }
+};
+
+// Constraint values c_i <= 0, scaled by their limits so that tolerances mean the same.
+std::vector<double> ConstraintValues(const TuningEvaluation& e, const TuningConstraints& c) {
+  std::vector<double> v;
+  if (std::isfinite(c.max_contact_force))
+    v.push_back((e.peak_contact_force - c.max_contact_force) / c.max_contact_force);
+  if (std::isfinite(c.max_joint_torque))
+    v.push_back((e.peak_joint_torque - c.max_joint_torque) / c.max_joint_torque);
+  if (std::isfinite(c.max_base_attitude))
+    v.push_back((e.peak_base_attitude - c.max_base_attitude) / c.max_base_attitude);
+  return v;
+}
+
+bool Satisfies(const TuningEvaluation& e, const TuningConstraints& c) {
+  for (double v : ConstraintValues(e, c))
+    if (v > 1e-9) return false;
+  return true;
+}
+
+std::string AliasList() {
+  std::string list;
+  for (const std::string& key : planner::TunableKeys())
+    list += fmt::format("{}{} ({})", list.empty() ? "" : ", ", planner::KeyAlias(key), key);
+  return list;
+}
+
+}  // namespace
+
+std::string ParameterKey(const std::string& name) {
+  for (const std::string& key : planner::TunableKeys())
+    if (name == key || name == planner::KeyAlias(key)) return key;
+  if (ScenarioDocument().IsNumericKey(name) && name.find('[') == std::string::npos) return name;
+  throw std::invalid_argument(fmt::format(
+      "unknown tuning parameter '{}': give a number key of the scenario (docs/scenarios.md) "
+      "or one of the aliases {}",
+      name, AliasList()));
+}
+
+ParameterRange DefaultRange(const std::string& name) {
+  const std::string key = ParameterKey(name);
+  const std::optional<planner::TuningRange> range = planner::TuningRangeOf(key);
+  if (!range)
+    throw std::invalid_argument(fmt::format(
+        "{} has no tuning range in the schema: give its bounds (--bounds {}=LOW:HIGH)", key, key));
+  return {key, range->lower, range->upper};
+}
+
+std::string UnitOf(const std::string& key) { return planner::KeyUnit(key); }
+
+studies::Study SpreadStudy(const ScenarioDocument& base, const TargetSpread& spread,
+                           int64_t samples, uint64_t seed) {
+  struct Entry {
+    const char* key;
+    double sigma;
+    bool relative;
+    bool non_negative;
+  };
+  const Entry entries[] = {{"target.mass", spread.mass, true, false},
+                           {"target.inertia", spread.inertia, true, false},
+                           {"contact.friction", spread.friction, true, true},
+                           {"target.spin_deg_s", spread.spin, true, false},
+                           {"target.offset", spread.offset, false, false}};
+  for (const Entry& e : entries)
+    if (!(e.sigma >= 0) || !std::isfinite(e.sigma))
+      throw std::invalid_argument(
+          fmt::format("spread of {} is {}: need finite and >= 0", e.key, e.sigma));
+  if (spread.mass >= 1.0 / 3 || spread.inertia >= 1.0 / 3)
+    throw std::invalid_argument(
+        "mass and inertia spreads must be < 1/3 (a 3-sigma sample must stay positive)");
+  std::vector<studies::Distribution> distributions;
+  for (const Entry& e : entries) {
+    const double nominal = base.GetNumber(e.key);
+    const double sd = e.relative ? e.sigma * std::abs(nominal) : e.sigma;
+    if (!(sd > 0)) continue;
+    studies::Distribution d;
+    d.key = e.key;
+    d.kind = studies::DistributionKind::kTruncatedNormal;
+    d.a = nominal;
+    d.b = sd;
+    d.min = e.non_negative ? std::max(0.0, nominal - 3 * sd) : nominal - 3 * sd;
+    d.max = nominal + 3 * sd;
+    distributions.push_back(d);
+  }
+  if (distributions.empty())
+    throw std::invalid_argument(
+        "the spread is zero for every key: give a nonzero one (mass, inertia, friction, spin, "
+        "offset)");
+  return studies::Study::FromDistributions(base, std::move(distributions), samples, seed,
+                                           "--spread");
+}
+
+int64_t TuningOptions::SampleCount() const {
+  if (!robust.study) return 1;
+  return robust.samples > 0 ? robust.samples : robust.study->samples();
+}
+
+std::string TuningOptions::Validate(const ScenarioDocument& base) const {
+  if (parameters.empty()) return "no parameters to tune";
+  for (size_t i = 0; i < parameters.size(); ++i) {
+    const ParameterRange& r = parameters[i];
+    for (size_t j = 0; j < i; ++j)
+      if (parameters[j].key == r.key) return fmt::format("parameter {} is listed twice", r.key);
+    if (!base.IsNumericKey(r.key) || base.IsIntegerKey(r.key) ||
+        r.key.find('[') != std::string::npos)
+      return fmt::format("parameter {}: not a real-valued number key of the scenario", r.key);
+    if (!(std::isfinite(r.lower) && std::isfinite(r.upper) && r.lower < r.upper))
+      return fmt::format("bounds of {} are {}:{}: need finite lower < upper", r.key,
+                         common::FormatNumber(r.lower), common::FormatNumber(r.upper));
+    for (double v : {r.lower, r.upper}) {
+      ScenarioDocument copy = base;
+      try {
+        copy.SetNumber(r.key, v);
+      } catch (const planner::InputError& e) {
+        return fmt::format("bounds of {} are {}:{}: {}", r.key, common::FormatNumber(r.lower),
+                           common::FormatNumber(r.upper), e.what());
+      }
+    }
+    if (robust.study) {
+      const std::vector<std::string> keys = robust.study->keys();
+      if (std::find(keys.begin(), keys.end(), r.key) != keys.end())
+        return fmt::format("parameter {} is also a distribution of the study {}: tune it or "
+                           "sample it, not both",
+                           r.key, robust.study->source_name());
+    }
+  }
+  for (double limit : {constraints.max_contact_force, constraints.max_joint_torque,
+                       constraints.max_base_attitude})
+    if (!(limit > 0)) return fmt::format("a constraint limit is {}: need > 0", limit);
+  if (robust.samples < 0) return "robust samples must be >= 0";
+  if (robust.samples > 0 && !robust.study)
+    return "robust samples need a study (--study FILE or --spread) to draw them from";
+  if (robust.study && robust.samples > robust.study->samples())
+    return fmt::format("robust samples {}: the study {} has {}", robust.samples,
+                       robust.study->source_name(), robust.study->samples());
+  if (robust.quantile != -1.0 && !(robust.quantile > 0 && robust.quantile <= 1))
+    return fmt::format("quantile {}: allowed > 0 and <= 1", robust.quantile);
+  if (!(soft_energy_fraction > 0)) return "soft_energy_fraction must be > 0";
+  if (!(surrogate_rtol > 0)) return "surrogate_rtol must be > 0";
+  if (threads < 0) return "threads must be >= 0";
+  return optimizer.Validate();
+}
+
+double CaptureObjective(const RunResult& run, const Scenario& reference) {
+  const double t_max = reference.run.t_max;
+  if (run.outcome == Outcome::kCaptured) return run.capture_time;
+  if (run.outcome == Outcome::kFault) return 3 * t_max;
+  const double remaining = run.final_relative_speed +
+                           std::abs(run.final_target_spin) * reference.model.target.radius;
+  if (!std::isfinite(remaining)) return 3 * t_max;
+  return t_max + t_max * std::min(remaining / InitialRelativeSpeed(reference), 2.0);
+}
+
+double SoftCaptureTime(const RunResult& run, const Scenario& scenario, double energy_fraction) {
+  if (run.outcome == Outcome::kFault || run.samples.empty()) return 3 * scenario.run.t_max;
+  const double m_t = scenario.model.target.mass, i_t = scenario.model.target.inertia;
+  const double m_c = scenario.model.robot.TotalMass();
+  auto energy = [&](const planner::Sample& s) {
+    const Eigen::Vector2d v_rel = s.target_velocity - s.chaser_momentum / m_c;
+    return 0.5 * m_t * v_rel.squaredNorm() + 0.5 * i_t * s.target_rate * s.target_rate;
+  };
+  const double e0 = std::max(energy(run.samples.front()), 1e-12);
+  const double e_c = energy_fraction * e0;
+  auto weight = [&](const planner::Sample& s) {
+    const double e = energy(s);
+    return e / (e + e_c);
+  };
+  double integral = 0.0;
+  for (size_t k = 1; k < run.samples.size(); ++k)
+    integral += 0.5 * (weight(run.samples[k]) + weight(run.samples[k - 1])) *
+                (run.samples[k].t - run.samples[k - 1].t);
+  // A run that ended without capture counts its last state until t_max.
+  if (run.outcome != Outcome::kCaptured)
+    integral += std::max(0.0, scenario.run.t_max - run.samples.back().t) *
+                weight(run.samples.back());
+  return integral;
+}
+
+std::vector<ScenarioDocument> SampleDocuments(const ScenarioDocument& base,
+                                              const TuningOptions& options) {
+  if (!options.robust.study) return {base};
+  const studies::Study& study = *options.robust.study;
+  std::vector<ScenarioDocument> out;
+  const int64_t n = options.SampleCount();
+  for (int64_t k = 0; k < n; ++k) {
+    try {
+      ScenarioDocument doc = study.ApplyTo(base, study.Draw(k));
+      doc.Build();
+      out.push_back(std::move(doc));
+    } catch (const planner::InputError& e) {
+      throw std::invalid_argument(fmt::format(
+          "sample {} of {} is not a valid scenario (an INVALID run of recap montecarlo; "
+          "truncated-normal keeps draws inside a key's range): {}",
+          k, study.source_name(), e.what()));
+    }
+  }
+  return out;
+}
+
+TuningResult Tune(const ScenarioDocument& scenario_doc, const TuningOptions& options,
+                  const TuningObserver& observer) {
+  if (const std::string e = options.Validate(scenario_doc); !e.empty())
+    throw std::invalid_argument("tuning options: " + e);
+  const Scenario scenario = scenario_doc.Build();
+  const bool surrogate = options.optimizer.algorithm == "ipopt";
+  const std::vector<ScenarioDocument> samples = SampleDocuments(scenario_doc, options);
+  const int threads = ThreadCount(options.threads);
+  const double t_max = scenario.run.t_max;
+  const TuningConstraints& limits = options.constraints;
+  Evaluator true_objective{&samples, &options, false, std::chrono::steady_clock::now()};
+  Evaluator evaluator = true_objective;
+  evaluator.surrogate = surrogate;
+
+  TuningResult result;
+  bool cancelled = false;
+  std::vector<double> nominal_values;
+  for (const ParameterRange& r : options.parameters)
+    nominal_values.push_back(scenario_doc.GetNumber(r.key));
+  result.nominal = true_objective.Evaluate(nominal_values, t_max, threads, &cancelled);
+  result.nominal.index = -1;
+
+  const bool shorten = options.shorten_runs && !surrogate && !options.robust.study;
+  double best_capture = result.nominal.captured == 1 ? result.nominal.capture_time : NAN;
+  auto cap = [&] {
+    if (!shorten || !std::isfinite(best_capture)) return t_max;
+    return std::min(t_max, 1.5 * best_capture + scenario.capture.dwell + 1.0);
+  };
+
+  optimization::OptimizationProblem problem;
+  for (size_t k = 0; k < options.parameters.size(); ++k) {
+    const ParameterRange& r = options.parameters[k];
+    problem.lower.push_back(r.lower);
+    problem.upper.push_back(r.upper);
+    problem.start.push_back(std::clamp(nominal_values[k], r.lower, r.upper));
+  }
+  const size_t num_constraints = ConstraintValues(result.nominal, limits).size();
+  problem.constraints.assign(num_constraints, optimization::ConstraintKind::kInequality);
+  problem.evaluate = [&](const std::vector<double>& x, std::vector<double>* c) {
+    TuningEvaluation e = evaluator.Evaluate(x, cap(), threads, &cancelled);
+    *c = ConstraintValues(e, limits);
+    if (cancelled) return std::numeric_limits<double>::infinity();  // not a result
+    e.index = static_cast<int>(result.history.size());
+    if (shorten && e.captured == 1 && Satisfies(e, limits) &&
+        !(e.capture_time >= best_capture))
+      best_capture = e.capture_time;
+    result.history.push_back(e);
+    if (observer) {
+      const TuningEvaluation* best = &result.history.front();
+      for (const TuningEvaluation& h : result.history)
+        if (Satisfies(h, limits) && (!Satisfies(*best, limits) || h.objective < best->objective))
+          best = &h;
+      observer(e, *best);
+    }
+    return e.objective;
+  };
+  optimization::OptimizerOptions optimizer = options.optimizer;
+  optimizer.cancel = options.cancel;
+  result.optimizer = optimization::Minimize(problem, optimizer);
+  result.feasible = result.optimizer.feasible;
+  for (const TuningEvaluation& h : result.history)
+    if (h.values == result.optimizer.x) {
+      result.best = h;
+      break;
+    }
+  if (result.best.values.empty()) {
+    if (result.history.empty()) {
+      result.best = result.nominal;  // cancelled before the first evaluation
+    } else {
+      result.best = result.history.front();
+    }
+  }
+  if (surrogate && !result.best.values.empty() && !cancelled)
+    result.best_true = true_objective.Evaluate(result.best.values, t_max, threads, &cancelled);
+  result.wall_time =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - true_objective.start)
+          .count();
+  return result;
+}
+
+std::vector<TuningEvaluation> EvaluateLandscape(const ScenarioDocument& scenario,
+                                                const std::vector<LandscapeAxis>& axes,
+                                                const TuningOptions& options) {
+  if (axes.empty()) throw std::invalid_argument("landscape: no axes");
+  TuningOptions o = options;
+  o.parameters.clear();
+  int count = 1;
+  for (const LandscapeAxis& a : axes) {
+    if (a.points < 1) throw std::invalid_argument("landscape: an axis needs >= 1 point");
+    o.parameters.push_back(a.range);
+    count *= a.points;
+  }
+  if (const std::string e = o.Validate(scenario); !e.empty())
+    throw std::invalid_argument("landscape: " + e);
+  const std::vector<ScenarioDocument> samples = SampleDocuments(scenario, o);
+  const double t_max = scenario.Build().run.t_max;
+  Evaluator evaluator{&samples, &o, false, std::chrono::steady_clock::now()};
+  std::vector<TuningEvaluation> grid(count);
+  std::atomic<bool> cancelled{false};
+  // One grid point per task, its samples in series: the same slots for any thread count.
+  studies::ParallelFor(count, ThreadCount(o.threads), [&](int64_t index) {
+    std::vector<double> values(axes.size());
+    int64_t rest = index;
+    for (int k = static_cast<int>(axes.size()) - 1; k >= 0; --k) {
+      const LandscapeAxis& a = axes[k];
+      const int64_t i = rest % a.points;
+      rest /= a.points;
+      values[k] = a.points == 1 ? a.range.lower
+                                : a.range.lower + (a.range.upper - a.range.lower) *
+                                                      static_cast<double>(i) / (a.points - 1);
+    }
+    bool c = false;
+    TuningEvaluation& e = grid[static_cast<size_t>(index)];
+    e = evaluator.Evaluate(values, t_max, 1, &c);
+    e.index = static_cast<int>(index);
+    if (c) cancelled = true;
+  });
+  if (cancelled) grid.clear();
+  return grid;
+}
+
+}  // namespace recap::tuning
