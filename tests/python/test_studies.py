@@ -116,7 +116,26 @@ class TuneMatchesTheCli(TempDirTestCase):
         run_cli("tune", PAPER, "--params", "theta_h", "--max-evals", "6", "--out", out, "--quiet")
         result = recap.tune(PAPER, params=["theta_h"], max_evals=6)
         want = read_json(os.path.join(out, "tune.json"))
-        self.assertEqual(without(result.summary, "wall_time"), without(want, "wall_time"))
+        self.assertEqual(without(result.summary, "wall_time_s"), without(want, "wall_time_s"))
+        self.assertColumnsEqualCsv(result.history, os.path.join(out, "history.csv"),
+                                   skip=("elapsed_s",))
+        # Parameters by their scenario keys, metrics by the names of summary.json.
+        self.assertIn("control.theta_h_deg", result.summary["best"]["parameters"])
+        self.assertIn("capture_time_s", result.summary["best"])
+        self.assertIsInstance(result.summary["best"]["captured"], bool)
+
+    def test_robust_tuning_over_a_study_equals_the_cli(self):
+        study = os.path.join(self.tmp, "small.study.toml")
+        with open(study, "w") as f:
+            f.write('[study]\nscenario = "%s"\nsamples = 4\nseed = 3\n[distributions]\n'
+                    '"target.mass" = { dist = "uniform", min = 45.0, max = 55.0 }\n' % PAPER)
+        out = os.path.join(self.tmp, "robust")
+        run_cli("tune", PAPER, "--params", "control.k_h", "--study", study, "--robust", "2",
+                "--max-evals", "3", "--out", out, "--quiet")
+        result = recap.tune(PAPER, params=["k_h"], study=study, robust=2, max_evals=3)
+        want = read_json(os.path.join(out, "tune.json"))
+        self.assertEqual(without(result.summary, "wall_time_s"), without(want, "wall_time_s"))
+        self.assertEqual(result.summary["best"]["samples"], 2)
         self.assertColumnsEqualCsv(result.history, os.path.join(out, "history.csv"),
                                    skip=("elapsed_s",))
 
@@ -125,7 +144,7 @@ class TuneMatchesTheCli(TempDirTestCase):
         run_cli("tune", PAPER, "--landscape", "theta_h=20:60:3", "--out", out, "--quiet")
         result = recap.tune(PAPER, landscape={"theta_h": (20, 60, 3)})
         want = read_json(os.path.join(out, "tune.json"))
-        self.assertEqual(without(result.summary, "wall_time"), without(want, "wall_time"))
+        self.assertEqual(without(result.summary, "wall_time_s"), without(want, "wall_time_s"))
         self.assertColumnsEqualCsv(result.history, os.path.join(out, "landscape.csv"),
                                    skip=("elapsed_s",))
 

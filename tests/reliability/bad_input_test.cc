@@ -232,6 +232,14 @@ std::vector<BadInput> Cases() {
        "theta_q"},
       {"TuneUnknownAlgorithm", {}, {"tune", "{paper}", "--algorithm", "simplexx", "--out", "t"},
        "simplexx"},
+      {"TuneBoundsOutsideTheSchemasRange", {},
+       {"tune", "{paper}", "--bounds", "theta_h=0:95", "--out", "t"}, "control.theta_h_deg"},
+      {"TuneKeyWithoutATuningRange", {}, {"tune", "{paper}", "--params", "control.v_max", "--out", "t"},
+       "--bounds control.v_max=LOW:HIGH"},
+      {"TuneRobustWithoutAStudy", {}, {"tune", "{paper}", "--robust", "3", "--out", "t"},
+       "--study FILE.study.toml"},
+      {"TuneSpreadWithoutSamples", {}, {"tune", "{paper}", "--spread", "mass=0.1", "--out", "t"},
+       "--spread needs --robust N"},
   };
 }
 

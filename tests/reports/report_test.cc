@@ -121,15 +121,15 @@ TEST_F(ShortRunReport, SummaryTableHoldsTheNumbersOfSummaryJson) {
   const std::vector<std::pair<std::string, double>> expected = {
       {"capture time t_c", number(s, "capture_time_s")},
       {"end time", number(s, "end_time_s")},
-      {"impacts, arm 1", number(s["impacts"], "arm_1")},
-      {"impacts, arm 2", number(s["impacts"], "arm_2")},
+      {"impacts, arm 1", number(s, "impacts_arm_1")},
+      {"impacts, arm 2", number(s, "impacts_arm_2")},
       {"peak contact force", number(s, "peak_contact_force_N")},
       {"peak joint torque", number(s, "peak_joint_torque_Nm")},
       {"peak base attitude", number(s, "peak_base_attitude_deg")},
       {"final target spin", number(s, "final_target_spin_deg_s")},
       {"final relative speed", number(s, "final_relative_speed_m_s")},
-      {"momentum drift, linear", number(s["momentum_drift"], "linear")},
-      {"momentum drift, angular", number(s["momentum_drift"], "angular")},
+      {"momentum drift, linear", number(s, "momentum_drift_linear")},
+      {"momentum drift, angular", number(s, "momentum_drift_angular")},
       {"energy dissipated", number(s, "energy_dissipated_J")},
   };
   EXPECT_EQ(t.rows.size(), expected.size() + 1);  // and the outcome

@@ -179,13 +179,13 @@ TEST_F(Sections, TuneReportHasTheConvergenceHistoryAndABeforeAfterTable) {
   ASSERT_GE(rows.size(), 5u);
   double best = INFINITY;
   for (size_t r = 0; r < rows.size(); ++r) {
-    const double objective = history.Number(r, history.Column("objective"));
+    const double objective = history.Number(r, history.Column("objective_s"));
     best = std::min(best, objective);
     EXPECT_EQ(rows[r][0], history.Number(r, history.Column("index")));
     EXPECT_DOUBLE_EQ(rows[r][1], objective) << r;
     EXPECT_DOUBLE_EQ(rows[r][2], best) << r;
   }
-  EXPECT_DOUBLE_EQ(best, tune["best"]["objective"].get<double>());
+  EXPECT_DOUBLE_EQ(best, tune["best"]["objective_s"].get<double>());
   const std::string gp = ReadFile(report / "figures" / "tune-convergence.gp");
   EXPECT_NE(gp.find("best so far"), std::string::npos);
   // A log axis, and the evaluations that did not capture (penalties above t_max) marked
@@ -206,10 +206,10 @@ TEST_F(Sections, TuneReportHasTheConvergenceHistoryAndABeforeAfterTable) {
   ASSERT_GE(before, 0);
   ASSERT_GE(after, 0);
   const std::vector<std::pair<std::string, std::string>> rows_keys = {
-      {"capture time t_c", "capture_time"},
-      {"objective", "objective"},
-      {"peak contact force", "peak_contact_force"},
-      {"peak joint torque", "peak_joint_torque"},
+      {"capture time t_c", "capture_time_s"},
+      {"objective", "objective_s"},
+      {"peak contact force", "peak_contact_force_N"},
+      {"peak joint torque", "peak_joint_torque_Nm"},
       {"peak base attitude", "peak_base_attitude_deg"}};
   for (const auto& [label, key] : rows_keys) {
     const auto* row = t.Row(label);
@@ -217,7 +217,8 @@ TEST_F(Sections, TuneReportHasTheConvergenceHistoryAndABeforeAfterTable) {
     EXPECT_EQ(CompareNumber(label + " before", (*row)[before], Num(tune["nominal"], key)), "");
     EXPECT_EQ(CompareNumber(label + " after", (*row)[after], Num(tune["best"], key)), "");
   }
-  for (const char* p : {"theta_h", "k_h"}) {
+  // The parameters by their scenario keys, in every file.
+  for (const char* p : {"control.theta_h_deg", "control.k_h"}) {
     const auto* row = t.Row(p);
     ASSERT_NE(row, nullptr) << p;
     EXPECT_EQ(CompareNumber(std::string(p) + " before", (*row)[before],
@@ -243,12 +244,16 @@ TEST_F(Sections, TunedTomlLoadsAndReproducesTheTunedCaptureTime) {
   Recap("simulate " + (tune_dir / "tuned.toml").string() + " --quiet --out " + replay.string());
   const nlohmann::json s = Json(replay / "summary.json");
   const nlohmann::json& c = s["scenario"]["control"];
-  EXPECT_DOUBLE_EQ(c["theta_h_deg"].get<double>(), Num(tune["best"]["parameters"], "theta_h"));
-  EXPECT_DOUBLE_EQ(c["k_h"].get<double>(), Num(tune["best"]["parameters"], "k_h"));
+  EXPECT_DOUBLE_EQ(c["theta_h_deg"].get<double>(),
+                   Num(tune["best"]["parameters"], "control.theta_h_deg"));
+  EXPECT_DOUBLE_EQ(c["k_h"].get<double>(), Num(tune["best"]["parameters"], "control.k_h"));
   ASSERT_EQ(s["outcome"], tune["best"]["outcome"]);
-  EXPECT_NEAR(Num(s, "capture_time_s"), Num(tune["best"], "capture_time"), 1e-9);
-  EXPECT_NEAR(Num(s, "peak_contact_force_N"), Num(tune["best"], "peak_contact_force"), 1e-9);
-  EXPECT_NEAR(Num(s, "peak_joint_torque_Nm"), Num(tune["best"], "peak_joint_torque"), 1e-9);
+  // The metrics have the same names in summary.json and tune.json.
+  for (const char* m : {"capture_time_s", "peak_contact_force_N", "peak_joint_torque_Nm",
+                        "peak_base_attitude_deg"})
+    EXPECT_NEAR(Num(s, m), Num(tune["best"], m), 1e-9) << m;
+  EXPECT_TRUE(tune["best"]["captured"].is_boolean());
+  EXPECT_EQ(tune["best"]["captured"].get<bool>(), s["outcome"] == "CAPTURED");
 }
 
 TEST_F(Sections, TuneWarnsOfSaturatedServosActiveConstraintsAndBoundsOnlyWhenTheyHold) {
@@ -256,7 +261,7 @@ TEST_F(Sections, TuneWarnsOfSaturatedServosActiveConstraintsAndBoundsOnlyWhenThe
   // torque reaches tau_max (50 N m in paper-simulation), and it has no constraint.
   const nlohmann::json free_tune = Json(Result("tune") / "tune.json");
   const std::vector<std::string> w = free_tune["warnings"];
-  const bool saturated = Num(free_tune["best"], "peak_joint_torque") >= 50.0 * (1 - 1e-6);
+  const bool saturated = Num(free_tune["best"], "peak_joint_torque_Nm") >= 50.0 * (1 - 1e-6);
   auto mentions = [](const std::vector<std::string>& ws, const std::string& what) {
     return std::any_of(ws.begin(), ws.end(),
                        [&](const std::string& x) { return x.find(what) != std::string::npos; });
@@ -268,14 +273,14 @@ TEST_F(Sections, TuneWarnsOfSaturatedServosActiveConstraintsAndBoundsOnlyWhenThe
   // active, the servos far from tau_max.
   const nlohmann::json bounded = Json(Result("tune-bounded") / "tune.json");
   const std::vector<std::string> b = bounded["warnings"];
-  EXPECT_DOUBLE_EQ(Num(bounded["best"]["parameters"], "k_h"), 3.0);
-  EXPECT_TRUE(mentions(b, "k_h = 3 sits on the upper bound of its box [1, 3]"));
+  EXPECT_DOUBLE_EQ(Num(bounded["best"]["parameters"], "control.k_h"), 3.0);
+  EXPECT_TRUE(mentions(b, "control.k_h = 3 sits on the upper bound of its box [1, 3]"));
   EXPECT_TRUE(mentions(b, "constraint --max-force 3.05 is active"));
-  EXPECT_LT(Num(bounded["best"], "peak_joint_torque"), 49.0);
+  EXPECT_LT(Num(bounded["best"], "peak_joint_torque_Nm"), 49.0);
   EXPECT_FALSE(mentions(b, "tau_max"));
   // The report shows them.
   const std::string html = ReadFile(Report("tune-bounded") / "report.html");
-  EXPECT_NE(html.find("Warning: k_h = 3 sits on the upper bound"), std::string::npos);
+  EXPECT_NE(html.find("Warning: control.k_h = 3 sits on the upper bound"), std::string::npos);
 }
 
 TEST_F(Sections, SimulateTakesTheObservationAngleNoiseInDegreesAndRefusesTheRadianFlag) {
@@ -310,19 +315,21 @@ TEST_F(Sections, LandscapeReportHasTheThetaHByKhHeatMap) {
   for (const auto& row : blocks[0]) plotted[{row[0], row[1]}] = row[2];
   ASSERT_EQ(plotted.size(), grid.rows.size());
   for (size_t r = 0; r < grid.rows.size(); ++r) {
-    const std::pair<double, double> key{grid.Number(r, grid.Column("theta_h_deg")),
-                                        grid.Number(r, grid.Column("k_h"))};
+    const std::pair<double, double> key{grid.Number(r, grid.Column("control.theta_h_deg")),
+                                        grid.Number(r, grid.Column("control.k_h"))};
     ASSERT_TRUE(plotted.count(key)) << key.first << ", " << key.second;
-    EXPECT_DOUBLE_EQ(plotted[key], grid.Number(r, grid.Column("objective")));
+    EXPECT_DOUBLE_EQ(plotted[key], grid.Number(r, grid.Column("objective_s")));
   }
   // The marked point is tune.json's best.
   ASSERT_EQ(blocks[1].size(), 1u);
-  EXPECT_DOUBLE_EQ(blocks[1][0][0], tune["best"]["parameters"]["theta_h"].get<double>());
-  EXPECT_DOUBLE_EQ(blocks[1][0][1], tune["best"]["parameters"]["k_h"].get<double>());
+  EXPECT_DOUBLE_EQ(blocks[1][0][0],
+                   tune["best"]["parameters"]["control.theta_h_deg"].get<double>());
+  EXPECT_DOUBLE_EQ(blocks[1][0][1], tune["best"]["parameters"]["control.k_h"].get<double>());
   // A heat map: one palette-coloured cell per grid point.
   const std::string gp = ReadFile(report / "figures" / "tune-landscape.gp");
   EXPECT_NE(gp.find("with boxxyerror fc palette"), std::string::npos);
-  EXPECT_NE(gp.find("θ_h"), std::string::npos);
+  // The axes name the scenario keys with the schema's units.
+  EXPECT_NE(gp.find("control.theta_h_deg [deg]"), std::string::npos);
 
   // A landscape has no "before": its table is the best grid point.
   const LatexTable t = Tex(report, "tune-best");
@@ -331,11 +338,11 @@ TEST_F(Sections, LandscapeReportHasTheThetaHByKhHeatMap) {
   ASSERT_GE(best, 0);
   ASSERT_NE(t.Row("capture time t_c"), nullptr);
   EXPECT_EQ(
-      CompareNumber("t_c", (*t.Row("capture time t_c"))[best], Num(tune["best"], "capture_time")),
+      CompareNumber("t_c", (*t.Row("capture time t_c"))[best], Num(tune["best"], "capture_time_s")),
       "");
-  ASSERT_NE(t.Row("theta_h"), nullptr);
-  EXPECT_EQ(CompareNumber("theta_h", (*t.Row("theta_h"))[best],
-                          Num(tune["best"]["parameters"], "theta_h")),
+  ASSERT_NE(t.Row("control.theta_h_deg"), nullptr);
+  EXPECT_EQ(CompareNumber("theta_h", (*t.Row("control.theta_h_deg"))[best],
+                          Num(tune["best"]["parameters"], "control.theta_h_deg")),
             "");
 }
 

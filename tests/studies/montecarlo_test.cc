@@ -213,14 +213,15 @@ void ExpectRowEqualsSimulation(const fs::path& out, const std::string& row,
   EXPECT_EQ(Field(out, row, "outcome"), summary["outcome"].get<std::string>());
   EXPECT_EQ(std::stod(Field(out, row, "capture_time_s")), summary["capture_time_s"].get<double>());
   EXPECT_EQ(std::stod(Field(out, row, "end_time_s")), summary["end_time_s"].get<double>());
-  EXPECT_EQ(std::stoi(Field(out, row, "impacts_arm_1")), summary["impacts"]["arm_1"].get<int>());
-  EXPECT_EQ(std::stoi(Field(out, row, "impacts_arm_2")), summary["impacts"]["arm_2"].get<int>());
+  // The same names in both files (planner/metrics.h).
+  EXPECT_EQ(std::stoi(Field(out, row, "impacts_arm_1")), summary["impacts_arm_1"].get<int>());
+  EXPECT_EQ(std::stoi(Field(out, row, "impacts_arm_2")), summary["impacts_arm_2"].get<int>());
   for (const char* key : {"peak_contact_force_N", "peak_joint_torque_Nm", "final_target_spin_deg_s",
                           "energy_dissipated_J"}) {
     EXPECT_EQ(std::stod(Field(out, row, key)), summary[key].get<double>()) << key;
   }
-  EXPECT_EQ(std::stod(Field(out, row, "momentum_drift_linear")),
-            summary["momentum_drift"]["linear"].get<double>());
+  for (const char* key : {"momentum_drift_linear", "momentum_drift_angular"})
+    EXPECT_EQ(std::stod(Field(out, row, key)), summary[key].get<double>()) << key;
 }
 
 TEST(MonteCarlo, RunsCsvIsTheSameForOneAndTwoThreads) {
