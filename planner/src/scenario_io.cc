@@ -369,4 +369,30 @@ std::string ScenarioDocument::Hash() const {
   return fmt::format("{:016x}", hash);
 }
 
+std::optional<TuningRange> TuningRangeOf(std::string_view key) {
+  const KeySpec* spec = FindSpec(key);
+  if (!spec || !spec->tuning) return std::nullopt;
+  return TuningRange{spec->tuning->first, spec->tuning->second};
+}
+
+std::vector<std::string> TunableKeys() {
+  std::vector<std::string> keys;
+  for (const KeySpec& spec : Schema())
+    if (spec.tuning) keys.push_back(spec.key);
+  return keys;
+}
+
+std::string KeyAlias(std::string_view key) {
+  std::string leaf(key.substr(key.rfind('.') + 1));
+  if (leaf.ends_with("_deg")) leaf.resize(leaf.size() - 4);
+  return leaf;
+}
+
+std::string KeyUnit(std::string_view key) {
+  const KeyRef ref = ParseKeyRef(key);
+  const KeySpec* spec = ref.ok ? FindSpec(ref.base) : nullptr;
+  if (!spec) throw InputError(fmt::format("unknown key '{}'", key), "", 0, 0, std::string(key));
+  return spec->unit;
+}
+
 }  // namespace recap::planner

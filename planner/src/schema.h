@@ -60,6 +60,9 @@ struct KeySpec {
   std::optional<Value> fallback;  // the default, unless required
   std::optional<Bound> min;
   std::optional<Bound> max;
+  // The default search box {lower, upper} of `recap tune` (file units; tuning/tuning.h);
+  // none for keys that are not controller parameters.
+  std::optional<std::pair<double, double>> tuning;
   std::string description;
   int size = 0;                      // kNumberArray only
   std::vector<std::string> choices;  // kEnum only

@@ -390,6 +390,9 @@ std::string SchemaMarkdown() {
         break;
     }
     // fmt, not "`" + std::string&&: GCC 12 reports a false -Wrestrict for the latter here.
+    if (spec.tuning)
+      allowed += fmt::format("; tuned in [{}, {}]", NumberText(spec.tuning->first),
+                             NumberText(spec.tuning->second));
     const std::string fallback = spec.fallback ? fmt::format("`{}`", ValueText(*spec.fallback))
                                  : !spec.inherits.empty() ? fmt::format("`{}`", spec.inherits)
                                                           : std::string("**required**");

@@ -10,6 +10,7 @@
 #include <memory>
 #include <sstream>
 
+#include "recap/common/format.h"
 #include "recap/planner/metrics.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"

@@ -14,7 +14,6 @@
 
 #include "recap/common/format.h"
 #include "recap/studies/runner.h"
-#include "schema_stub.h"
 
 namespace recap::tuning {
 namespace {

@@ -25,8 +25,10 @@
 
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "recap/planner/input_file.h"  // InputError
 #include "recap/planner/scenario.h"
@@ -85,7 +87,22 @@ class ScenarioDocument {
 };
 
 // The key table of docs/scenarios.md (Markdown), generated from the schema: key, type, unit,
-// default, allowed range, meaning.
+// default, allowed range (with the tuning range), meaning.
 std::string SchemaMarkdown();
+
+// The default search range of a key for `recap tune` (tuning/tuning.h), in file units: the
+// schema's "tuned in" of docs/scenarios.md. Only the controller's parameters have one.
+struct TuningRange {
+  double lower = 0.0, upper = 0.0;
+};
+std::optional<TuningRange> TuningRangeOf(std::string_view key);  // none: unknown or no range
+// The keys with a tuning range, in schema order: control.theta_p_deg, control.theta_h_deg, ...
+std::vector<std::string> TunableKeys();
+// A key's short name: its last segment without a `_deg` suffix (control.theta_h_deg ->
+// theta_h), the alias `recap tune` accepts for the keys with a tuning range.
+std::string KeyAlias(std::string_view key);
+// The unit of a key ("deg", "m/s", "" when dimensionless; key[i] gives the array key's).
+// Throws InputError for an unknown key.
+std::string KeyUnit(std::string_view key);
 
 }  // namespace recap::planner
