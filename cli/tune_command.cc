@@ -406,7 +406,9 @@ void RunTune(const TuneOptions& opts) {
 
 void RegisterTune(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
-      "tune", "Tune controller keys (theta_h, k_h, ...) for the fastest capture, nominal or over a study (tune.json)");
+      "tune",
+      "Tune controller keys (theta_h, k_h, ...) for the fastest capture, nominal or over a "
+      "study (tune.json)");
   auto o = std::make_shared<TuneOptions>();
   cmd->add_option("SCENARIO", o->scenario, "Scenario file (TOML, docs/scenarios.md)")->required();
   cmd->add_option("--set", o->overrides, "Override a scenario key (repeatable)")
@@ -439,7 +441,8 @@ void RegisterTune(CLI::App& app) {
                   "Robust mode: N samples per evaluation (with --study: its first N; default all)");
   cmd->add_option("--spread", o->spread,
                   "Shorthand for a study: truncated-normal spreads of mass, inertia, friction, "
-                  "spin (relative sd) and offset (sd [m]), e.g. mass=0.1,friction=0.2,offset=0.005");
+                  "spin (relative sd) and offset (sd [m]), e.g. "
+                  "mass=0.1,friction=0.2,offset=0.005");
   cmd->add_option("--quantile", o->quantile, "Robust statistic: this quantile (default: mean)");
   cmd->add_option("--robust-seed", o->robust_seed,
                   "Seed of the --spread study (a study file has its own)")->capture_default_str();
@@ -447,7 +450,8 @@ void RegisterTune(CLI::App& app) {
   cmd->add_option("--progress-interval", o->progress_interval,
                   "Seconds between progress lines when stderr is not a terminal")->capture_default_str();
   cmd->add_option("--landscape", o->landscape,
-                  "Evaluate a grid instead, e.g. control.theta_h_deg=10:80:15,k_h=1:20:20 (landscape.csv)");
+                  "Evaluate a grid instead, e.g. control.theta_h_deg=10:80:15,k_h=1:20:20 "
+                  "(landscape.csv)");
   cmd->add_flag("--no-shorten", o->no_shorten,
                 "Run every evaluation to t_max (default: stop at 1.5 x best t_c + dwell + 1 s)");
   cmd->add_option("--out", o->out, "Result folder (default: results/<scenario>-tune)");

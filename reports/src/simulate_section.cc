@@ -487,7 +487,8 @@ Table SummaryTable(const nlohmann::json& s, const std::string& name) {
     t.AddRow({Cell::Text(label, latex), value, Cell::Text(unit, LatexUnit(unit))});
   };
   row("outcome", "", Cell::Text(s.value("outcome", "?")), "");
-  row("capture time t_c", "capture time $t_c$", Cell::Number(JsonNumber(s, metric::kCaptureTime), 3),
+  row("capture time t_c", "capture time $t_c$",
+      Cell::Number(JsonNumber(s, metric::kCaptureTime), 3),
       "s");
   row("end time", "", Cell::Number(JsonNumber(s, metric::kEndTime), 3), "s");
   if (s.contains(metric::kImpactsArm1)) {

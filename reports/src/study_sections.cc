@@ -14,6 +14,7 @@
 #include "recap/planner/metrics.h"
 #include "recap/reports/csv.h"
 #include "recap/tuning/tuning.h"
+#include "recap/tuning/tuning_io.h"
 
 namespace recap::reports::internal {
 namespace {
@@ -21,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 namespace metric = planner::metric;
 
-// tune.json's and history.csv's objective (tuning/tuning_io.h).
-constexpr const char* kObjective = "objective_s";
+// tune.json's and history.csv's objective.
+constexpr const char* kObjective = tuning::kObjectiveColumn;
 
 double JNum(const nlohmann::json& j, const std::string& key) {
   if (!j.is_object() || !j.contains(key) || !j[key].is_number()) return NAN;
@@ -212,7 +213,8 @@ Figure LandscapeFigure(ReportContext& ctx, const CsvTable& l, const std::string&
       "       datafile index 1 using 1:2 with points pt 6 ps 2.6 lw 3 lc rgb 'black' "
       "title 'best grid point', \\\n"
       "       datafile index 1 using 1:2 with points pt 6 ps 2.2 lw 1.5 lc rgb 'white' notitle",
-      ParameterAxisLabel(ax), ParameterAxisLabel(ay), Num(ex.lo - ex.half_step), Num(ex.hi + ex.half_step),
+      ParameterAxisLabel(ax), ParameterAxisLabel(ay), Num(ex.lo - ex.half_step),
+      Num(ex.hi + ex.half_step),
       Num(ey.lo - ey.half_step), Num(ey.hi + ey.half_step), Num(ex.half_step), Num(ey.half_step));
   return ctx.AddFigure(
       "tune-landscape", "Tuning: objective landscape",
@@ -275,7 +277,7 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
   static const Metric kMetrics[] = {
       {"capture time t_c", metric::kCaptureTime, "s", 3, "capture time $t_c$"},
       {"objective", kObjective, "s", 3, ""},
-      {"surrogate objective", "surrogate_s", "s", 3, ""},
+      {"surrogate objective", tuning::kSurrogateColumn, "s", 3, ""},
       {"peak contact force", metric::kPeakContactForce, "N", 3, ""},
       {"peak joint torque", metric::kPeakJointTorque, "N m", 3, ""},
       {"peak base attitude", metric::kPeakBaseAttitude, "deg", 3, ""}};

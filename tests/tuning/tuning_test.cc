@@ -31,7 +31,9 @@ using planner::ScenarioDocument;
 constexpr double kPaperCaptureTime = 45.362;  // MODEL.md 7.1, the paper's θ_h = 40°, k_h = 10
 const std::string kScenarios = std::string(RECAP_SOURCE_DIR) + "/scenarios";
 
-ScenarioDocument Paper() { return ScenarioDocument::FromFile(kScenarios + "/paper-simulation.toml"); }
+ScenarioDocument Paper() {
+  return ScenarioDocument::FromFile(kScenarios + "/paper-simulation.toml");
+}
 
 // A small study around paper-simulation: the target's mass and spin uncertain.
 std::string SmallStudyText(const std::string& set = "") {

@@ -14,11 +14,11 @@ namespace {
 using common::FormatNumber;
 namespace metric = planner::metric;
 
-constexpr const char* kObjective = "objective_s";
-constexpr const char* kCaptured = "captured";
-constexpr const char* kCapturedSamples = "captured_samples";
-constexpr const char* kSamples = "samples";
-constexpr const char* kElapsed = "elapsed_s";
+constexpr const char* kObjective = kObjectiveColumn;
+constexpr const char* kCaptured = kCapturedColumn;
+constexpr const char* kCapturedSamples = kCapturedSamplesColumn;
+constexpr const char* kSamples = kSamplesColumn;
+constexpr const char* kElapsed = kElapsedColumn;
 
 nlohmann::json NumberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; }
 std::string CellOf(double v) { return std::isfinite(v) ? FormatNumber(v) : std::string(); }
@@ -63,7 +63,8 @@ nlohmann::json TuningEvaluationJson(const TuningEvaluation& e,
   j[kCaptured] = AllCaptured(e);
   j[kCapturedSamples] = e.captured;
   j[kSamples] = e.samples;
-  for (const EvaluationMetric& m : kRunMetrics) j[planner::FindMetric(m.name).name] = NumberOrNull(m.get(e));
+  for (const EvaluationMetric& m : kRunMetrics)
+    j[planner::FindMetric(m.name).name] = NumberOrNull(m.get(e));
   return j;
 }
 
@@ -122,7 +123,7 @@ void AddTuneResult(nlohmann::json* tune_json, const TuningResult& r, const Tunin
     // The true run at the surrogate's optimum; the surrogate beside it.
     nlohmann::json best = TuningEvaluationJson(*r.best_true, t.parameters);
     best["parameters"] = summary["best"]["parameters"];
-    best["surrogate_s"] = r.best.objective;
+    best[kSurrogateColumn] = r.best.objective;
     summary["best"] = best;
   }
   nlohmann::json constraint_values = nlohmann::json::object();
@@ -160,7 +161,8 @@ std::string TuningHistoryCsv(const std::vector<TuningEvaluation>& rows,
   fmt::memory_buffer csv;
   fmt::format_to(std::back_inserter(csv), "index");
   for (const ParameterRange& p : params) fmt::format_to(std::back_inserter(csv), ",{}", p.key);
-  for (const std::string& c : EvaluationColumns()) fmt::format_to(std::back_inserter(csv), ",{}", c);
+  for (const std::string& c : EvaluationColumns())
+    fmt::format_to(std::back_inserter(csv), ",{}", c);
   fmt::format_to(std::back_inserter(csv), ",{}\n", kElapsed);
   for (const TuningEvaluation& e : rows) {
     fmt::format_to(std::back_inserter(csv), "{}", e.index);

@@ -140,7 +140,8 @@ struct TuningEvaluation {
   int captured = 0, samples = 1;  // samples captured, of `samples`
   std::string outcome;         // nominal: CAPTURED, ...; robust: "k/N captured"
   // The worst over the samples.
-  double peak_contact_force = 0.0, peak_joint_torque = 0.0, peak_base_attitude = 0.0;  // N, N m, rad
+  // N, N m, rad
+  double peak_contact_force = 0.0, peak_joint_torque = 0.0, peak_base_attitude = 0.0;
   double elapsed = 0.0;        // seconds since Tune started, at the end of this evaluation
 };
 

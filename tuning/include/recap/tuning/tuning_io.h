@@ -29,6 +29,14 @@
 
 namespace recap::tuning {
 
+// The names tuning adds to the run metrics' (for readers: reports, tests).
+inline constexpr const char* kObjectiveColumn = "objective_s";   // what the optimiser saw
+inline constexpr const char* kSurrogateColumn = "surrogate_s";   // Ipopt's, in tune.json
+inline constexpr const char* kCapturedColumn = "captured";       // every sample captured
+inline constexpr const char* kCapturedSamplesColumn = "captured_samples";
+inline constexpr const char* kSamplesColumn = "samples";
+inline constexpr const char* kElapsedColumn = "elapsed_s";
+
 // The metric columns of an evaluation, after the parameters: objective_s, capture_time_s,
 // outcome, captured, captured_samples, samples, peak_contact_force_N, peak_joint_torque_Nm,
 // peak_base_attitude_deg.
