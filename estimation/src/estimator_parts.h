@@ -1,5 +1,5 @@
 // The parts of Estimate() (estimator.cc composes them), shared between the estimator's files:
-//   estimation_options.cc  parameter names and coordinates, option validation
+//   estimation_options.cc  parameter names and coordinates, option validation, ParallelFor
 //   impact_windows.cc      impact windows, tilings and the starting guesses
 //   window_fit.cc          one fit: the Ceres problem over a tiling, its solves, residuals
 //   multistart.cc          every start, the sigma-measuring fit, window-length refits,
