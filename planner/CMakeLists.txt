@@ -8,4 +8,4 @@ target_include_directories(recap_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(recap_planner
   PUBLIC recap::common recap::dynamics recap::integrators recap::optimization
          nlohmann_json::nlohmann_json
-  PRIVATE tomlplusplus::tomlplusplus fmt::fmt Threads::Threads)
+  PRIVATE Ceres::ceres tomlplusplus::tomlplusplus fmt::fmt Threads::Threads)

@@ -71,7 +71,7 @@ void CvodeIntegrator::Initialize(OdeSystem& system, double t0, std::span<const d
   linear_solver_.reset(internal::MakeEigenDenseSolver(n, context_.get()));
   if (!linear_solver_) throw std::runtime_error("creating the dense linear solver failed");
   Check(CVodeSetLinearSolver(mem, linear_solver_.get(), matrix_.get()), "CVodeSetLinearSolver");
-  if (system.HasJacobian()) {
+  if (options_.system_jacobian && system.HasJacobian()) {
     Check(CVodeSetJacFn(mem, internal::JacobianCallback), "CVodeSetJacFn");
   }
 

@@ -6,19 +6,23 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <chrono>
 #include <deque>
 #include <limits>
 #include <random>
 #include <stdexcept>
 
+#include "capture_ode.h"
 #include "recap/dynamics/system.h"
 
 namespace recap::planner {
 
 using dynamics::kNumArms;
 using Vec = Eigen::VectorXd;
-using ArmFlags = std::array<bool, kNumArms>;
+using internal::ArmFlags;
+using internal::CaptureOde;
+using namespace internal;  // the event indices
 
 const char* ToString(Outcome outcome) {
   switch (outcome) {
@@ -49,211 +53,6 @@ Vec InitialChaserCoordinates(const Scenario& s) {
   return q;
 }
 
-// Event functions of the capture ODE, in this order.
-enum EventIndex : int {
-  kForceContact0 = 0,  // delta_k = 0: force law on (rising) / off (falling)
-  kControllerContact0 = 2,  // delta_k = delta_on rising (off) / delta_k = 0 falling (on)
-  kApproachSpeed0 = 4,      // capture thresholds: v_tol^2 - delta_dot_k^2 (both touching)
-  kSlipSpeed0 = 6,          // v_tol^2 - v_s,k^2 (both touching)
-  kEscape = 8,              // R^2 - |p_t - r0|^2
-  kTargetSpeed = 9,         // |v_t|^2 - v_min^2 (continuous control, TRACK)
-  kNumEvents = 10,
-};
-
-// The ODE of one run: dynamics state, then the dissipated energy and each arm's normal and
-// friction impulse as quadratures. Discrete state (contact flags, phase, held command) is
-// changed only by the simulator between integrator restarts.
-class CaptureOde final : public integrators::OdeSystem {
- public:
-  // Quadratures, in this order: dissipated energy, actuator work, then per arm the normal
-  // and friction impulse.
-  static constexpr int kNumQuadratures = 2 + 2 * kNumArms;
-  static constexpr int kImpulse0 = 2;
-
-  CaptureOde(const Scenario& s, const CaptureController& controller, Formulation formulation)
-      : reduced_(formulation == Formulation::kMomentum),
-        scenario_(s),
-        model_(s.model),
-        layout_(s.model.robot),
-        controller_(controller),
-        data_(s.model.robot),
-        rates_(Vec::Zero(s.model.robot.NumJoints())),
-        held_rates_(Vec::Zero(s.model.robot.NumJoints())),
-        tau_(Vec::Zero(s.model.robot.NumJoints())) {}
-
-  // The integrated state: the full state (dynamics::StateLayout plus the quadratures), less
-  // the base velocity in the momentum formulation.
-  int Size() const override { return FullSize() - (reduced_ ? dynamics::kBaseDof : 0); }
-  int FullSize() const { return layout_.size + kNumQuadratures; }
-  int NumEvents() const override { return kNumEvents; }
-
-  // Momentum formulation: the base velocity is not integrated but follows from the conserved
-  // totals, so linear and angular momentum hold to round-off whatever the tolerance:
-  //   P_c = P - m_t v_t,  L_c = L - (m_t p_t x v_t + I_t w_t)        (chaser's share)
-  //   l_b = [P_c; L_c - r0 x P_c]  (conjugate to x0, y0, theta0)
-  //   base velocity = H_b^-1 (l_b - H_bm phi_dot)
-  void SetConservedMomentum(const Eigen::Vector2d& linear, double angular) {
-    linear_momentum_ = linear;
-    angular_momentum_ = angular;
-  }
-  // After Expand, data_.robot.mass_matrix holds H at the expanded positions.
-  void Expand(std::span<const double> y, Vec& x) {
-    x.resize(FullSize());
-    if (!reduced_) {
-      x = Eigen::Map<const Vec>(y.data(), y.size());
-      return;
-    }
-    const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
-    const Eigen::Map<const Vec> yv(y.data(), y.size());
-    x.segment(layout_.q, dof) = yv.head(dof);
-    x.segment(layout_.qd + b, n) = yv.segment(dof, n);
-    x.segment(layout_.target_position, FullSize() - layout_.target_position) =
-        yv.tail(FullSize() - layout_.target_position);
-    x.segment(layout_.qd, b).setZero();
-    dynamics::ForwardKinematics(model_.robot, x.segment(layout_.q, dof),
-                                x.segment(layout_.qd, dof), data_.robot);
-    dynamics::ComputeMassMatrix(model_.robot, data_.robot, /*with_bias=*/false);
-    const Eigen::Vector2d p_t = x.segment<2>(layout_.target_position);
-    const Eigen::Vector2d v_t = x.segment<2>(layout_.target_velocity);
-    const double mt = model_.target.mass;
-    const Eigen::Vector2d p_c = linear_momentum_ - mt * v_t;
-    const double l_c = angular_momentum_ -
-                       (mt * dynamics::Cross<double>(p_t, v_t) +
-                        model_.target.inertia * x(layout_.target_rate));
-    const Eigen::Vector2d r0 = x.segment<2>(layout_.q);
-    const Eigen::Vector3d l_b(p_c.x(), p_c.y(), l_c - dynamics::Cross<double>(r0, p_c));
-    const auto& H = data_.robot.mass_matrix;
-    const Eigen::Matrix3d Hb = H.topLeftCorner<3, 3>();
-    x.segment(layout_.qd, b) =
-        Hb.llt().solve(Eigen::Vector3d(l_b - H.topRightCorner(3, n) * x.segment(layout_.qd + b, n)));
-  }
-  void Compress(const Vec& x, Vec& y) const {
-    if (!reduced_) {
-      y = x;
-      return;
-    }
-    const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
-    y.resize(Size());
-    y.head(dof) = x.segment(layout_.q, dof);
-    y.segment(dof, n) = x.segment(layout_.qd + b, n);
-    y.tail(FullSize() - layout_.target_position) = x.tail(FullSize() - layout_.target_position);
-  }
-  const dynamics::StateLayout& layout() const { return layout_; }
-  int QuadratureIndex() const { return layout_.size; }
-
-  // Full evaluation at (t, x): kinematics, contact, command, torques, accelerations.
-  // Leaves everything in data_, rates_ and tau_ for the caller to read.
-  // `mass_matrix_ready`: Expand has just put H at these positions into data_.
-  void Evaluate(std::span<const double> x, std::span<double> xdot, bool mass_matrix_ready = false) {
-    const Eigen::Map<const Vec> xv(x.data(), layout_.size);
-    Eigen::Map<Vec> xdv(xdot.data(), layout_.size);
-    dynamics::EvaluateSystem(model_, force_active_, xv, data_, mass_matrix_ready);
-    if (continuous_) {
-      ControllerInput in{&data_.robot, data_.target_position, data_.target_velocity};
-      controller_.JointRates(controller_state_, in, workspace_, rates_);
-    } else {
-      rates_ = held_rates_;
-    }
-    const int n = layout_.joints;
-    controller_.ServoTorques(xv.segment(layout_.phi_ref, n), xv.segment(layout_.q + 3, n),
-                             xv.segment(layout_.qd + 3, n), rates_, tau_);
-    dynamics::ComputeStateDerivative(model_, tau_, rates_, data_, xdv);
-    double* quad = xdot.data() + layout_.size;
-    quad[0] = 0.0;
-    quad[1] = dynamics::ActuatorPower(model_.robot, data_.robot, tau_);
-    for (int k = 0; k < kNumArms; ++k) {
-      quad[0] += dynamics::ContactDissipation(data_.contact[k]);
-      quad[kImpulse0 + 2 * k] = data_.contact[k].normal_force;
-      quad[kImpulse0 + 1 + 2 * k] = data_.contact[k].friction_force;
-    }
-  }
-
-  int Rhs(double /*t*/, std::span<const double> y, std::span<double> ydot) override {
-    if (reduced_) {
-      Expand(y, full_x_);
-      full_xdot_.resize(FullSize());
-      Evaluate(std::span<const double>(full_x_.data(), full_x_.size()),
-               std::span<double>(full_xdot_.data(), full_xdot_.size()), /*mass_matrix_ready=*/true);
-      Compress(full_xdot_, packed_ydot_);
-      std::copy(packed_ydot_.data(), packed_ydot_.data() + packed_ydot_.size(), ydot.data());
-    } else {
-      Evaluate(y, ydot);
-    }
-    for (double v : ydot) {
-      if (!std::isfinite(v)) return 1;  // a trial state the solution should not visit
-    }
-    return 0;
-  }
-
-  void Events(double t, std::span<const double> y, std::span<double> g) override {
-    if (reduced_) {
-      Expand(y, full_x_);
-      FullEvents(t, std::span<const double>(full_x_.data(), full_x_.size()), g);
-    } else {
-      FullEvents(t, y, g);
-    }
-  }
-
-  void FullEvents(double /*t*/, std::span<const double> x, std::span<double> g) {
-    const Eigen::Map<const Vec> xv(x.data(), layout_.size);
-    dynamics::ForwardKinematics(model_.robot, xv.segment(layout_.q, layout_.dof),
-                                xv.segment(layout_.qd, layout_.dof), events_robot_);
-    const Eigen::Vector2d p_t = xv.segment<2>(layout_.target_position);
-    const Eigen::Vector2d v_t = xv.segment<2>(layout_.target_velocity);
-    const double w_t = xv(layout_.target_rate);
-    const bool both = force_active_[0] && force_active_[1];
-    const double v_tol2 = scenario_.capture.v_tol * scenario_.capture.v_tol;
-    for (int k = 0; k < kNumArms; ++k) {
-      const int last = model_.robot.NumLinks(k) - 1;
-      const auto c = dynamics::ComputeContactKinematics<double>(
-          model_.target.radius, model_.robot.arms[k].tip_radius, p_t, v_t, w_t,
-          events_robot_.tip_position[k], events_robot_.tip_velocity[k],
-          events_robot_.link_rate[k][last]);
-      g[kForceContact0 + k] = c.penetration;
-      g[kControllerContact0 + k] = controller_state_.in_contact[k]
-                                       ? c.penetration
-                                       : c.penetration - controller_.params().delta_on;
-      g[kApproachSpeed0 + k] = both ? v_tol2 - c.penetration_rate * c.penetration_rate : 1.0;
-      g[kSlipSpeed0 + k] = both ? v_tol2 - c.slip_velocity * c.slip_velocity : 1.0;
-    }
-    const double r = scenario_.capture.escape_radius;
-    g[kEscape] = r * r - (p_t - events_robot_.base_position).squaredNorm();
-    const double v_min = controller_.params().v_min;
-    g[kTargetSpeed] = continuous_ && controller_state_.phase == Phase::kTrack
-                          ? v_t.squaredNorm() - v_min * v_min
-                          : 1.0;
-  }
-
-  // Accepted steps go to the run's peak tracker (the true maxima of MODEL.md 6's peaks).
-  struct StepObserver {
-    virtual ~StepObserver() = default;
-    virtual void ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) = 0;
-  };
-  bool WantsSteps() const override { return step_observer_ != nullptr; }
-  void ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) override {
-    step_observer_->ObserveSteps(t0, t1, x);
-  }
-  StepObserver* step_observer_ = nullptr;
-
-  // Discrete state, owned by the simulator.
-  bool reduced_;
-  Eigen::Vector2d linear_momentum_ = Eigen::Vector2d::Zero();
-  double angular_momentum_ = 0.0;
-  Vec full_x_, full_xdot_, packed_ydot_;
-  ArmFlags force_active_{false, false};
-  ControllerState controller_state_;
-  bool continuous_ = true;
-
-  const Scenario& scenario_;
-  const dynamics::Model& model_;
-  dynamics::StateLayout layout_;
-  const CaptureController& controller_;
-  dynamics::SystemData<double> data_;
-  dynamics::RobotData<double> events_robot_{model_.robot};
-  ControllerWorkspace workspace_;
-  Vec rates_, held_rates_, tau_;
-};
-
 // sigma_min(J_g) from the eigenvalues of the 6 x 6 J_g J_g^T (its squared singular values):
 // a fixed-size symmetric eigensolver costs a tenth of a general SVD. For an arm with fewer
 // than 3 joints J_g has rank below 6 and sigma_min is 0 by definition; use J_g^T J_g then.
@@ -280,7 +79,7 @@ class Run final : public CaptureOde::StepObserver {
         controller_(s.model.robot, s.model.target.radius, s.control, ApproachDirection(s)),
         ode_(s, controller_, options.formulation),
         rng_(s.sensing.seed) {
-    ode_.step_observer_ = this;
+    ode_.SetStepObserver(this);
   }
 
   RunResult Execute();
@@ -288,7 +87,11 @@ class Run final : public CaptureOde::StepObserver {
  private:
   using Clock = std::chrono::steady_clock;
 
-  void ObserveState();  // fills ode_ members at the integrator's current state
+  // One observation per point: ObserveState evaluates the system once at the integrator's
+  // current point (ode_.data(), ode_.tau()) and the peaks there; events, recording, the
+  // singularity check and the held command share it until the point or the discrete state
+  // changes (Moved, Changed).
+  void ObserveState();
   // The peaks between output points: every accepted step is evaluated at its end, and a
   // maximum between steps is refined by a parabola, so a contact shorter than an output
   // period still gives its true maximum.
@@ -310,12 +113,23 @@ class Run final : public CaptureOde::StepObserver {
   void Finish(Outcome outcome, std::string message);
   // The full state (with the base velocity) at the integrator's current point.
   const Vec& State() {
-    ode_.Expand(integrator_->State(), x_);
+    if (!state_current_) {
+      ode_.Expand<double>(integrator_->State(), x_, expand_robot_);
+      state_current_ = true;
+    }
     return x_;
   }
+  // The integrator moved to a new point: the state and the observation are stale.
+  void Moved() {
+    state_current_ = false;
+    observed_ = false;
+  }
+  // The discrete state changed (contact flags, phase, held command): the observation is stale.
+  void Changed() { observed_ = false; }
   // Restart the integrator from the full state x_ (after a discrete change).
   void RestartFrom(double t) {
     peak_history_ = 0;  // the right-hand side may jump here
+    Changed();
     ode_.Compress(x_, y_);
     integrator_->Restart(t, std::span<const double>(y_.data(), y_.size()));
   }
@@ -328,6 +142,8 @@ class Run final : public CaptureOde::StepObserver {
   std::mt19937_64 rng_;
   RunResult result_;
   Vec x_, xdot_, y_;
+  dynamics::RobotData<double> expand_robot_{s_.model.robot};  // State()'s kinematics and H
+  bool state_current_ = false, observed_ = false;
   bool done_ = false;
   // Capture detection.
   std::array<bool, 2 * kNumArms> slow_flags_{};  // |delta_dot_k| < v_tol, |v_s,k| < v_tol
@@ -357,14 +173,15 @@ ControllerInput Run::Measured() const { return latest_measurement_; }
 
 void Run::ObserveState() {
   State();
+  if (observed_) return;
+  observed_ = true;
   xdot_.resize(x_.size());
-  ode_.Evaluate(std::span<const double>(x_.data(), x_.size()),
-                std::span<double>(xdot_.data(), xdot_.size()));
+  ode_.Evaluate(x_, xdot_);
   // Every observed point counts for the peaks: right after a discrete change (a contact
   // onset, a new held command) the force or torque may jump to its largest value.
   PeakValues v;
-  for (int k = 0; k < kNumArms; ++k) v.force[k] = ode_.data_.contact[k].force.norm();
-  v.torque = ode_.tau_.size() > 0 ? ode_.tau_.cwiseAbs().maxCoeff() : 0.0;
+  for (int k = 0; k < kNumArms; ++k) v.force[k] = ode_.data().contact[k].force.norm();
+  v.torque = ode_.tau().size() > 0 ? ode_.tau().cwiseAbs().maxCoeff() : 0.0;
   v.attitude = std::abs(x_(ode_.layout().q + 2));
   TakePeaks(v);
 }
@@ -372,7 +189,7 @@ void Run::ObserveState() {
 void Run::Record(bool at_event) {
   ObserveState();
   const auto& L = ode_.layout();
-  const auto& d = ode_.data_;
+  const auto& d = ode_.data();
   const auto balance = dynamics::ComputeBalance(s_.model, d);
   const double t = integrator_->Time();
   // Metrics over every observation (the peaks: ObserveState and ObserveSteps).
@@ -384,8 +201,8 @@ void Run::Record(bool at_event) {
   Sample smp;
   smp.t = t;
   smp.at_event = at_event;
-  smp.phase = ode_.controller_state_.phase;
-  smp.tracking_arm = ode_.controller_state_.tracking_arm;
+  smp.phase = ode_.controller_state.phase;
+  smp.tracking_arm = ode_.controller_state.tracking_arm;
   smp.base = x_.segment<3>(L.q);
   smp.base_velocity = x_.segment<3>(L.qd);
   smp.target << d.target_position, d.target_angle;
@@ -412,7 +229,7 @@ void Run::Record(bool at_event) {
   smp.actuator_work = x_(ode_.QuadratureIndex() + 1);
   smp.min_singular_value = result_.min_singular_value;
   smp.joints = x_.segment(L.q + 3, L.joints);
-  smp.torques = ode_.tau_;
+  smp.torques = ode_.tau();
   result_.samples.push_back(std::move(smp));
 }
 
@@ -423,9 +240,9 @@ Run::PeakValues Run::PeaksAt(double t, const integrators::DenseOutput& x) {
   ode_.Rhs(t, std::span<const double>(peak_y_.data(), peak_y_.size()),
            std::span<double>(peak_ydot_.data(), peak_ydot_.size()));
   PeakValues v;
-  const auto& d = ode_.data_;
+  const auto& d = ode_.data();
   for (int k = 0; k < kNumArms; ++k) v.force[k] = d.contact[k].force.norm();
-  v.torque = ode_.tau_.size() > 0 ? ode_.tau_.cwiseAbs().maxCoeff() : 0.0;
+  v.torque = ode_.tau().size() > 0 ? ode_.tau().cwiseAbs().maxCoeff() : 0.0;
   v.attitude = std::abs(peak_y_(ode_.layout().q + 2));
   return v;
 }
@@ -483,7 +300,7 @@ bool Run::CheckSingular() {
   // At the integrator's current point: ode_.data_ may hold a trial state of the last
   // right-hand-side call or a point the step observer looked at.
   ObserveState();
-  const double sigma = SmallestSingularValue(s_.model.robot, ode_.data_.robot);
+  const double sigma = SmallestSingularValue(s_.model.robot, ode_.data().robot);
   result_.min_singular_value = std::min(result_.min_singular_value, sigma);
   if (sigma < s_.capture.singular_tol) {
     Finish(Outcome::kFault,
@@ -499,7 +316,7 @@ void Run::TakeMeasurement(double use_time) {
   const auto& L = ode_.layout();
   State();
   ControllerInput m;
-  m.chaser = &ode_.data_.robot;
+  m.chaser = &ode_.data().robot;
   m.target_position = x_.segment<2>(L.target_position);
   m.target_velocity = x_.segment<2>(L.target_velocity);
   if (s_.sensing.noise_position > 0.0 || s_.sensing.noise_velocity > 0.0) {
@@ -512,12 +329,13 @@ void Run::TakeMeasurement(double use_time) {
 
 // The command held until the next controller sample, from the latest usable measurement.
 void Run::UpdateHeldCommand() {
-  if (ode_.continuous_) return;
+  if (ode_.continuous) return;
   ObserveState();  // kinematics and H at the current state (the robot's own sensors)
-  latest_measurement_.chaser = &ode_.data_.robot;
+  latest_measurement_.chaser = &ode_.data().robot;
   ControllerInput in = latest_measurement_;
-  in.chaser = &ode_.data_.robot;
-  controller_.JointRates(ode_.controller_state_, in, ode_.workspace_, ode_.held_rates_);
+  in.chaser = &ode_.data().robot;
+  controller_.JointRates(ode_.controller_state, in, ode_.controller_workspace(), ode_.held_rates);
+  Changed();
 }
 
 void Run::Finish(Outcome outcome, std::string message) {
@@ -544,8 +362,8 @@ void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {
   // Threshold flags: fired events give the side they crossed to; the others are read off
   // their (non-zero) values.
   State();
-  std::vector<double> g(kNumEvents);
-  ode_.FullEvents(integrator_->Time(), std::span<const double>(x_.data(), x_.size()), g);
+  std::array<double, kNumEvents> g;
+  ode_.FullEvents(integrator_->Time(), x_, g);
   for (int i = 0; i < 2 * kNumArms; ++i) slow_flags_[i] = g[kApproachSpeed0 + i] > 0.0;
   if (r != nullptr) {
     for (size_t e = 0; e < r->events.size(); ++e) {
@@ -553,7 +371,7 @@ void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {
       if (i >= kApproachSpeed0 && i < kEscape) slow_flags_[i - kApproachSpeed0] = r->signs[e] > 0;
     }
   }
-  const bool both = ode_.force_active_[0] && ode_.force_active_[1];
+  const bool both = ode_.force_active[0] && ode_.force_active[1];
   const bool holds = both && std::all_of(slow_flags_.begin(), slow_flags_.end(), [](bool b) { return b; });
   if (holds && !dwell_running_) {
     dwell_running_ = true;
@@ -575,26 +393,27 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
     const bool rising = r.signs[e] > 0;
     if (i < kControllerContact0) {
       const int k = i - kForceContact0;
-      if (rising && !ode_.force_active_[k]) force_on[k] = true;
-      if (!rising && ode_.force_active_[k]) force_off[k] = true;
+      if (rising && !ode_.force_active[k]) force_on[k] = true;
+      if (!rising && ode_.force_active[k]) force_off[k] = true;
     } else if (i < kApproachSpeed0) {
       const int k = i - kControllerContact0;
-      const bool in = ode_.controller_state_.in_contact[k];
+      const bool in = ode_.controller_state.in_contact[k];
       if (rising && !in) ctl_on[k] = true;
       if (!rising && in) ctl_off[k] = true;
     } else if (i == kEscape) {
       escaped = escaped || !rising;
     } else if (i == kTargetSpeed) {
-      controller_.OnTargetSpeedCrossing(rising, ode_.controller_state_);
+      controller_.OnTargetSpeedCrossing(rising, ode_.controller_state);
     }
   }
+  Changed();
   // Force-law contacts and the impact log.
   const Eigen::Vector2d v_t = x_.segment<2>(L.target_velocity);
   const double w_t = x_(L.target_rate);
   const int qi = ode_.QuadratureIndex();
   for (int k = 0; k < kNumArms; ++k) {
     if (force_on[k]) {
-      ode_.force_active_[k] = true;
+      ode_.force_active[k] = true;
       ImpactRecord rec;
       rec.arm = k;
       rec.onset = t;
@@ -607,7 +426,7 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
       result_.impact_log.push_back(rec);
     }
     if (force_off[k]) {
-      ode_.force_active_[k] = false;
+      ode_.force_active[k] = false;
       if (open_impact_[k] >= 0) {
         auto& rec = result_.impact_log[open_impact_[k]];
         rec.release = t;
@@ -622,20 +441,21 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
   }
   // The controller's phases.
   ObserveState();
-  ControllerInput in = ode_.continuous_ ? ControllerInput{&ode_.data_.robot, ode_.data_.target_position,
-                                                          ode_.data_.target_velocity}
+  ControllerInput in = ode_.continuous ? ControllerInput{&ode_.data().robot, ode_.data().target_position,
+                                                          ode_.data().target_velocity}
                                         : Measured();
-  in.chaser = &ode_.data_.robot;
+  in.chaser = &ode_.data().robot;
   for (int k = 0; k < kNumArms; ++k) {
     if (ctl_on[k]) {
       ++result_.impacts[k];
       // The controller's contact lies inside a force-law contact (delta_on >= 0 is reached
       // after delta = 0, and both end at the same release).
       if (open_impact_[k] >= 0) result_.impact_log[open_impact_[k]].controller_onset = t;
-      controller_.OnContactStart(k, ode_.controller_state_);
+      controller_.OnContactStart(k, ode_.controller_state);
     }
   }
-  if (ctl_off[0] || ctl_off[1]) controller_.OnContactEnd(ctl_off, in, ode_.controller_state_);
+  if (ctl_off[0] || ctl_off[1]) controller_.OnContactEnd(ctl_off, in, ode_.controller_state);
+  Changed();
   // Chattering (MODEL.md 5.2).
   while (!recent_contact_events_.empty() &&
          recent_contact_events_.front() < t - s_.capture.chatter_window) {
@@ -664,12 +484,12 @@ RunResult Run::Execute() {
   integrator_ = integrators::MakeIntegrator(iopt);
   Vec x0 = Vec::Zero(ode_.FullSize());
   x0.head(L.size) = InitialState(s_);
-  ode_.continuous_ = s_.sensing.rate_hz <= 0.0;
+  ode_.continuous = s_.sensing.rate_hz <= 0.0;
   // References for the momentum drift (MODEL.md 6), and the totals the momentum formulation
   // keeps.
   {
     dynamics::SystemData<double> initial(s_.model.robot);
-    dynamics::EvaluateSystem(s_.model, ode_.force_active_, x0.head(L.size), initial);
+    dynamics::EvaluateSystem(s_.model, ode_.force_active, x0.head(L.size), initial);
     const auto b = dynamics::ComputeBalance(s_.model, initial);
     ode_.SetConservedMomentum(b.linear_momentum, b.angular_momentum);
     p0_ = b.linear_momentum;
@@ -680,7 +500,7 @@ RunResult Run::Execute() {
   }
   ode_.Compress(x0, y_);
   integrator_->Initialize(ode_, 0.0, std::span<const double>(y_.data(), y_.size()));
-  if (!ode_.continuous_) {
+  if (!ode_.continuous) {
     control_period_ = 1.0 / s_.sensing.rate_hz;
     // Measurements due before t = 0 see the initial state.
     TakeMeasurement(0.0);
@@ -711,7 +531,7 @@ RunResult Run::Execute() {
     double t_stop = t_max;
     double t_control = std::numeric_limits<double>::infinity();
     double t_measure = std::numeric_limits<double>::infinity();
-    if (!ode_.continuous_) {
+    if (!ode_.continuous) {
       t_control = next_control_index_ * control_period_;
       t_stop = std::min(t_stop, t_control);
       if (s_.sensing.delay > 0.0) {
@@ -723,6 +543,7 @@ RunResult Run::Execute() {
     t_stop = std::min(t_stop, t_dwell_end);
     const double t_out = std::min({t_output, t_stop, t_measure});
     const auto r = integrator_->Advance(t_out, t_stop);
+    Moved();
     if (r.status == integrators::AdvanceStatus::kFailure) {
       Finish(Outcome::kFault, "integrator failure: " + r.message);
       break;
@@ -753,7 +574,7 @@ RunResult Run::Execute() {
       TakeMeasurement(next_measurement_index_ * control_period_);
       ++next_measurement_index_;
     }
-    if (!ode_.continuous_ && t >= t_control) {
+    if (!ode_.continuous && t >= t_control) {
       if (s_.sensing.delay == 0.0) TakeMeasurement(t);
       // The newest measurement due by now; before the first is due, the initial one stands.
       while (!measurements_.empty() && measurements_.front().first <= t) {
@@ -761,8 +582,9 @@ RunResult Run::Execute() {
         measurements_.pop_front();
       }
       ++next_control_index_;
-      auto& cs = ode_.controller_state_;
+      auto& cs = ode_.controller_state;
       if (cs.phase == Phase::kTrack) cs.predict_path = !controller_.TargetIsSlow(latest_measurement_);
+      Changed();
       UpdateHeldCommand();
       restart = true;
     }
@@ -792,7 +614,7 @@ RunResult Run::Execute() {
   if (!done_) Finish(Outcome::kFault, "stopped");
   // Final metrics.
   ObserveState();
-  const auto& d = ode_.data_;
+  const auto& d = ode_.data();
   result_.final_target_spin = d.target_rate;
   const dynamics::Robot& robot = s_.model.robot;
   const Eigen::Vector2d v_g = dynamics::LinearMomentum(robot, d.robot) / robot.TotalMass();
@@ -864,6 +686,36 @@ ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult
     }
   }
   return e;
+}
+
+OdeCost MeasureOdeCost(const Scenario& s, int calls) {
+  if (std::string e = s.Validate(); !e.empty()) throw std::invalid_argument(e);
+  const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
+                                     ApproachDirection(s));
+  CaptureOde ode(s, controller, Formulation::kMomentum);
+  const dynamics::StateLayout L(s.model.robot);
+  Vec x0 = Vec::Zero(ode.FullSize());
+  x0.head(L.size) = InitialState(s);
+  {
+    dynamics::SystemData<double> initial(s.model.robot);
+    dynamics::EvaluateSystem(s.model, ode.force_active, x0.head(L.size), initial);
+    const auto b = dynamics::ComputeBalance(s.model, initial);
+    ode.SetConservedMomentum(b.linear_momentum, b.angular_momentum);
+  }
+  Vec y, ydot(ode.Size());
+  ode.Compress(x0, y);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(ode.Size(), ode.Size());
+  OdeCost cost;
+  cost.size = ode.Size();
+  const int n = std::max(1, calls);
+  const auto cpu = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
+  double start = cpu();
+  for (int i = 0; i < n; ++i) ode.Rhs(0.0, AsSpan(y), AsSpan(ydot));
+  cost.rhs_s = (cpu() - start) / n;
+  start = cpu();
+  for (int i = 0; i < n; ++i) ode.Jacobian(0.0, AsSpan(y), J);
+  cost.jacobian_s = (cpu() - start) / n;
+  return cost;
 }
 
 RunResult Simulate(const Scenario& scenario, const SimulationOptions& options) {

@@ -56,8 +56,11 @@ void ExpectSameRunUpToTheMotion(const Scenario& base, const RunResult& reference
   const Eigen::Matrix2d back = Rotation(-m.angle);
   size_t compared = 0;
   size_t j = 0;
+  // Only the grid: the last sample, at the dwell's end (t_c + T_dwell), is off the grid and
+  // moves with t_c's own small difference.
+  const double dt = 1.0 / base.run.output_rate;
   for (const Sample& a : reference.samples) {
-    if (a.at_event) continue;
+    if (a.at_event || std::abs(a.t / dt - std::round(a.t / dt)) > 1e-6) continue;
     while (j < r.samples.size() && (r.samples[j].at_event || r.samples[j].t < a.t - 1e-9)) ++j;
     if (j == r.samples.size()) break;
     const Sample& b = r.samples[j];

@@ -27,6 +27,9 @@ struct IntegratorOptions {
   long max_steps = 1000000;   // per Advance call
   double rk4_step = 1e-3;     // fixed step of the RK4 reference
   double event_tolerance = 1e-12;  // RK4 event location: |t - t_root| below this
+  // CVODE: use the system's own Jacobian when it has one (OdeSystem::HasJacobian); false
+  // forces the difference quotients (for comparison).
+  bool system_jacobian = true;
   // Returns "" when valid, else a message naming the option, its value and the allowed range.
   std::string Validate() const;
 };
@@ -35,7 +38,7 @@ struct IntegratorOptions {
 struct IntegratorStats {
   long steps = 0;
   long rhs_evaluations = 0;       // including those for difference-quotient Jacobians
-  long jacobian_evaluations = 0;
+  long jacobian_evaluations = 0;  // difference-quotient or OdeSystem::Jacobian calls
   long error_test_failures = 0;
   long newton_failures = 0;       // nonlinear convergence failures
   long event_evaluations = 0;     // calls of OdeSystem::Events

@@ -43,21 +43,27 @@ struct ControllerState {
 };
 
 // What the controller receives: the chaser's own kinematics (from encoders and the base
-// pose) and the measured target position and velocity. Nothing else.
-struct ControllerInput {
-  const dynamics::RobotData<double>* chaser = nullptr;  // ForwardKinematics + ComputeMassMatrix done
-  Eigen::Vector2d target_position = Eigen::Vector2d::Zero();
-  Eigen::Vector2d target_velocity = Eigen::Vector2d::Zero();
+// pose) and the measured target position and velocity. Nothing else. The scalar is a
+// template parameter so that the exact Jacobian of the capture ODE differentiates the
+// control law itself (planner/src/capture_ode.h); the simulator runs it on doubles.
+template <typename S>
+struct BasicControllerInput {
+  const dynamics::RobotData<S>* chaser = nullptr;  // ForwardKinematics + ComputeMassMatrix done
+  dynamics::Vec2<S> target_position = dynamics::Vec2<S>::Zero();
+  dynamics::Vec2<S> target_velocity = dynamics::Vec2<S>::Zero();
 };
+using ControllerInput = BasicControllerInput<double>;
 
 // Scratch of JointRates, allocated once.
-struct ControllerWorkspace {
-  dynamics::TipJacobians<double> tips;
-  Eigen::Matrix<double, 6, 1> task_rates;
-  Eigen::Matrix<double, 6, 6> gram;
-  Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt;
-  std::array<TrackingCommand, dynamics::kNumArms> tracking;
+template <typename S>
+struct BasicControllerWorkspace {
+  dynamics::TipJacobians<S> tips;
+  Eigen::Matrix<S, 6, 1> task_rates;
+  Eigen::Matrix<S, 6, 6> gram;
+  Eigen::LDLT<Eigen::Matrix<S, 6, 6>> ldlt;
+  std::array<BasicTrackingCommand<S>, dynamics::kNumArms> tracking;
 };
+using ControllerWorkspace = BasicControllerWorkspace<double>;
 
 class CaptureController {
  public:
@@ -67,18 +73,30 @@ class CaptureController {
   const ControlParams& params() const { return params_; }
 
   // The task-space command [v_tip_0; omega_0; v_tip_1; omega_1] of the current phase.
-  void TaskRates(const ControllerState& state, const ControllerInput& in,
-                 ControllerWorkspace& ws) const;
+  template <typename S>
+  void TaskRates(const ControllerState& state, const BasicControllerInput<S>& in,
+                 BasicControllerWorkspace<S>& ws) const;
   // phi_dot_d (NumJoints): zero in IMPACT, else the damped least-squares inverse of the
   // generalised Jacobian applied to TaskRates (with momentum compensation if enabled).
   void JointRates(const ControllerState& state, const ControllerInput& in, ControllerWorkspace& ws,
-                  Eigen::Ref<Eigen::VectorXd> rates) const;
+                  Eigen::Ref<Eigen::VectorXd> rates) const {
+    JointRatesOf(state, in, ws, rates);
+  }
+  template <typename S, typename DerivedRates>
+  void JointRatesOf(const ControllerState& state, const BasicControllerInput<S>& in,
+                    BasicControllerWorkspace<S>& ws, Eigen::MatrixBase<DerivedRates>& rates) const;
   // tau = Kp (phi_ref - phi) + Kd (phi_dot_d - phi_dot), clipped to +-tau_max.
   void ServoTorques(const Eigen::Ref<const Eigen::VectorXd>& phi_ref,
                     const Eigen::Ref<const Eigen::VectorXd>& phi,
                     const Eigen::Ref<const Eigen::VectorXd>& phi_dot,
                     const Eigen::Ref<const Eigen::VectorXd>& phi_dot_d,
-                    Eigen::Ref<Eigen::VectorXd> tau) const;
+                    Eigen::Ref<Eigen::VectorXd> tau) const {
+    ServoTorquesOf(phi_ref, phi, phi_dot, phi_dot_d, tau);
+  }
+  template <typename D1, typename D2, typename D3, typename D4, typename DTau>
+  void ServoTorquesOf(const Eigen::MatrixBase<D1>& phi_ref, const Eigen::MatrixBase<D2>& phi,
+                      const Eigen::MatrixBase<D3>& phi_dot, const Eigen::MatrixBase<D4>& phi_dot_d,
+                      Eigen::MatrixBase<DTau>& tau) const;
 
   // Phase logic at the controller's contact events (MODEL.md 5.2).
   void OnContactStart(int arm, ControllerState& state) const;
@@ -92,7 +110,9 @@ class CaptureController {
   }
 
  private:
-  TrackingInput MakeTrackingInput(int arm, const ControllerInput& in, bool predict) const;
+  template <typename S>
+  BasicTrackingInput<S> MakeTrackingInput(int arm, const BasicControllerInput<S>& in,
+                                          bool predict) const;
   void EnterTrack(int arm, const ControllerInput& in, ControllerState& state) const;
 
   const dynamics::Robot& robot_;
@@ -102,5 +122,78 @@ class CaptureController {
   // t = 0. The approach velocities and the aim point's e(theta_p) are taken in this frame.
   Eigen::Vector2d approach_direction_;
 };
+
+template <typename S>
+BasicTrackingInput<S> CaptureController::MakeTrackingInput(int arm, const BasicControllerInput<S>& in,
+                                                           bool predict) const {
+  BasicTrackingInput<S> t;
+  t.side = TrackingSide(arm);
+  t.tip = in.chaser->tip_position[arm];
+  t.target_position = in.target_position;
+  t.target_velocity = in.target_velocity;
+  t.target_radius = target_radius_;
+  t.tip_radius = robot_.arms[arm].tip_radius;
+  t.predict_path = predict;
+  t.approach_axis = approach_direction_;
+  return t;
+}
+
+template <typename S>
+void CaptureController::TaskRates(const ControllerState& state, const BasicControllerInput<S>& in,
+                                  BasicControllerWorkspace<S>& ws) const {
+  ws.task_rates.setZero();
+  switch (state.phase) {
+    case Phase::kApproach:
+      // Arm 0 moves along +approach_direction, arm 1 against it (the paper's 1v_h, 2v_h).
+      ws.task_rates.template segment<2>(0) = (params_.approach_speed * approach_direction_).template cast<S>();
+      ws.task_rates.template segment<2>(3) = (-params_.approach_speed * approach_direction_).template cast<S>();
+      break;
+    case Phase::kImpact:
+      break;
+    case Phase::kTrack: {
+      const int k = state.tracking_arm;
+      ws.tracking[k] = TrackingLaw(MakeTrackingInput(k, in, state.predict_path), params_);
+      ws.task_rates.template segment<2>(3 * k) = ws.tracking[k].velocity;
+      break;  // the other arm: tip velocity and link rate zero
+    }
+  }
+}
+
+template <typename S, typename DerivedRates>
+void CaptureController::JointRatesOf(const ControllerState& state, const BasicControllerInput<S>& in,
+                                     BasicControllerWorkspace<S>& ws,
+                                     Eigen::MatrixBase<DerivedRates>& rates) const {
+  if (state.phase == Phase::kImpact) {
+    rates.setZero();
+    return;
+  }
+  TaskRates(state, in, ws);
+  dynamics::ComputeTipJacobians(robot_, *in.chaser, ws.tips);
+  if (params_.momentum_compensation) {
+    // x_d - J_b H_b^-1 l_b: l_b is the chaser's momentum conjugate to (x0, y0, theta0).
+    const auto& H = in.chaser->mass_matrix;
+    const Eigen::Matrix<S, 3, 1> momentum = H.topRows(3) * in.chaser->qd;
+    ws.task_rates -= ws.tips.base * (ws.tips.base_inertia_inverse * momentum);
+  }
+  // Damped least squares: phi_dot = J^T (J J^T + lambda^2 I)^-1 x_d.
+  const auto& J = ws.tips.generalized;
+  ws.gram.noalias() = J * J.transpose();
+  ws.gram.diagonal().array() += S(params_.dls_damping * params_.dls_damping);
+  ws.ldlt.compute(ws.gram);
+  rates.noalias() = J.transpose() * ws.ldlt.solve(ws.task_rates);
+}
+
+template <typename D1, typename D2, typename D3, typename D4, typename DTau>
+void CaptureController::ServoTorquesOf(const Eigen::MatrixBase<D1>& phi_ref,
+                                       const Eigen::MatrixBase<D2>& phi,
+                                       const Eigen::MatrixBase<D3>& phi_dot,
+                                       const Eigen::MatrixBase<D4>& phi_dot_d,
+                                       Eigen::MatrixBase<DTau>& tau) const {
+  using S = typename DTau::Scalar;
+  for (Eigen::Index i = 0; i < tau.size(); ++i) {
+    const S t = params_.kp * (phi_ref(i) - phi(i)) + params_.kd * (phi_dot_d(i) - phi_dot(i));
+    tau(i) = t < -params_.tau_max ? S(-params_.tau_max) : (params_.tau_max < t ? S(params_.tau_max) : t);
+  }
+}
 
 }  // namespace recap::planner

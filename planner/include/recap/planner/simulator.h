@@ -131,6 +131,15 @@ struct ErrorEstimate {
 ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult& run,
                                        const SimulationOptions& options = {});
 
+// What one evaluation of the capture ODE costs at the scenario's start state, in CPU
+// seconds per call averaged over `calls` calls (recap bench): the right-hand side, and the
+// exact Jacobian that CVODE uses instead of Size() difference quotients.
+struct OdeCost {
+  int size = 0;  // unknowns of the integrated state
+  double rhs_s = 0.0, jacobian_s = 0.0;
+};
+OdeCost MeasureOdeCost(const Scenario& scenario, int calls);
+
 // The state at t = 0 (dynamics::StateLayout) and the approach direction (unit vector from
 // arm 0's tip towards arm 1's).
 Eigen::VectorXd InitialState(const Scenario& scenario);

@@ -1,0 +1,184 @@
+#include "capture_ode.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace recap::planner::internal {
+
+using dynamics::kNumArms;
+
+struct CaptureOde::JetScratch {
+  JetScratch(const dynamics::Robot& robot, int full_size, int size)
+      : ws(robot, full_size), y(size), ydot(size) {}
+  OdeWorkspace<Jet> ws;
+  std::vector<Jet> y, ydot;
+};
+
+CaptureOde::CaptureOde(const Scenario& s, const CaptureController& controller,
+                       Formulation formulation)
+    : held_rates(Eigen::VectorXd::Zero(s.model.robot.NumJoints())),
+      reduced_(formulation == Formulation::kMomentum),
+      scenario_(s),
+      model_(s.model),
+      layout_(s.model.robot),
+      controller_(controller),
+      w_(s.model.robot, layout_.size + kNumQuadratures),
+      packed_(Eigen::VectorXd::Zero(Size())),
+      events_robot_(s.model.robot),
+      jets_(std::make_unique<JetScratch>(s.model.robot, FullSize(), Size())) {}
+
+CaptureOde::~CaptureOde() = default;
+
+template <typename S>
+void CaptureOde::Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>& rd) const {
+  x.resize(FullSize());
+  const Eigen::Map<const VecX<S>> yv(y.data(), static_cast<Eigen::Index>(y.size()));
+  if (!reduced_) {
+    x = yv;
+    return;
+  }
+  const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
+  x.segment(layout_.q, dof) = yv.head(dof);
+  x.segment(layout_.qd + b, n) = yv.segment(dof, n);
+  x.segment(layout_.target_position, FullSize() - layout_.target_position) =
+      yv.tail(FullSize() - layout_.target_position);
+  x.segment(layout_.qd, b).setZero();
+  dynamics::ForwardKinematics(model_.robot, x.segment(layout_.q, dof), x.segment(layout_.qd, dof), rd);
+  dynamics::ComputeMassMatrix(model_.robot, rd, /*with_bias=*/false);
+  const dynamics::Vec2<S> p_t = x.template segment<2>(layout_.target_position);
+  const dynamics::Vec2<S> v_t = x.template segment<2>(layout_.target_velocity);
+  const double mt = model_.target.mass;
+  const dynamics::Vec2<S> p_c = linear_momentum_.template cast<S>() - mt * v_t;
+  const S l_c = angular_momentum_ - (mt * dynamics::Cross<S>(p_t, v_t) +
+                                     model_.target.inertia * x(layout_.target_rate));
+  const dynamics::Vec2<S> r0 = x.template segment<2>(layout_.q);
+  const Eigen::Matrix<S, 3, 1> l_b(p_c.x(), p_c.y(), l_c - dynamics::Cross<S>(r0, p_c));
+  const auto& H = rd.mass_matrix;
+  const Eigen::Matrix<S, 3, 3> Hb = H.template topLeftCorner<3, 3>();
+  x.segment(layout_.qd, b) = Hb.llt().solve(
+      Eigen::Matrix<S, 3, 1>(l_b - H.topRightCorner(3, n) * x.segment(layout_.qd + b, n)));
+}
+
+template <typename S>
+void CaptureOde::Compress(const VecX<S>& x, std::span<S> y) const {
+  Eigen::Map<VecX<S>> yv(y.data(), static_cast<Eigen::Index>(y.size()));
+  if (!reduced_) {
+    yv = x;
+    return;
+  }
+  const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
+  yv.head(dof) = x.segment(layout_.q, dof);
+  yv.segment(dof, n) = x.segment(layout_.qd + b, n);
+  yv.tail(FullSize() - layout_.target_position) = x.tail(FullSize() - layout_.target_position);
+}
+
+template <typename S>
+void CaptureOde::Evaluate(const VecX<S>& x, OdeWorkspace<S>& ws, bool mass_matrix_ready) const {
+  const auto xv = x.head(layout_.size);
+  auto& data = ws.data;
+  ws.xdot.resize(FullSize());
+  dynamics::EvaluateSystem(model_, force_active, xv, data, mass_matrix_ready);
+  if (continuous) {
+    const BasicControllerInput<S> in{&data.robot, data.target_position, data.target_velocity};
+    controller_.JointRatesOf(controller_state, in, ws.controller, ws.rates);
+  } else {
+    ws.rates = held_rates.template cast<S>();
+  }
+  const int n = layout_.joints;
+  controller_.ServoTorquesOf(xv.segment(layout_.phi_ref, n), xv.segment(layout_.q + 3, n),
+                             xv.segment(layout_.qd + 3, n), ws.rates, ws.tau);
+  dynamics::ComputeStateDerivative(model_, ws.tau, ws.rates, data, ws.xdot.head(layout_.size));
+  S* quad = ws.xdot.data() + layout_.size;
+  quad[0] = S(0.0);
+  quad[1] = dynamics::ActuatorPower(model_.robot, data.robot, ws.tau);
+  for (int k = 0; k < kNumArms; ++k) {
+    quad[0] += dynamics::ContactDissipation(data.contact[k]);
+    quad[kImpulse0 + 2 * k] = data.contact[k].normal_force;
+    quad[kImpulse0 + 1 + 2 * k] = data.contact[k].friction_force;
+  }
+}
+
+void CaptureOde::Evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& xdot) {
+  Evaluate<double>(x, w_, /*mass_matrix_ready=*/false);
+  xdot = w_.xdot;
+}
+
+template <typename S>
+int CaptureOde::EvaluateReduced(std::span<const S> y, std::span<S> ydot, OdeWorkspace<S>& ws) const {
+  Expand<S>(y, ws.x, ws.data.robot);
+  Evaluate<S>(ws.x, ws, /*mass_matrix_ready=*/reduced_);
+  Compress<S>(ws.xdot, ydot);
+  return 0;
+}
+
+int CaptureOde::Rhs(double /*t*/, std::span<const double> y, std::span<double> ydot) {
+  EvaluateReduced<double>(y, ydot, w_);
+  for (double v : ydot) {
+    if (!std::isfinite(v)) return 1;  // a trial state the solution should not visit
+  }
+  return 0;
+}
+
+int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) {
+  // Forward mode in passes of kJetWidth directions over the columns that can be non-zero
+  // (the quadratures' columns are zero: nothing depends on them).
+  const int n = Size();
+  const int columns = n - kNumQuadratures;
+  JetScratch& js = *jets_;
+  for (int i = 0; i < n; ++i) js.y[i] = Jet(y[i]);
+  for (int first = 0; first < columns; first += kJetWidth) {
+    const int width = std::min(kJetWidth, columns - first);
+    for (int c = 0; c < width; ++c) js.y[first + c].v[c] = 1.0;
+    EvaluateReduced<Jet>(std::span<const Jet>(js.y.data(), js.y.size()),
+                         std::span<Jet>(js.ydot.data(), js.ydot.size()), js.ws);
+    for (int c = 0; c < width; ++c) js.y[first + c].v[c] = 0.0;
+    for (int r = 0; r < n; ++r) {
+      const Jet& d = js.ydot[r];
+      for (int c = 0; c < width; ++c) J(r, first + c) = d.v[c];
+    }
+  }
+  for (int c = 0; c < columns; ++c) {
+    if (!J.col(c).allFinite()) return 1;  // a trial state the solution should not visit
+  }
+  return 0;
+}
+
+void CaptureOde::Events(double t, std::span<const double> y, std::span<double> g) {
+  Expand<double>(y, w_.x, w_.data.robot);
+  FullEvents(t, w_.x, g);
+}
+
+void CaptureOde::FullEvents(double /*t*/, const Eigen::VectorXd& x, std::span<double> g) {
+  const auto xv = x.head(layout_.size);
+  dynamics::ForwardKinematics(model_.robot, xv.segment(layout_.q, layout_.dof),
+                              xv.segment(layout_.qd, layout_.dof), events_robot_);
+  const Eigen::Vector2d p_t = xv.segment<2>(layout_.target_position);
+  const Eigen::Vector2d v_t = xv.segment<2>(layout_.target_velocity);
+  const double w_t = xv(layout_.target_rate);
+  const bool both = force_active[0] && force_active[1];
+  const double v_tol2 = scenario_.capture.v_tol * scenario_.capture.v_tol;
+  for (int k = 0; k < kNumArms; ++k) {
+    const int last = model_.robot.NumLinks(k) - 1;
+    const auto c = dynamics::ComputeContactKinematics<double>(
+        model_.target.radius, model_.robot.arms[k].tip_radius, p_t, v_t, w_t,
+        events_robot_.tip_position[k], events_robot_.tip_velocity[k],
+        events_robot_.link_rate[k][last]);
+    g[kForceContact0 + k] = c.penetration;
+    g[kControllerContact0 + k] = controller_state.in_contact[k]
+                                     ? c.penetration
+                                     : c.penetration - controller_.params().delta_on;
+    g[kApproachSpeed0 + k] = both ? v_tol2 - c.penetration_rate * c.penetration_rate : 1.0;
+    g[kSlipSpeed0 + k] = both ? v_tol2 - c.slip_velocity * c.slip_velocity : 1.0;
+  }
+  const double r = scenario_.capture.escape_radius;
+  g[kEscape] = r * r - (p_t - events_robot_.base_position).squaredNorm();
+  const double v_min = controller_.params().v_min;
+  g[kTargetSpeed] = continuous && controller_state.phase == Phase::kTrack
+                        ? v_t.squaredNorm() - v_min * v_min
+                        : 1.0;
+}
+
+template void CaptureOde::Expand<double>(std::span<const double>, VecX<double>&,
+                                         dynamics::RobotData<double>&) const;
+
+}  // namespace recap::planner::internal

@@ -1,0 +1,169 @@
+// The capture ODE: the constant system of one run (model, controller, formulation) with the
+// discrete state the run changes between integrator restarts (contact flags, controller
+// phase, held command). simulator.cc drives it; this file knows nothing of outputs.
+//
+//   y = [ dynamics state (dynamics::StateLayout) | quadratures ], less the base velocity in
+//   the momentum formulation (it follows from the conserved totals), and
+//   y' = f(y) through the same templated code for doubles (Rhs) and for forward-mode Jets
+//   (Jacobian: the exact df/dy of the dynamics and of the control law).
+//
+// The quadratures (dissipated energy, actuator work, per arm the normal and friction
+// impulse) feed nothing back: their columns of df/dy are zero.
+#pragma once
+
+#include <ceres/jet.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <array>
+#include <memory>
+#include <span>
+
+#include "recap/dynamics/system.h"
+#include "recap/integrators/ode.h"
+#include "recap/planner/controller.h"
+#include "recap/planner/scenario.h"
+#include "recap/planner/simulator.h"
+
+namespace recap::planner::internal {
+
+using ArmFlags = std::array<bool, dynamics::kNumArms>;
+template <typename S>
+using VecX = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+
+inline std::span<const double> AsSpan(const Eigen::VectorXd& v) {
+  return {v.data(), static_cast<std::size_t>(v.size())};
+}
+inline std::span<double> AsSpan(Eigen::VectorXd& v) {
+  return {v.data(), static_cast<std::size_t>(v.size())};
+}
+
+// Event functions of the capture ODE, in this order.
+enum EventIndex : int {
+  kForceContact0 = 0,       // delta_k = 0: force law on (rising) / off (falling)
+  kControllerContact0 = 2,  // delta_k = delta_on rising (off) / delta_k = 0 falling (on)
+  kApproachSpeed0 = 4,      // capture thresholds: v_tol^2 - delta_dot_k^2 (both touching)
+  kSlipSpeed0 = 6,          // v_tol^2 - v_s,k^2 (both touching)
+  kEscape = 8,              // R^2 - |p_t - r0|^2
+  kTargetSpeed = 9,         // |v_t|^2 - v_min^2 (continuous control, TRACK)
+  kNumEvents = 10,
+};
+
+// Everything one evaluation of f computes, for one scalar type, allocated once.
+template <typename S>
+struct OdeWorkspace {
+  explicit OdeWorkspace(const dynamics::Robot& robot, int full_size)
+      : data(robot),
+        rates(VecX<S>::Zero(robot.NumJoints())),
+        tau(VecX<S>::Zero(robot.NumJoints())),
+        x(VecX<S>::Zero(full_size)),
+        xdot(VecX<S>::Zero(full_size)) {}
+  dynamics::SystemData<S> data;
+  BasicControllerWorkspace<S> controller;
+  VecX<S> rates, tau;  // phi_dot_d and the servo torques
+  VecX<S> x, xdot;     // the full state and its derivative (with the base velocity)
+};
+
+class CaptureOde final : public integrators::OdeSystem {
+ public:
+  // Quadratures, in this order: dissipated energy, actuator work, then per arm the normal
+  // and friction impulse.
+  static constexpr int kNumQuadratures = 2 + 2 * dynamics::kNumArms;
+  static constexpr int kImpulse0 = 2;
+  // Forward-mode Jets of this many directions; the Jacobian takes ceil(n / kJetWidth) passes.
+  static constexpr int kJetWidth = 14;
+  using Jet = ceres::Jet<double, kJetWidth>;
+
+  CaptureOde(const Scenario& s, const CaptureController& controller, Formulation formulation);
+  ~CaptureOde() override;
+
+  // The integrated state: the full state (dynamics::StateLayout plus the quadratures), less
+  // the base velocity in the momentum formulation.
+  int Size() const override { return FullSize() - (reduced_ ? dynamics::kBaseDof : 0); }
+  int FullSize() const { return layout_.size + kNumQuadratures; }
+  int NumEvents() const override { return kNumEvents; }
+  const dynamics::StateLayout& layout() const { return layout_; }
+  int QuadratureIndex() const { return layout_.size; }
+
+  // Momentum formulation: the base velocity is not integrated but follows from the conserved
+  // totals, so linear and angular momentum hold to round-off whatever the tolerance:
+  //   P_c = P - m_t v_t,  L_c = L - (m_t p_t x v_t + I_t w_t)        (chaser's share)
+  //   l_b = [P_c; L_c - r0 x P_c]  (conjugate to x0, y0, theta0)
+  //   base velocity = H_b^-1 (l_b - H_bm phi_dot)
+  void SetConservedMomentum(const Eigen::Vector2d& linear, double angular) {
+    linear_momentum_ = linear;
+    angular_momentum_ = angular;
+  }
+  // The full state x of the integrated y. In the momentum formulation, rd.mass_matrix then
+  // holds H at x's positions.
+  template <typename S>
+  void Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>& rd) const;
+  void Expand(std::span<const double> y, Eigen::VectorXd& x) { Expand<double>(y, x, w_.data.robot); }
+  template <typename S>
+  void Compress(const VecX<S>& x, std::span<S> y) const;
+  void Compress(const Eigen::VectorXd& x, Eigen::VectorXd& y) const {
+    y.resize(Size());
+    Compress<double>(x, std::span<double>(y.data(), y.size()));
+  }
+
+  // Full evaluation at the full state x: kinematics, contact, command, torques,
+  // accelerations. Leaves everything in ws for the caller to read.
+  // `mass_matrix_ready`: Expand has just put H at these positions into ws.data.
+  template <typename S>
+  void Evaluate(const VecX<S>& x, OdeWorkspace<S>& ws, bool mass_matrix_ready) const;
+  // At the full state x with the double workspace (data(), tau(), ...).
+  void Evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& xdot);
+
+  int Rhs(double t, std::span<const double> y, std::span<double> ydot) override;
+  // The exact df/dy (IntegratorOptions::system_jacobian = false: CVODE's difference
+  // quotients instead).
+  bool HasJacobian() const override { return true; }
+  int Jacobian(double t, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) override;
+
+  void Events(double t, std::span<const double> y, std::span<double> g) override;
+  void FullEvents(double t, const Eigen::VectorXd& x, std::span<double> g);
+
+  // Accepted steps go to the run's peak tracker (the true maxima of MODEL.md 6's peaks).
+  struct StepObserver {
+    virtual ~StepObserver() = default;
+    virtual void ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) = 0;
+  };
+  void SetStepObserver(StepObserver* observer) { step_observer_ = observer; }
+  bool WantsSteps() const override { return step_observer_ != nullptr; }
+  void ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) override {
+    step_observer_->ObserveSteps(t0, t1, x);
+  }
+
+  // The last double evaluation (Rhs or Evaluate).
+  const dynamics::SystemData<double>& data() const { return w_.data; }
+  const Eigen::VectorXd& tau() const { return w_.tau; }
+  ControllerWorkspace& controller_workspace() { return w_.controller; }
+  dynamics::SystemData<double>& mutable_data() { return w_.data; }
+
+  // Discrete state, changed by the run between integrator restarts.
+  ArmFlags force_active{false, false};
+  ControllerState controller_state;
+  bool continuous = true;        // false: the held command below (sampled control)
+  Eigen::VectorXd held_rates;    // phi_dot_d held until the next controller sample
+
+ private:
+  template <typename S>
+  int EvaluateReduced(std::span<const S> y, std::span<S> ydot, OdeWorkspace<S>& ws) const;
+
+  bool reduced_;
+  const Scenario& scenario_;
+  const dynamics::Model& model_;
+  dynamics::StateLayout layout_;
+  const CaptureController& controller_;
+  Eigen::Vector2d linear_momentum_ = Eigen::Vector2d::Zero();
+  double angular_momentum_ = 0.0;
+  OdeWorkspace<double> w_;
+  Eigen::VectorXd packed_;  // Rhs: the packed derivative
+  dynamics::RobotData<double> events_robot_;
+  // The Jacobian's Jet evaluation (large: on the heap).
+  struct JetScratch;
+  std::unique_ptr<JetScratch> jets_;
+  StepObserver* step_observer_ = nullptr;
+};
+
+}  // namespace recap::planner::internal

@@ -1,0 +1,92 @@
+// The capture ODE's right-hand side, exact Jacobian and event functions allocate no heap
+// memory, and neither does a CVODE step of it between events (the integrator's Advance with
+// the step observer of the run): every operator new in this binary is counted.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "capture_ode.h"
+#include "recap/integrators/integrator.h"
+#include "recap/planner/controller.h"
+#include "recap/planner/scenario.h"
+#include "recap/planner/simulator.h"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace recap::planner::internal {
+namespace {
+
+struct Fixture {
+  Scenario s = PaperSimulationScenario();
+  CaptureController controller{s.model.robot, s.model.target.radius, s.control,
+                               ApproachDirection(s)};
+  CaptureOde ode{s, controller, Formulation::kMomentum};
+  Eigen::VectorXd y;
+  Fixture() {
+    const dynamics::StateLayout L(s.model.robot);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(ode.FullSize());
+    x.head(L.size) = InitialState(s);
+    ode.SetConservedMomentum(Eigen::Vector2d::Zero(), 0.0);
+    ode.Compress(x, y);
+  }
+};
+
+TEST(CaptureOdeAllocation, RhsJacobianAndEventsAllocateNothing) {
+  Fixture f;
+  const int n = f.ode.Size();
+  Eigen::VectorXd ydot(n), g(kNumEvents);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
+  const long before = g_allocations.load();
+  for (int i = 0; i < 4; ++i) {
+    f.ode.force_active = {i % 2 == 1, i >= 2};
+    f.ode.controller_state.phase = i < 2 ? Phase::kApproach : Phase::kTrack;
+    f.ode.controller_state.tracking_arm = 1;
+    ASSERT_EQ(f.ode.Rhs(0.0, AsSpan(f.y), AsSpan(ydot)), 0);
+    ASSERT_EQ(f.ode.Jacobian(0.0, AsSpan(f.y), J), 0);
+    f.ode.Events(0.0, AsSpan(f.y), AsSpan(g));
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  auto* probe = new int(3);  // the counter itself works
+  EXPECT_GT(g_allocations.load() - before, 0);
+  delete probe;
+}
+
+// Between events a CVODE Advance of the capture ODE (exact Jacobian, steps observed)
+// allocates nothing once the integrator is set up.
+struct CountingObserver final : CaptureOde::StepObserver {
+  long steps = 0;
+  void ObserveSteps(double, double, const integrators::DenseOutput&) override { ++steps; }
+};
+
+TEST(CaptureOdeAllocation, CvodeStepsBetweenEventsAllocateNothing) {
+  Fixture f;
+  CountingObserver observer;
+  f.ode.SetStepObserver(&observer);
+  integrators::IntegratorOptions o;
+  auto integrator = integrators::MakeIntegrator(o);
+  integrator->Initialize(f.ode, 0.0, AsSpan(f.y));
+  ASSERT_EQ(integrator->Advance(0.02, 0.02).status, integrators::AdvanceStatus::kOk);
+  const long before = g_allocations.load();
+  for (int i = 2; i <= 45; ++i) {  // to 0.9 s: the first contact is at 0.98 s
+    const auto r = integrator->Advance(0.02 * i, 0.02 * i);
+    ASSERT_EQ(r.status, integrators::AdvanceStatus::kOk);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_GT(observer.steps, 10);
+  EXPECT_GT(integrator->Stats().jacobian_evaluations, 0);
+}
+
+}  // namespace
+}  // namespace recap::planner::internal

@@ -1,0 +1,154 @@
+// The capture ODE's exact Jacobian (forward-mode Jets through the dynamics and the control
+// law) against central differences of its right-hand side, at random states in and out of
+// contact, in every controller phase, in both formulations.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "capture_ode.h"
+#include "recap/dynamics/kinematics.h"
+#include "recap/planner/controller.h"
+#include "recap/planner/scenario.h"
+#include "recap/planner/simulator.h"
+
+namespace recap::planner::internal {
+namespace {
+
+struct Case {
+  Phase phase;
+  int tracking_arm;
+  bool predict_path;
+  bool continuous;
+  ArmFlags contact;
+};
+
+// A random state near the paper's start: joints and velocities perturbed, the target moved
+// so that the tips of the arms in `contact` penetrate it by 1-3 mm (for both arms, the
+// target's radius is set so that it reaches both tips).
+Eigen::VectorXd RandomFullState(Scenario& s, const ArmFlags& contact, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const dynamics::StateLayout L(s.model.robot);
+  Eigen::VectorXd x = InitialState(s);
+  for (int i = 0; i < L.dof; ++i) x(L.q + i) += 0.05 * u(rng);
+  for (int i = 0; i < L.dof; ++i) x(L.qd + i) = 0.02 * u(rng);
+  for (int i = 0; i < L.joints; ++i) x(L.phi_ref + i) = x(L.q + 3 + i) + 0.01 * u(rng);
+  x.segment<2>(L.target_velocity) << 0.01 * u(rng), 0.01 * u(rng);
+  x(L.target_rate) = 0.2 * u(rng);
+  dynamics::RobotData<double> rd(s.model.robot);
+  dynamics::ForwardKinematics(s.model.robot, x.segment(L.q, L.dof), x.segment(L.qd, L.dof), rd);
+  const Eigen::Vector2d mid = 0.5 * (rd.tip_position[0] + rd.tip_position[1]);
+  if (contact[0] && contact[1]) {
+    const double half = 0.5 * (rd.tip_position[1] - rd.tip_position[0]).norm();
+    s.model.target.radius = half - s.model.robot.arms[0].tip_radius + 2e-3;
+  }
+  const double reach = s.model.target.radius + s.model.robot.arms[0].tip_radius;
+  Eigen::Vector2d p_t = mid + Eigen::Vector2d(0.0, 0.3 + 0.02 * u(rng));  // clear of both
+  if (contact[0] && contact[1]) {
+    p_t = mid;  // 2 mm into both tips
+  } else if (contact[0] || contact[1]) {
+    const int k = contact[0] ? 0 : 1;
+    const double depth = 1e-3 + 2e-3 * 0.5 * (1.0 + u(rng));
+    const Eigen::Vector2d dir = Eigen::Vector2d(k == 0 ? 0.6 : -0.6, 0.8).normalized();
+    p_t = rd.tip_position[k] + (reach - depth) * dir;
+  }
+  x.segment<2>(L.target_position) = p_t;
+  Eigen::VectorXd full = Eigen::VectorXd::Zero(L.size + CaptureOde::kNumQuadratures);
+  full.head(L.size) = x;
+  return full;
+}
+
+class CaptureOdeJacobian : public ::testing::TestWithParam<Formulation> {};
+
+TEST_P(CaptureOdeJacobian, MatchesCentralDifferencesInEveryPhaseInAndOutOfContact) {
+  const Formulation formulation = GetParam();
+  const std::vector<Case> cases = {
+      {Phase::kApproach, -1, true, true, {false, false}},
+      {Phase::kApproach, -1, true, true, {true, false}},
+      {Phase::kImpact, -1, true, true, {true, false}},
+      {Phase::kImpact, -1, true, true, {true, true}},
+      {Phase::kTrack, 0, true, true, {false, false}},
+      {Phase::kTrack, 1, true, true, {false, true}},
+      {Phase::kTrack, 1, false, true, {false, false}},
+      {Phase::kTrack, 0, true, false, {true, false}},  // sampled control: a held command
+  };
+  std::mt19937_64 rng(16);
+  int checked = 0;
+  for (const Case& c : cases) {
+    for (int rep = 0; rep < 3; ++rep) {
+      Scenario s = PaperSimulationScenario();
+      const Eigen::VectorXd x = RandomFullState(s, c.contact, rng);
+      const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
+                                         ApproachDirection(s));
+      CaptureOde ode(s, controller, formulation);
+      ode.force_active = c.contact;
+      ode.controller_state.phase = c.phase;
+      ode.controller_state.tracking_arm = c.tracking_arm;
+      ode.controller_state.predict_path = c.predict_path;
+      ode.controller_state.in_contact = c.contact;
+      ode.continuous = c.continuous;
+      if (!c.continuous) ode.held_rates = Eigen::VectorXd::Constant(6, 0.01);
+      // The momentum the state carries (a chaser momentum of zero is not required).
+      ode.SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
+      Eigen::VectorXd y;
+      ode.Compress(x, y);
+      const int n = ode.Size();
+      Eigen::VectorXd f0(n);
+      ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(f0)), 0);
+      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
+      ASSERT_EQ(ode.Jacobian(0.0, AsSpan(y), J), 0);
+      Eigen::MatrixXd fd(n, n);
+      Eigen::VectorXd fp(n), fm(n);
+      for (int i = 0; i < n; ++i) {
+        const double h = 1e-6 * std::max(1.0, std::abs(y(i)));
+        Eigen::VectorXd yp = y, ym = y;
+        yp(i) += h;
+        ym(i) -= h;
+        ASSERT_EQ(ode.Rhs(0.0, AsSpan(yp), AsSpan(fp)), 0);
+        ASSERT_EQ(ode.Rhs(0.0, AsSpan(ym), AsSpan(fm)), 0);
+        fd.col(i) = (fp - fm) / (2.0 * h);
+      }
+      const double scale = 1.0 + fd.cwiseAbs().maxCoeff();
+      EXPECT_LT((J - fd).cwiseAbs().maxCoeff(), 1e-6 * scale)
+          << "phase " << ToString(c.phase) << " arm " << c.tracking_arm << " contact "
+          << c.contact[0] << c.contact[1] << " continuous " << c.continuous;
+      // The contact stiffness shows in d(v_t')/d(p_t) exactly when a force law is on.
+      const dynamics::StateLayout L(s.model.robot);
+      const int off = formulation == Formulation::kMomentum ? dynamics::kBaseDof : 0;
+      const double stiffness_block =
+          J.block(L.target_velocity - off, L.target_position - off, 2, 2).cwiseAbs().maxCoeff();
+      if (c.contact[0] || c.contact[1]) {
+        EXPECT_GT(stiffness_block, 0.5 * s.model.contact.stiffness / s.model.target.mass);
+      } else {
+        EXPECT_EQ(stiffness_block, 0.0);
+      }
+      // Nothing depends on the quadratures.
+      EXPECT_EQ(J.rightCols(CaptureOde::kNumQuadratures).cwiseAbs().maxCoeff(), 0.0);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 24);
+}
+
+INSTANTIATE_TEST_SUITE_P(Formulations, CaptureOdeJacobian,
+                         ::testing::Values(Formulation::kMomentum, Formulation::kFull));
+
+// The exact Jacobian changes only how CVODE's Newton iteration converges: the run gives the
+// same outcome and t_c to well within the accuracy condition, with 33 fewer right-hand sides
+// per Jacobian.
+TEST(CaptureOdeJacobian, PaperSimulationAgreesWithDifferenceQuotients) {
+  Scenario s = PaperSimulationScenario();
+  SimulationOptions o;
+  o.record_samples = false;
+  const RunResult exact = Simulate(s, o);
+  s.integrator.system_jacobian = false;
+  const RunResult dq = Simulate(s, o);
+  ASSERT_EQ(exact.outcome, Outcome::kCaptured);
+  ASSERT_EQ(dq.outcome, Outcome::kCaptured);
+  EXPECT_NEAR(exact.capture_time, dq.capture_time, 1e-4);
+  EXPECT_EQ(exact.impacts, dq.impacts);
+  EXPECT_LT(exact.stats.rhs_evaluations,
+            dq.stats.rhs_evaluations - 20 * dq.stats.jacobian_evaluations);
+}
+
+}  // namespace
+}  // namespace recap::planner::internal
