@@ -50,6 +50,11 @@ struct BenchOptions {
   int threads = 0;
 };
 
+// The speed targets of issue 16, printed beside the figures.
+constexpr double kSimulationTarget = 10e-3;  // paper-simulation, median wall time [s]
+constexpr double kMonteCarloTarget = 150.0;  // runs/s on 2 threads
+constexpr double kRobustTuneTarget = 15.0;   // the robust tuning run [s]
+
 struct Timing {
   double median = 0, min = 0, max = 0;
 };
@@ -281,6 +286,9 @@ void RunBench(const BenchOptions& opts) {
   std::vector<SimulationFigure> sims;
   sims.push_back(TimeSimulation(base, repeat, "cvode"));
   const double t_ref = sims.front().result.capture_time;
+  planner::Scenario dq = base;  // the same without the exact Jacobian
+  dq.integrator.system_jacobian = false;
+  sims.push_back(TimeSimulation(dq, repeat, "cvode-dq"));
   planner::Scenario erk = base;
   erk.integrator.kind = integrators::IntegratorKind::kArkodeErk;
   sims.push_back(TimeSimulation(erk, repeat, "arkode-erk"));
@@ -311,6 +319,22 @@ void RunBench(const BenchOptions& opts) {
                                     {"steps", f.result.stats.steps},
                                     {"jacobian_evaluations", f.result.stats.jacobian_evaluations}});
   }
+
+  const bool sim_met = sims.front().wall.median <= kSimulationTarget;
+  fmt::print("target: paper-simulation (cvode) <= {:.0f} ms median on one core: {} ({:.1f} ms)\n",
+             1e3 * kSimulationTarget, sim_met ? "met" : "MISSED", 1e3 * sims.front().wall.median);
+  report["targets"]["simulation"] = {{"target_s", kSimulationTarget},
+                                     {"median_s", sims.front().wall.median},
+                                     {"met", sim_met}};
+
+  // The state derivative with and without the Jacobian.
+  const planner::OdeCost ode = planner::MeasureOdeCost(base, opts.quick ? 2000 : 20000);
+  fmt::print("state derivative ({} unknowns): {:.2f} us; with the exact Jacobian: {:.2f} us "
+             "more ({:.1f} right-hand sides; difference quotients cost {})\n",
+             ode.size, 1e6 * ode.rhs_s, 1e6 * ode.jacobian_s, ode.jacobian_s / ode.rhs_s, ode.size);
+  report["state_derivative"] = {{"unknowns", ode.size},
+                                {"rhs_cpu_s", ode.rhs_s},
+                                {"jacobian_cpu_s", ode.jacobian_s}};
 
   // 2-4. Monte-Carlo, tuning and estimation as child processes on inputs in a temp folder.
   const fs::path tmp = fs::temp_directory_path() / ("recap-bench-" + std::to_string(::getpid()));
@@ -344,6 +368,16 @@ void RunBench(const BenchOptions& opts) {
     if (threads == cores) break;
   }
   report["montecarlo"] = mc;
+  {
+    const double rate = mc[std::to_string(cores) + "_threads"]["runs_per_s"].get<double>();
+    const bool met = cores >= 2 && rate >= kMonteCarloTarget;
+    fmt::print("target: Monte-Carlo >= {:.0f} runs/s on 2 threads: {} ({:.1f} runs/s on {})\n",
+               kMonteCarloTarget, met ? "met" : "MISSED", rate, cores);
+    report["targets"]["montecarlo"] = {{"target_runs_per_s", kMonteCarloTarget},
+                                       {"runs_per_s", rate},
+                                       {"threads", cores},
+                                       {"met", met}};
+  }
 
   std::vector<std::string> tune = {"tune", (tmp / "paper.toml").string(), "--params", "theta_h,k_h",
                                    "--out", (tmp / "tune").string(), "--quiet"};
@@ -352,6 +386,18 @@ void RunBench(const BenchOptions& opts) {
   fmt::print("tune theta_h, k_h ({}): {:.1f} s\n", opts.quick ? "20 evaluations" : "default budget",
              tune_wall);
   report["tune"] = {{"wall_s", tune_wall}, {"quick", opts.quick}};
+  // The robust tuning of the target (issue 16), the same command in --quick too.
+  const double robust_wall =
+      TimeChild({"tune", (tmp / "paper.toml").string(), "--params", "theta_h,k_h", "--robust", "32",
+                 "--quantile", "0.9", "--max-evals", "60", "--out", (tmp / "robust").string(),
+                 "--quiet"});
+  const bool robust_met = robust_wall <= kRobustTuneTarget;
+  fmt::print("tune theta_h, k_h --robust 32 --quantile 0.9 --max-evals 60: {:.1f} s\n", robust_wall);
+  fmt::print("target: that robust tuning <= {:.0f} s: {}\n", kRobustTuneTarget,
+             robust_met ? "met" : "MISSED");
+  report["targets"]["robust_tune"] = {{"target_s", kRobustTuneTarget},
+                                      {"wall_s", robust_wall},
+                                      {"met", robust_met}};
 
   TimeChild({"simulate", (tmp / "paper.toml").string(), "--out", (tmp / "log").string(),
              "--observe", "100", "--noise-position", "0.001", "--noise-angle-deg", "0.5", "--seed",

@@ -11,10 +11,10 @@
 //   for (;;) {
 //     AdvanceResult r = integrator->Advance(t_next_output, t_hard_stop);
 //     if (r.status != AdvanceStatus::kOk && r.status != AdvanceStatus::kEvent) break;
-//     ... read integrator->time(), integrator->state() ...
+//     ... read integrator->Time(), integrator->State() ...
 //     if (r.status == AdvanceStatus::kEvent) {
 //       ... change discrete state of sys (which may change f, g and directions) ...
-//       integrator->Restart(integrator->time(), modified_state);
+//       integrator->Restart(integrator->Time(), modified_state);
 //     }
 //   }
 //
@@ -63,8 +63,9 @@ class OdeSystem {
   // Initialize and Restart.
   virtual bool WantsSteps() const { return false; }
   virtual void ObserveSteps(double /*t0*/, double /*t1*/, const DenseOutput& /*x*/) {}
-  // Optional analytic Jacobian df/dx, column-major Size() x Size(). Return false when
-  // not provided (implicit integrators then use difference quotients).
+  // Optional exact Jacobian df/dx (CVODE only), column-major Size() x Size(), zeroed before
+  // the call. HasJacobian() false (the default): CVODE uses difference quotients. Jacobian
+  // returns 0 on success, > 0 for a recoverable failure, < 0 for an unrecoverable one.
   virtual bool HasJacobian() const { return false; }
   virtual int Jacobian(double /*t*/, std::span<const double> /*x*/, Eigen::Ref<Eigen::MatrixXd> /*J*/) {
     return -1;
