@@ -119,6 +119,24 @@ int CaptureOde::Rhs(double /*t*/, std::span<const double> y, std::span<double> y
   return 0;
 }
 
+void CaptureOde::EvaluateForPeaks(std::span<const double> y) {
+  Expand<double>(y, w_.x, w_.data.robot);
+  const auto xv = w_.x.head(layout_.size);
+  auto& data = w_.data;
+  dynamics::EvaluateContacts(model_, force_active, xv, data);
+  // The controller needs H: Expand computed it in the momentum formulation.
+  if (!reduced_) dynamics::ComputeMassMatrix(model_.robot, data.robot);
+  if (continuous) {
+    const ControllerInput in{&data.robot, data.target_position, data.target_velocity};
+    controller_.JointRatesOf(controller_state, in, w_.controller, w_.rates);
+  } else {
+    w_.rates = held_rates;
+  }
+  const int n = layout_.joints;
+  controller_.ServoTorquesOf(xv.segment(layout_.phi_ref, n), xv.segment(layout_.q + 3, n),
+                             xv.segment(layout_.qd + 3, n), w_.rates, w_.tau);
+}
+
 int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) {
   // Forward mode in passes of kJetWidth directions over the columns that can be non-zero
   // (the quadratures' columns are zero: nothing depends on them).

@@ -70,8 +70,9 @@ class CaptureOde final : public integrators::OdeSystem {
   // and friction impulse.
   static constexpr int kNumQuadratures = 2 + 2 * dynamics::kNumArms;
   static constexpr int kImpulse0 = 2;
-  // Forward-mode Jets of this many directions; the Jacobian takes ceil(n / kJetWidth) passes.
-  static constexpr int kJetWidth = 14;
+  // Forward-mode Jets of this many directions; the Jacobian takes ceil(columns / kJetWidth)
+  // passes (one for the paper robot's 27; 14 measured no faster).
+  static constexpr int kJetWidth = 28;
   using Jet = ceres::Jet<double, kJetWidth>;
 
   CaptureOde(const Scenario& s, const CaptureController& controller, Formulation formulation);
@@ -115,6 +116,9 @@ class CaptureOde final : public integrators::OdeSystem {
   void Evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& xdot);
 
   int Rhs(double t, std::span<const double> y, std::span<double> ydot) override;
+  // What the peaks need at y, without the accelerations: the contact forces (data()) and
+  // the servo torques (tau()), the same values Rhs computes there.
+  void EvaluateForPeaks(std::span<const double> y);
   // The exact df/dy (IntegratorOptions::system_jacobian = false: CVODE's difference
   // quotients instead).
   bool HasJacobian() const override { return true; }

@@ -162,7 +162,7 @@ class Run final : public CaptureOde::StepObserver {
   double l0_ = 0.0, p_scale_ = 0.0, l_scale_ = 0.0, max_dp_ = 0.0, max_dl_ = 0.0;
   std::array<int, kNumArms> open_impact_{-1, -1};
   // Peak tracking over accepted steps.
-  Vec peak_y_, peak_ydot_;
+  Vec peak_y_;
   // The last two evaluated points of the current smooth stretch (peak_history_ of them).
   std::array<double, 2> peak_times_{NAN, NAN};
   std::array<PeakValues, 2> peak_values_;
@@ -235,10 +235,8 @@ void Run::Record(bool at_event) {
 
 Run::PeakValues Run::PeaksAt(double t, const integrators::DenseOutput& x) {
   peak_y_.resize(ode_.Size());
-  peak_ydot_.resize(ode_.Size());
   x.Evaluate(t, std::span<double>(peak_y_.data(), peak_y_.size()));
-  ode_.Rhs(t, std::span<const double>(peak_y_.data(), peak_y_.size()),
-           std::span<double>(peak_ydot_.data(), peak_ydot_.size()));
+  ode_.EvaluateForPeaks(AsSpan(peak_y_));
   PeakValues v;
   const auto& d = ode_.data();
   for (int k = 0; k < kNumArms; ++k) v.force[k] = d.contact[k].force.norm();

@@ -56,22 +56,14 @@ struct SystemData {
   Eigen::LLT<MatN<S>> llt;
 };
 
-// Step 1: kinematics of the chaser, unpacking of the target, contact forces and H, c.
-// After this, the controller can read data (tips, Jacobians, H) to compute tau.
-// `mass_matrix_ready`: data.robot.mass_matrix already holds H at these positions (the caller
-// computed it, e.g. to find the base velocity); only c is then computed.
+// Step 1a: kinematics of the chaser, unpacking of the target and the contact forces (no H,
+// no c): what the contact forces, the controller's inputs and the peaks need.
 template <typename S, typename DerivedX>
-void EvaluateSystem(const Model& model, const std::array<bool, kNumArms>& contact_active,
-                    const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data,
-                    bool mass_matrix_ready = false) {
+void EvaluateContacts(const Model& model, const std::array<bool, kNumArms>& contact_active,
+                      const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data) {
   const Robot& robot = model.robot;
   const StateLayout& L = data.layout;
   ForwardKinematics(robot, x.segment(L.q, L.dof), x.segment(L.qd, L.dof), data.robot);
-  if (mass_matrix_ready) {
-    ComputeVelocityTerm(robot, data.robot);
-  } else {
-    ComputeMassMatrix(robot, data.robot);
-  }
   data.target_position = x.template segment<2>(L.target_position);
   data.target_angle = x(L.target_angle);
   data.target_velocity = x.template segment<2>(L.target_velocity);
@@ -83,6 +75,22 @@ void EvaluateSystem(const Model& model, const std::array<bool, kNumArms>& contac
         params, S(model.target.radius), S(robot.arms[k].tip_radius), data.target_position,
         data.target_velocity, data.target_rate, data.robot.tip_position[k],
         data.robot.tip_velocity[k], data.robot.link_rate[k][last], contact_active[k]);
+  }
+}
+
+// Step 1: EvaluateContacts, then H and c.
+// After this, the controller can read data (tips, Jacobians, H) to compute tau.
+// `mass_matrix_ready`: data.robot.mass_matrix already holds H at these positions (the caller
+// computed it, e.g. to find the base velocity); only c is then computed.
+template <typename S, typename DerivedX>
+void EvaluateSystem(const Model& model, const std::array<bool, kNumArms>& contact_active,
+                    const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data,
+                    bool mass_matrix_ready = false) {
+  EvaluateContacts(model, contact_active, x, data);
+  if (mass_matrix_ready) {
+    ComputeVelocityTerm(model.robot, data.robot);
+  } else {
+    ComputeMassMatrix(model.robot, data.robot);
   }
 }
 
