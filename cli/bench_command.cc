@@ -386,13 +386,16 @@ void RunBench(const BenchOptions& opts) {
   fmt::print("tune theta_h, k_h ({}): {:.1f} s\n", opts.quick ? "20 evaluations" : "default budget",
              tune_wall);
   report["tune"] = {{"wall_s", tune_wall}, {"quick", opts.quick}};
-  // The robust tuning of the target (issue 16), the same command in --quick too.
+  // The robust tuning of the target (issue 16), the same command in --quick too: over the first
+  // 32 samples of the study above (--robust needs distributions to draw from).
   const double robust_wall =
-      TimeChild({"tune", (tmp / "paper.toml").string(), "--params", "theta_h,k_h", "--robust", "32",
-                 "--quantile", "0.9", "--max-evals", "60", "--out", (tmp / "robust").string(),
-                 "--quiet"});
+      TimeChild({"tune", (tmp / "paper.toml").string(), "--params", "theta_h,k_h", "--study",
+                 (tmp / "study.toml").string(), "--robust", "32", "--quantile", "0.9",
+                 "--max-evals", "60", "--out", (tmp / "robust").string(), "--quiet"});
   const bool robust_met = robust_wall <= kRobustTuneTarget;
-  fmt::print("tune theta_h, k_h --robust 32 --quantile 0.9 --max-evals 60: {:.1f} s\n", robust_wall);
+  fmt::print("tune theta_h, k_h --study (the study above) --robust 32 --quantile 0.9 "
+             "--max-evals 60: {:.1f} s\n",
+             robust_wall);
   fmt::print("target: that robust tuning <= {:.0f} s: {}\n", kRobustTuneTarget,
              robust_met ? "met" : "MISSED");
   report["targets"]["robust_tune"] = {{"target_s", kRobustTuneTarget},
