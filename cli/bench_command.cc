@@ -349,13 +349,17 @@ void RunBench(const BenchOptions& opts) {
   common::WriteFileAtomically(tmp / "paper.toml",
                                planner::ScenarioDocument::FromScenario(base).ToToml());
   const int samples = opts.quick ? 20 : 200;
-  common::WriteFileAtomically(
-      tmp / "study.toml",
-      fmt::format("[study]\nscenario = \"paper.toml\"\nsamples = {}\nseed = 7\n\n[distributions]\n"
-                  "\"target.mass\" = {{ dist = \"normal\", mean = 50.0, sd = 5.0 }}\n"
-                  "\"target.spin_deg_s\" = {{ dist = \"uniform\", min = 8.0, max = 12.0 }}\n"
-                  "\"contact.friction\" = {{ dist = \"uniform\", min = 0.08, max = 0.12 }}\n",
-                  samples));
+  // Around paper-simulation: the Monte-Carlo figure's study, and the robust tuning's (32).
+  const auto study_text = [](int n) {
+    return fmt::format(
+        "[study]\nscenario = \"paper.toml\"\nsamples = {}\nseed = 7\n\n[distributions]\n"
+        "\"target.mass\" = {{ dist = \"normal\", mean = 50.0, sd = 5.0 }}\n"
+        "\"target.spin_deg_s\" = {{ dist = \"uniform\", min = 8.0, max = 12.0 }}\n"
+        "\"contact.friction\" = {{ dist = \"uniform\", min = 0.08, max = 0.12 }}\n",
+        n);
+  };
+  common::WriteFileAtomically(tmp / "study.toml", study_text(samples));
+  common::WriteFileAtomically(tmp / "robust.study.toml", study_text(32));
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   nlohmann::json mc;
   for (unsigned threads : {1u, cores}) {
@@ -386,11 +390,11 @@ void RunBench(const BenchOptions& opts) {
   fmt::print("tune theta_h, k_h ({}): {:.1f} s\n", opts.quick ? "20 evaluations" : "default budget",
              tune_wall);
   report["tune"] = {{"wall_s", tune_wall}, {"quick", opts.quick}};
-  // The robust tuning of the target (issue 16), the same command in --quick too: over the first
-  // 32 samples of the study above (--robust needs distributions to draw from).
+  // The robust tuning of the target (issue 16), the same command in --quick too: over the 32
+  // samples of the study above (--robust needs distributions to draw from).
   const double robust_wall =
       TimeChild({"tune", (tmp / "paper.toml").string(), "--params", "theta_h,k_h", "--study",
-                 (tmp / "study.toml").string(), "--robust", "32", "--quantile", "0.9",
+                 (tmp / "robust.study.toml").string(), "--robust", "32", "--quantile", "0.9",
                  "--max-evals", "60", "--out", (tmp / "robust").string(), "--quiet"});
   const bool robust_met = robust_wall <= kRobustTuneTarget;
   fmt::print("tune theta_h, k_h --study (the study above) --robust 32 --quantile 0.9 "
