@@ -104,7 +104,11 @@ class Run final : public CaptureOde::StepObserver {
   PeakValues PeaksAt(double t, const integrators::DenseOutput& x);
   void TakePeaks(const PeakValues& v);
   void Record(bool at_event);
-  bool HandleEvents(const integrators::AdvanceResult& r);
+  // Handles the located events at the current point. Returns true when the run ends there;
+  // sets *restart when the discrete state changed, so the right-hand side jumps and the
+  // integrator must forget its history (a capture threshold crossing changes nothing in the
+  // ODE: the integrator just goes on).
+  bool HandleEvents(const integrators::AdvanceResult& r, bool* restart);
   void UpdateCaptureCondition(const integrators::AdvanceResult* r);
   ControllerInput Measured() const;
   void TakeMeasurement(double use_time);  // queued for the control sample at use_time
@@ -379,13 +383,14 @@ void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {
   }
 }
 
-bool Run::HandleEvents(const integrators::AdvanceResult& r) {
+bool Run::HandleEvents(const integrators::AdvanceResult& r, bool* restart) {
   const double t = integrator_->Time();
   State();
   const auto& L = ode_.layout();
   ArmFlags force_on{false, false}, force_off{false, false}, ctl_on{false, false},
       ctl_off{false, false};
   bool escaped = false;
+  bool prediction_changed = false;
   for (size_t e = 0; e < r.events.size(); ++e) {
     const int i = r.events[e];
     const bool rising = r.signs[e] > 0;
@@ -401,8 +406,23 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r) {
     } else if (i == kEscape) {
       escaped = escaped || !rising;
     } else if (i == kTargetSpeed) {
+      const bool before = ode_.controller_state.predict_path;
       controller_.OnTargetSpeedCrossing(rising, ode_.controller_state);
+      prediction_changed = prediction_changed || ode_.controller_state.predict_path != before;
     }
+  }
+  const bool contact_changed = force_on[0] || force_on[1] || force_off[0] || force_off[1] ||
+                               ctl_on[0] || ctl_on[1] || ctl_off[0] || ctl_off[1];
+  *restart = contact_changed || prediction_changed;
+  if (!*restart) {
+    // Only capture thresholds (or an escape radius crossed inwards): the ODE, the phase and
+    // the held command stay as they are, and so does the observation of this point.
+    if (escaped) {
+      Finish(Outcome::kEscaped, "target beyond the escape radius");
+      return true;
+    }
+    UpdateCaptureCondition(&r);
+    return false;
   }
   Changed();
   // Force-law contacts and the impact log.
@@ -553,7 +573,8 @@ RunResult Run::Execute() {
       break;
     }
     if (r.status == integrators::AdvanceStatus::kEvent) {
-      if (HandleEvents(r)) {
+      bool restart = false;
+      if (HandleEvents(r, &restart)) {
         Record(true);
         break;
       }
@@ -562,8 +583,10 @@ RunResult Run::Execute() {
         break;
       }
       Record(true);
-      State();
-      RestartFrom(t);
+      if (restart) {
+        State();
+        RestartFrom(t);
+      }
       continue;
     }
     // Reached t_out: which of the grids it belongs to (several may coincide).
