@@ -1,6 +1,6 @@
 // The capture ODE: the constant system of one run (model, controller, formulation) with the
 // discrete state the run changes between integrator restarts (contact flags, controller
-// phase, held command). simulator.cc drives it; this file knows nothing of outputs.
+// phase, held command). capture_run.h drives it; this file knows nothing of outputs.
 //
 //   y = [ dynamics state (dynamics::StateLayout) | quadratures ], less the base velocity in
 //   the momentum formulation (it follows from the conserved totals), and
