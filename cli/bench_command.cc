@@ -1,4 +1,4 @@
-// `recap bench [--quick] [--repeat N] [--out FILE]`: end-to-end figures on this machine.
+// `recap bench [--quick | --smoke] [--repeat N] [--out FILE]`: end-to-end figures on this machine.
 //
 // Simulations are timed in this process (median, min and max over the repetitions);
 // Monte-Carlo, tuning and estimation are timed as child `recap` processes on inputs written
@@ -40,6 +40,7 @@ using Clock = std::chrono::steady_clock;
 
 struct BenchOptions {
   bool quick = false;
+  bool smoke = false;  // every figure's command at the smallest budgets: a check, not figures
   int repeat = 5;
   std::string out = "results/bench.json";
   bool force = false;
@@ -221,7 +222,7 @@ void RunCoverage(const BenchOptions& opts) {
     nlohmann::json per_seed = nlohmann::json::array();
     for (int k = 0; k < opts.seeds; ++k) {
       const CoverageFit& f = fits[k];
-      nlohmann::json row = {{"seed", k + 1}, {"outcome", f.outcome}, {"wall_s", f.wall},
+      nlohmann::json row = {{"seed", k + 1}, {"outcome", f.outcome}, {"wall_time_s", f.wall},
                             {"warnings", f.warnings}, {"messages", f.messages}};
       if (f.converged) {
         ++converged;
@@ -271,14 +272,23 @@ void RunBench(const BenchOptions& opts) {
     return;
   }
   if (opts.repeat < 1) throw UsageError("--repeat must be at least 1");
-  const int repeat = opts.quick ? 1 : opts.repeat;
+  // --smoke runs every command the figures come from at budgets of seconds, so a test can
+  // prove the bench runs (its times are not measurements); it implies --quick.
+  const bool quick = opts.quick || opts.smoke;
+  const int repeat = quick ? 1 : opts.repeat;
   const fs::path out(opts.out);
   if (fs::exists(out) && !opts.force) {
     throw UsageError("'" + out.string() + "' exists: choose another --out or pass --force");
   }
+  // A target is judged on real budgets only.
+  const auto verdict = [&](bool met) -> std::string {
+    return opts.smoke ? "not judged (--smoke)" : met ? "met" : "MISSED";
+  };
+  const auto met_json = [&](bool met) { return opts.smoke ? nlohmann::json() : nlohmann::json(met); };
   nlohmann::json report;
   report["machine"] = {{"cores", std::thread::hardware_concurrency()}};
-  report["quick"] = opts.quick;
+  report["quick"] = quick;
+  report["smoke"] = opts.smoke;
   report["repetitions"] = repeat;
 
   // 1. paper-simulation with each integrator.
@@ -314,7 +324,7 @@ void RunBench(const BenchOptions& opts) {
     report["simulation"].push_back({{"integrator", f.integrator},
                                     {"rk4_step_s", f.rk4_step},
                                     {"capture_time_s", f.result.capture_time},
-                                    {"wall", ToJson(f.wall)},
+                                    {"wall_time", ToJson(f.wall)},
                                     {"rhs_evaluations", f.result.stats.rhs_evaluations},
                                     {"steps", f.result.stats.steps},
                                     {"jacobian_evaluations", f.result.stats.jacobian_evaluations}});
@@ -322,13 +332,13 @@ void RunBench(const BenchOptions& opts) {
 
   const bool sim_met = sims.front().wall.median <= kSimulationTarget;
   fmt::print("target: paper-simulation (cvode) <= {:.0f} ms median on one core: {} ({:.1f} ms)\n",
-             1e3 * kSimulationTarget, sim_met ? "met" : "MISSED", 1e3 * sims.front().wall.median);
+             1e3 * kSimulationTarget, verdict(sim_met), 1e3 * sims.front().wall.median);
   report["targets"]["simulation"] = {{"target_s", kSimulationTarget},
                                      {"median_s", sims.front().wall.median},
-                                     {"met", sim_met}};
+                                     {"met", met_json(sim_met)}};
 
   // The state derivative with and without the Jacobian.
-  const planner::OdeCost ode = planner::MeasureOdeCost(base, opts.quick ? 2000 : 20000);
+  const planner::OdeCost ode = planner::MeasureOdeCost(base, opts.smoke ? 50 : quick ? 2000 : 20000);
   fmt::print("state derivative ({} unknowns): {:.2f} us; with the exact Jacobian: {:.2f} us "
              "more ({:.1f} right-hand sides; difference quotients cost {})\n",
              ode.size, 1e6 * ode.rhs_s, 1e6 * ode.jacobian_s, ode.jacobian_s / ode.rhs_s, ode.size);
@@ -348,7 +358,8 @@ void RunBench(const BenchOptions& opts) {
   } cleanup{tmp};
   common::WriteFileAtomically(tmp / "paper.toml",
                                planner::ScenarioDocument::FromScenario(base).ToToml());
-  const int samples = opts.quick ? 20 : 200;
+  const int samples = opts.smoke ? 2 : quick ? 20 : 200;
+  const int robust_samples = opts.smoke ? 2 : 32;
   // Around paper-simulation: the Monte-Carlo figure's study, and the robust tuning's (32).
   const auto study_text = [](int n) {
     return fmt::format(
@@ -359,14 +370,14 @@ void RunBench(const BenchOptions& opts) {
         n);
   };
   common::WriteFileAtomically(tmp / "study.toml", study_text(samples));
-  common::WriteFileAtomically(tmp / "robust.study.toml", study_text(32));
+  common::WriteFileAtomically(tmp / "robust.study.toml", study_text(robust_samples));
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   nlohmann::json mc;
   for (unsigned threads : {1u, cores}) {
     const double wall = TimeChild({"montecarlo", (tmp / "study.toml").string(), "--out",
                                    (tmp / ("mc" + std::to_string(threads))).string(), "--threads",
                                    std::to_string(threads), "--quiet"});
-    mc[std::to_string(threads) + "_threads"] = {{"wall_s", wall}, {"runs_per_s", samples / wall}};
+    mc[std::to_string(threads) + "_threads"] = {{"wall_time_s", wall}, {"runs_per_s", samples / wall}};
     fmt::print("montecarlo: {} samples on {} thread(s): {:.2f} s, {:.1f} runs/s\n", samples,
                threads, wall, samples / wall);
     if (threads == cores) break;
@@ -376,43 +387,47 @@ void RunBench(const BenchOptions& opts) {
     const double rate = mc[std::to_string(cores) + "_threads"]["runs_per_s"].get<double>();
     const bool met = cores >= 2 && rate >= kMonteCarloTarget;
     fmt::print("target: Monte-Carlo >= {:.0f} runs/s on 2 threads: {} ({:.1f} runs/s on {})\n",
-               kMonteCarloTarget, met ? "met" : "MISSED", rate, cores);
+               kMonteCarloTarget, verdict(met), rate, cores);
     report["targets"]["montecarlo"] = {{"target_runs_per_s", kMonteCarloTarget},
                                        {"runs_per_s", rate},
                                        {"threads", cores},
-                                       {"met", met}};
+                                       {"met", met_json(met)}};
   }
 
   std::vector<std::string> tune = {"tune", (tmp / "paper.toml").string(), "--params", "theta_h,k_h",
                                    "--out", (tmp / "tune").string(), "--quiet"};
-  if (opts.quick) tune.insert(tune.end(), {"--max-evals", "20"});
+  const std::string tune_evals = opts.smoke ? "3" : "20";
+  if (quick) tune.insert(tune.end(), {"--max-evals", tune_evals});
   const double tune_wall = TimeChild(tune);
-  fmt::print("tune theta_h, k_h ({}): {:.1f} s\n", opts.quick ? "20 evaluations" : "default budget",
-             tune_wall);
-  report["tune"] = {{"wall_s", tune_wall}, {"quick", opts.quick}};
+  fmt::print("tune theta_h, k_h ({}): {:.1f} s\n",
+             quick ? tune_evals + " evaluations" : std::string("default budget"), tune_wall);
+  report["tune"] = {{"wall_time_s", tune_wall}, {"quick", quick}};
   // The robust tuning of the target (issue 16), the same command in --quick too: over the 32
   // samples of the study above (--robust needs distributions to draw from).
   const double robust_wall =
       TimeChild({"tune", (tmp / "paper.toml").string(), "--params", "theta_h,k_h", "--study",
-                 (tmp / "robust.study.toml").string(), "--robust", "32", "--quantile", "0.9",
-                 "--max-evals", "60", "--out", (tmp / "robust").string(), "--quiet"});
+                 (tmp / "robust.study.toml").string(), "--robust", std::to_string(robust_samples),
+                 "--quantile", "0.9", "--max-evals", opts.smoke ? "3" : "60", "--out",
+                 (tmp / "robust").string(), "--quiet"});
   const bool robust_met = robust_wall <= kRobustTuneTarget;
-  fmt::print("tune theta_h, k_h --study (the study above) --robust 32 --quantile 0.9 "
-             "--max-evals 60: {:.1f} s\n",
-             robust_wall);
+  fmt::print("tune theta_h, k_h --study (the study above) --robust {} --quantile 0.9 "
+             "--max-evals {}: {:.1f} s\n",
+             robust_samples, opts.smoke ? 3 : 60, robust_wall);
   fmt::print("target: that robust tuning <= {:.0f} s: {}\n", kRobustTuneTarget,
-             robust_met ? "met" : "MISSED");
+             verdict(robust_met));
   report["targets"]["robust_tune"] = {{"target_s", kRobustTuneTarget},
-                                      {"wall_s", robust_wall},
-                                      {"met", robust_met}};
+                                      {"wall_time_s", robust_wall},
+                                      {"met", met_json(robust_met)}};
 
   TimeChild({"simulate", (tmp / "paper.toml").string(), "--out", (tmp / "log").string(),
              "--observe", "100", "--noise-position", "0.001", "--noise-angle-deg", "0.5", "--seed",
              "3", "--quiet"});
-  const double est_wall = TimeChild({"estimate", (tmp / "log" / "observations.csv").string(),
-                                     "--out", (tmp / "estimate").string(), "--quiet"});
+  std::vector<std::string> estimate = {"estimate", (tmp / "log" / "observations.csv").string(),
+                                       "--out", (tmp / "estimate").string(), "--quiet"};
+  if (opts.smoke) estimate.insert(estimate.end(), {"--starts", "1", "--no-profile"});
+  const double est_wall = TimeChild(estimate);
   fmt::print("estimate from a noisy 100 Hz log: {:.2f} s\n", est_wall);
-  report["estimate"] = {{"wall_s", est_wall}};
+  report["estimate"] = {{"wall_time_s", est_wall}};
 
   if (out.has_parent_path()) fs::create_directories(out.parent_path());
   common::WriteFileAtomically(out, report.dump(2) + "\n");
@@ -424,7 +439,12 @@ void RunBench(const BenchOptions& opts) {
 void RegisterBench(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("bench", "Measure simulation, Monte-Carlo, tuning and estimation speed");
   auto opts = std::make_shared<BenchOptions>();
-  cmd->add_flag("--quick", opts->quick, "One repetition and small budgets (about a minute)");
+  cmd->add_flag("--quick", opts->quick,
+                "One repetition and small budgets (about five minutes: the robust tuning of "
+                "the target is the same command as without it)");
+  cmd->add_flag("--smoke", opts->smoke,
+                "Every figure's command at the smallest budgets (seconds): proves the bench "
+                "runs; its times are not measurements");
   cmd->add_option("--repeat", opts->repeat, "Repetitions of each simulation")->capture_default_str();
   cmd->add_option("--out", opts->out, "JSON file of the figures")->capture_default_str();
   cmd->add_flag("--force", opts->force, "Replace --out if it exists");
