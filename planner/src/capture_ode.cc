@@ -15,13 +15,13 @@ struct CaptureOde::JetScratch {
 };
 
 CaptureOde::CaptureOde(const Scenario& s, const CaptureController& controller,
-                       Formulation formulation)
-    : held_rates(Eigen::VectorXd::Zero(s.model.robot.NumJoints())),
-      reduced_(formulation == Formulation::kMomentum),
+                       Formulation formulation, const DiscreteState& discrete)
+    : reduced_(formulation == Formulation::kMomentum),
       scenario_(s),
       model_(s.model),
       layout_(s.model.robot),
       controller_(controller),
+      discrete_(discrete),
       w_(s.model.robot, layout_.size + kNumQuadratures),
       packed_(Eigen::VectorXd::Zero(Size())),
       events_robot_(s.model.robot),
@@ -77,12 +77,12 @@ void CaptureOde::Evaluate(const VecX<S>& x, OdeWorkspace<S>& ws, bool mass_matri
   const auto xv = x.head(layout_.size);
   auto& data = ws.data;
   ws.xdot.resize(FullSize());
-  dynamics::EvaluateSystem(model_, force_active, xv, data, mass_matrix_ready);
-  if (continuous) {
+  dynamics::EvaluateSystem(model_, discrete_.force_active, xv, data, mass_matrix_ready);
+  if (discrete_.continuous) {
     const BasicControllerInput<S> in{&data.robot, data.target_position, data.target_velocity};
-    controller_.JointRatesOf(controller_state, in, ws.controller, ws.rates);
+    controller_.JointRatesOf(discrete_.controller, in, ws.controller, ws.rates);
   } else {
-    ws.rates = held_rates.template cast<S>();
+    ws.rates = discrete_.held_rates.template cast<S>();
   }
   const int n = layout_.joints;
   controller_.ServoTorquesOf(xv.segment(layout_.phi_ref, n), xv.segment(layout_.q + 3, n),
@@ -123,14 +123,14 @@ void CaptureOde::EvaluateForPeaks(std::span<const double> y) {
   Expand<double>(y, w_.x, w_.data.robot);
   const auto xv = w_.x.head(layout_.size);
   auto& data = w_.data;
-  dynamics::EvaluateContacts(model_, force_active, xv, data);
+  dynamics::EvaluateContacts(model_, discrete_.force_active, xv, data);
   // The controller needs H: Expand computed it in the momentum formulation.
   if (!reduced_) dynamics::ComputeMassMatrix(model_.robot, data.robot);
-  if (continuous) {
+  if (discrete_.continuous) {
     const ControllerInput in{&data.robot, data.target_position, data.target_velocity};
-    controller_.JointRatesOf(controller_state, in, w_.controller, w_.rates);
+    controller_.JointRatesOf(discrete_.controller, in, w_.controller, w_.rates);
   } else {
-    w_.rates = held_rates;
+    w_.rates = discrete_.held_rates;
   }
   const int n = layout_.joints;
   controller_.ServoTorquesOf(xv.segment(layout_.phi_ref, n), xv.segment(layout_.q + 3, n),
@@ -173,7 +173,7 @@ void CaptureOde::FullEvents(double /*t*/, const Eigen::VectorXd& x, std::span<do
   const Eigen::Vector2d p_t = xv.segment<2>(layout_.target_position);
   const Eigen::Vector2d v_t = xv.segment<2>(layout_.target_velocity);
   const double w_t = xv(layout_.target_rate);
-  const bool both = force_active[0] && force_active[1];
+  const bool both = discrete_.force_active[0] && discrete_.force_active[1];
   const double v_tol2 = scenario_.capture.v_tol * scenario_.capture.v_tol;
   for (int k = 0; k < kNumArms; ++k) {
     const int last = model_.robot.NumLinks(k) - 1;
@@ -182,7 +182,7 @@ void CaptureOde::FullEvents(double /*t*/, const Eigen::VectorXd& x, std::span<do
         events_robot_.tip_position[k], events_robot_.tip_velocity[k],
         events_robot_.link_rate[k][last]);
     g[kForceContact0 + k] = c.penetration;
-    g[kControllerContact0 + k] = controller_state.in_contact[k]
+    g[kControllerContact0 + k] = discrete_.controller.in_contact[k]
                                      ? c.penetration
                                      : c.penetration - controller_.params().delta_on;
     g[kApproachSpeed0 + k] = both ? v_tol2 - c.penetration_rate * c.penetration_rate : 1.0;
@@ -191,7 +191,7 @@ void CaptureOde::FullEvents(double /*t*/, const Eigen::VectorXd& x, std::span<do
   const double r = scenario_.capture.escape_radius;
   g[kEscape] = r * r - (p_t - events_robot_.base_position).squaredNorm();
   const double v_min = controller_.params().v_min;
-  g[kTargetSpeed] = continuous && controller_state.phase == Phase::kTrack
+  g[kTargetSpeed] = discrete_.continuous && discrete_.controller.phase == Phase::kTrack
                         ? v_t.squaredNorm() - v_min * v_min
                         : 1.0;
 }

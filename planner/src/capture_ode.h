@@ -1,6 +1,7 @@
-// The capture ODE: the constant system of one run (model, controller, formulation) with the
-// discrete state the run changes between integrator restarts (contact flags, controller
-// phase, held command). capture_run.h drives it; this file knows nothing of outputs.
+// The capture ODE: the constant system of one run (model, controller, formulation). It reads
+// the discrete state (contact flags, controller phase, held command) from a DiscreteState
+// the run owns and changes between integrator restarts (capture_run.h); it changes nothing
+// but its own scratch, and knows nothing of outputs.
 //
 //   y = [ dynamics state (dynamics::StateLayout) | quadratures ], less the base velocity in
 //   the momentum formulation (it follows from the conserved totals), and
@@ -49,6 +50,16 @@ enum EventIndex : int {
   kNumEvents = 10,
 };
 
+// The discrete state of the hybrid system: what a run changes at events and controller
+// samples, between integrator restarts. The ODE only reads it.
+struct DiscreteState {
+  explicit DiscreteState(int joints) : held_rates(Eigen::VectorXd::Zero(joints)) {}
+  ArmFlags force_active{false, false};  // the force law's contacts (delta_k = 0 events)
+  ControllerState controller;           // phase, tracking arm, the controller's contacts
+  bool continuous = true;               // false: held_rates (sampled control)
+  Eigen::VectorXd held_rates;           // phi_dot_d held until the next controller sample
+};
+
 // Everything one evaluation of f computes, for one scalar type, allocated once.
 template <typename S>
 struct OdeWorkspace {
@@ -75,7 +86,9 @@ class CaptureOde final : public integrators::OdeSystem {
   static constexpr int kJetWidth = 28;
   using Jet = ceres::Jet<double, kJetWidth>;
 
-  CaptureOde(const Scenario& s, const CaptureController& controller, Formulation formulation);
+  // `discrete` must outlive the ODE; the run changes it between integrator restarts.
+  CaptureOde(const Scenario& s, const CaptureController& controller, Formulation formulation,
+             const DiscreteState& discrete);
   ~CaptureOde() override;
 
   // The integrated state: the full state (dynamics::StateLayout plus the quadratures), less
@@ -144,11 +157,7 @@ class CaptureOde final : public integrators::OdeSystem {
   ControllerWorkspace& controller_workspace() { return w_.controller; }
   dynamics::SystemData<double>& mutable_data() { return w_.data; }
 
-  // Discrete state, changed by the run between integrator restarts.
-  ArmFlags force_active{false, false};
-  ControllerState controller_state;
-  bool continuous = true;        // false: the held command below (sampled control)
-  Eigen::VectorXd held_rates;    // phi_dot_d held until the next controller sample
+  const DiscreteState& discrete() const { return discrete_; }
 
  private:
   template <typename S>
@@ -159,6 +168,7 @@ class CaptureOde final : public integrators::OdeSystem {
   const dynamics::Model& model_;
   dynamics::StateLayout layout_;
   const CaptureController& controller_;
+  const DiscreteState& discrete_;
   Eigen::Vector2d linear_momentum_ = Eigen::Vector2d::Zero();
   double angular_momentum_ = 0.0;
   OdeWorkspace<double> w_;

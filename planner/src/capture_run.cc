@@ -28,19 +28,19 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r, bool* restart) {
     const bool rising = r.signs[e] > 0;
     if (i < kControllerContact0) {
       const int k = i - kForceContact0;
-      if (rising && !ode_.force_active[k]) force_on[k] = true;
-      if (!rising && ode_.force_active[k]) force_off[k] = true;
+      if (rising && !discrete_.force_active[k]) force_on[k] = true;
+      if (!rising && discrete_.force_active[k]) force_off[k] = true;
     } else if (i < kApproachSpeed0) {
       const int k = i - kControllerContact0;
-      const bool in = ode_.controller_state.in_contact[k];
+      const bool in = discrete_.controller.in_contact[k];
       if (rising && !in) ctl_on[k] = true;
       if (!rising && in) ctl_off[k] = true;
     } else if (i == kEscape) {
       escaped = escaped || !rising;
     } else if (i == kTargetSpeed) {
-      const bool before = ode_.controller_state.predict_path;
-      controller_.OnTargetSpeedCrossing(rising, ode_.controller_state);
-      prediction_changed = prediction_changed || ode_.controller_state.predict_path != before;
+      const bool before = discrete_.controller.predict_path;
+      controller_.OnTargetSpeedCrossing(rising, discrete_.controller);
+      prediction_changed = prediction_changed || discrete_.controller.predict_path != before;
     }
   }
   const bool contact_changed = force_on[0] || force_on[1] || force_off[0] || force_off[1] ||
@@ -63,7 +63,7 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r, bool* restart) {
   const int qi = ode_.QuadratureIndex();
   for (int k = 0; k < kNumArms; ++k) {
     if (force_on[k]) {
-      ode_.force_active[k] = true;
+      discrete_.force_active[k] = true;
       ImpactRecord rec;
       rec.arm = k;
       rec.onset = t;
@@ -76,7 +76,7 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r, bool* restart) {
       result_.impact_log.push_back(rec);
     }
     if (force_off[k]) {
-      ode_.force_active[k] = false;
+      discrete_.force_active[k] = false;
       if (open_impact_[k] >= 0) {
         auto& rec = result_.impact_log[open_impact_[k]];
         rec.release = t;
@@ -91,7 +91,7 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r, bool* restart) {
   }
   // The controller's phases.
   ObserveState();
-  ControllerInput in = ode_.continuous ? ControllerInput{&ode_.data().robot, ode_.data().target_position,
+  ControllerInput in = discrete_.continuous ? ControllerInput{&ode_.data().robot, ode_.data().target_position,
                                                           ode_.data().target_velocity}
                                         : Measured();
   in.chaser = &ode_.data().robot;
@@ -101,10 +101,10 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r, bool* restart) {
       // The controller's contact lies inside a force-law contact (delta_on >= 0 is reached
       // after delta = 0, and both end at the same release).
       if (open_impact_[k] >= 0) result_.impact_log[open_impact_[k]].controller_onset = t;
-      controller_.OnContactStart(k, ode_.controller_state);
+      controller_.OnContactStart(k, discrete_.controller);
     }
   }
-  if (ctl_off[0] || ctl_off[1]) controller_.OnContactEnd(ctl_off, in, ode_.controller_state);
+  if (ctl_off[0] || ctl_off[1]) controller_.OnContactEnd(ctl_off, in, discrete_.controller);
   Changed();
   // Chattering (MODEL.md 5.2).
   while (!recent_contact_events_.empty() &&
@@ -134,12 +134,12 @@ RunResult Run::Execute() {
   integrator_ = integrators::MakeIntegrator(iopt);
   Vec x0 = Vec::Zero(ode_.FullSize());
   x0.head(L.size) = InitialState(s_);
-  ode_.continuous = s_.sensing.rate_hz <= 0.0;
+  discrete_.continuous = s_.sensing.rate_hz <= 0.0;
   // References for the momentum drift (MODEL.md 6), and the totals the momentum formulation
   // keeps.
   {
     dynamics::SystemData<double> initial(s_.model.robot);
-    dynamics::EvaluateSystem(s_.model, ode_.force_active, x0.head(L.size), initial);
+    dynamics::EvaluateSystem(s_.model, discrete_.force_active, x0.head(L.size), initial);
     const auto b = dynamics::ComputeBalance(s_.model, initial);
     ode_.SetConservedMomentum(b.linear_momentum, b.angular_momentum);
     p0_ = b.linear_momentum;
@@ -150,7 +150,7 @@ RunResult Run::Execute() {
   }
   ode_.Compress(x0, y_);
   integrator_->Initialize(ode_, 0.0, std::span<const double>(y_.data(), y_.size()));
-  if (!ode_.continuous) {
+  if (!discrete_.continuous) {
     control_period_ = 1.0 / s_.sensing.rate_hz;
     // Measurements due before t = 0 see the initial state.
     TakeMeasurement(0.0);
@@ -181,7 +181,7 @@ RunResult Run::Execute() {
     double t_stop = t_max;
     double t_control = std::numeric_limits<double>::infinity();
     double t_measure = std::numeric_limits<double>::infinity();
-    if (!ode_.continuous) {
+    if (!discrete_.continuous) {
       t_control = next_control_index_ * control_period_;
       t_stop = std::min(t_stop, t_control);
       if (s_.sensing.delay > 0.0) {
@@ -227,7 +227,7 @@ RunResult Run::Execute() {
       TakeMeasurement(next_measurement_index_ * control_period_);
       ++next_measurement_index_;
     }
-    if (!ode_.continuous && t >= t_control) {
+    if (!discrete_.continuous && t >= t_control) {
       if (s_.sensing.delay == 0.0) TakeMeasurement(t);
       // The newest measurement due by now; before the first is due, the initial one stands.
       while (!measurements_.empty() && measurements_.front().first <= t) {
@@ -235,7 +235,7 @@ RunResult Run::Execute() {
         measurements_.pop_front();
       }
       ++next_control_index_;
-      auto& cs = ode_.controller_state;
+      auto& cs = discrete_.controller;
       if (cs.phase == Phase::kTrack) cs.predict_path = !controller_.TargetIsSlow(latest_measurement_);
       Changed();
       UpdateHeldCommand();

@@ -31,7 +31,8 @@ class Run final : public CaptureOde::StepObserver {
       : s_(s),
         options_(options),
         controller_(s.model.robot, s.model.target.radius, s.control, ApproachDirection(s)),
-        ode_(s, controller_, options.formulation),
+        discrete_(s.model.robot.NumJoints()),
+        ode_(s, controller_, options.formulation, discrete_),
         rng_(s.sensing.seed) {
     ode_.SetStepObserver(this);
   }
@@ -96,6 +97,7 @@ class Run final : public CaptureOde::StepObserver {
   const Scenario& s_;
   SimulationOptions options_;
   CaptureController controller_;
+  DiscreteState discrete_;  // what the events and samples change; ode_ reads it
   CaptureOde ode_;
   std::unique_ptr<integrators::Integrator> integrator_;
   std::mt19937_64 rng_;

@@ -69,8 +69,8 @@ void Run::Record(bool at_event) {
   Sample smp;
   smp.t = t;
   smp.at_event = at_event;
-  smp.phase = ode_.controller_state.phase;
-  smp.tracking_arm = ode_.controller_state.tracking_arm;
+  smp.phase = discrete_.controller.phase;
+  smp.tracking_arm = discrete_.controller.tracking_arm;
   smp.base = x_.segment<3>(L.q);
   smp.base_velocity = x_.segment<3>(L.qd);
   smp.target << d.target_position, d.target_angle;
@@ -195,12 +195,12 @@ void Run::TakeMeasurement(double use_time) {
 
 // The command held until the next controller sample, from the latest usable measurement.
 void Run::UpdateHeldCommand() {
-  if (ode_.continuous) return;
+  if (discrete_.continuous) return;
   ObserveState();  // kinematics and H at the current state (the robot's own sensors)
   latest_measurement_.chaser = &ode_.data().robot;
   ControllerInput in = latest_measurement_;
   in.chaser = &ode_.data().robot;
-  controller_.JointRates(ode_.controller_state, in, ode_.controller_workspace(), ode_.held_rates);
+  controller_.JointRates(discrete_.controller, in, ode_.controller_workspace(), discrete_.held_rates);
   Changed();
 }
 
@@ -237,7 +237,7 @@ void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {
       if (i >= kApproachSpeed0 && i < kEscape) slow_flags_[i - kApproachSpeed0] = r->signs[e] > 0;
     }
   }
-  const bool both = ode_.force_active[0] && ode_.force_active[1];
+  const bool both = discrete_.force_active[0] && discrete_.force_active[1];
   const bool holds = both && std::all_of(slow_flags_.begin(), slow_flags_.end(), [](bool b) { return b; });
   if (holds && !dwell_running_) {
     dwell_running_ = true;

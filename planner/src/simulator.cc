@@ -113,13 +113,14 @@ OdeCost MeasureOdeCost(const Scenario& s, int calls) {
   if (std::string e = s.Validate(); !e.empty()) throw std::invalid_argument(e);
   const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
                                      ApproachDirection(s));
-  CaptureOde ode(s, controller, Formulation::kMomentum);
+  const internal::DiscreteState discrete(s.model.robot.NumJoints());
+  CaptureOde ode(s, controller, Formulation::kMomentum, discrete);
   const dynamics::StateLayout L(s.model.robot);
   Vec x0 = Vec::Zero(ode.FullSize());
   x0.head(L.size) = InitialState(s);
   {
     dynamics::SystemData<double> initial(s.model.robot);
-    dynamics::EvaluateSystem(s.model, ode.force_active, x0.head(L.size), initial);
+    dynamics::EvaluateSystem(s.model, discrete.force_active, x0.head(L.size), initial);
     const auto b = dynamics::ComputeBalance(s.model, initial);
     ode.SetConservedMomentum(b.linear_momentum, b.angular_momentum);
   }

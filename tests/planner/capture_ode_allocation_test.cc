@@ -32,7 +32,8 @@ struct Fixture {
   Scenario s = PaperSimulationScenario();
   CaptureController controller{s.model.robot, s.model.target.radius, s.control,
                                ApproachDirection(s)};
-  CaptureOde ode{s, controller, Formulation::kMomentum};
+  DiscreteState discrete{s.model.robot.NumJoints()};
+  CaptureOde ode{s, controller, Formulation::kMomentum, discrete};
   Eigen::VectorXd y;
   Fixture() {
     const dynamics::StateLayout L(s.model.robot);
@@ -50,9 +51,9 @@ TEST(CaptureOdeAllocation, RhsJacobianAndEventsAllocateNothing) {
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
   const long before = g_allocations.load();
   for (int i = 0; i < 4; ++i) {
-    f.ode.force_active = {i % 2 == 1, i >= 2};
-    f.ode.controller_state.phase = i < 2 ? Phase::kApproach : Phase::kTrack;
-    f.ode.controller_state.tracking_arm = 1;
+    f.discrete.force_active = {i % 2 == 1, i >= 2};
+    f.discrete.controller.phase = i < 2 ? Phase::kApproach : Phase::kTrack;
+    f.discrete.controller.tracking_arm = 1;
     ASSERT_EQ(f.ode.Rhs(0.0, AsSpan(f.y), AsSpan(ydot)), 0);
     ASSERT_EQ(f.ode.Jacobian(0.0, AsSpan(f.y), J), 0);
     f.ode.Events(0.0, AsSpan(f.y), AsSpan(g));

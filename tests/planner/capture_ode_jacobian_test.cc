@@ -79,14 +79,15 @@ TEST_P(CaptureOdeJacobian, MatchesCentralDifferencesInEveryPhaseInAndOutOfContac
       const Eigen::VectorXd x = RandomFullState(s, c.contact, rng);
       const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
                                          ApproachDirection(s));
-      CaptureOde ode(s, controller, formulation);
-      ode.force_active = c.contact;
-      ode.controller_state.phase = c.phase;
-      ode.controller_state.tracking_arm = c.tracking_arm;
-      ode.controller_state.predict_path = c.predict_path;
-      ode.controller_state.in_contact = c.contact;
-      ode.continuous = c.continuous;
-      if (!c.continuous) ode.held_rates = Eigen::VectorXd::Constant(6, 0.01);
+      DiscreteState discrete(s.model.robot.NumJoints());
+      discrete.force_active = c.contact;
+      discrete.controller.phase = c.phase;
+      discrete.controller.tracking_arm = c.tracking_arm;
+      discrete.controller.predict_path = c.predict_path;
+      discrete.controller.in_contact = c.contact;
+      discrete.continuous = c.continuous;
+      if (!c.continuous) discrete.held_rates = Eigen::VectorXd::Constant(6, 0.01);
+      CaptureOde ode(s, controller, formulation, discrete);
       // The momentum the state carries (a chaser momentum of zero is not required).
       ode.SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
       Eigen::VectorXd y;
