@@ -156,6 +156,7 @@ RunResult Run::Execute() {
     TakeMeasurement(0.0);
     latest_measurement_ = measurements_.front().second;
     measurements_.clear();
+    measurements_.reserve(static_cast<size_t>(std::ceil(s_.sensing.delay / control_period_)) + 2);
     next_control_index_ = 1;
     // Sample i is measured at i T - delay and used at i T.
     next_measurement_index_ =
@@ -232,7 +233,7 @@ RunResult Run::Execute() {
       // The newest measurement due by now; before the first is due, the initial one stands.
       while (!measurements_.empty() && measurements_.front().first <= t) {
         latest_measurement_ = measurements_.front().second;
-        measurements_.pop_front();
+        measurements_.erase(measurements_.begin());
       }
       ++next_control_index_;
       auto& cs = discrete_.controller;

@@ -16,6 +16,7 @@
 #include <random>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "capture_ode.h"
 #include "recap/integrators/integrator.h"
@@ -115,7 +116,9 @@ class Run final : public CaptureOde::StepObserver {
   // Sampled control.
   double control_period_ = 0.0;
   long next_control_index_ = 0;
-  std::deque<std::pair<double, ControllerInput>> measurements_;  // (time of use, value)
+  // (time of use, value), oldest first: a FIFO of at most delay / period + 1 entries, in a
+  // vector reserved at the start so that a sample allocates nothing.
+  std::vector<std::pair<double, ControllerInput>> measurements_;
   long next_measurement_index_ = 0;
   ControllerInput latest_measurement_;
   // Momentum drift references.

@@ -1,6 +1,7 @@
 // The capture ODE's right-hand side, exact Jacobian and event functions allocate no heap
 // memory, and neither does a CVODE step of it between events (the integrator's Advance with
-// the step observer of the run): every operator new in this binary is counted.
+// the step observer of the run), nor a whole run's steps, output points and controller
+// samples: every operator new in this binary is counted.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -87,6 +88,38 @@ TEST(CaptureOdeAllocation, CvodeStepsBetweenEventsAllocateNothing) {
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_GT(observer.steps, 10);
   EXPECT_GT(integrator->Stats().jacobian_evaluations, 0);
+}
+
+// A whole run (planner::Simulate, metrics only) allocates nothing per step, output point
+// or controller sample: two runs that end at different times with no event between cost
+// the same allocations (the set-up, the impact records, the result), in free flight and
+// in contact, with continuous and with sampled control.
+long AllocationsOfARunTo(Scenario s, double t_max) {
+  s.run.t_max = t_max;
+  SimulationOptions o;
+  o.record_samples = false;
+  const long before = g_allocations.load();
+  const RunResult r = Simulate(s, o);
+  const long used = g_allocations.load() - before;
+  EXPECT_EQ(r.outcome, Outcome::kTimeout) << r.message;
+  return used;
+}
+
+TEST(CaptureRunAllocation, StepsOutputPointsAndSamplesAllocateNothing) {
+  const Scenario paper = PaperSimulationScenario();
+  AllocationsOfARunTo(paper, 0.1);  // the program's one-time tables (the scenario schema)
+  // paper-simulation: the first contact (arm 2) from 0.979 s to 1.288 s.
+  const long to_0_5 = AllocationsOfARunTo(paper, 0.5);
+  EXPECT_EQ(AllocationsOfARunTo(paper, 0.9), to_0_5) << "free flight";
+  const long to_1_05 = AllocationsOfARunTo(paper, 1.05);
+  EXPECT_EQ(AllocationsOfARunTo(paper, 1.25), to_1_05) << "in contact";
+  // Sampled control at 100 Hz with a measurement delay: a sample every 10 ms, each queued
+  // until it is used.
+  Scenario sampled = paper;
+  sampled.sensing.rate_hz = 100.0;
+  sampled.sensing.delay = 0.02;
+  const long sampled_to_0_5 = AllocationsOfARunTo(sampled, 0.5);
+  EXPECT_EQ(AllocationsOfARunTo(sampled, 0.9), sampled_to_0_5) << "sampled control";
 }
 
 }  // namespace
