@@ -65,7 +65,7 @@ void Run::Record(bool at_event) {
   max_dp_ = std::max(max_dp_, (balance.linear_momentum - p0_).norm());
   max_dl_ = std::max(max_dl_, std::abs(balance.angular_momentum - l0_));
   result_.energy_dissipated = x_(ode_.QuadratureIndex());
-  if (!options_.record_samples) return;
+  if (!options_.record_samples && options_.sample_sink == nullptr) return;
   Sample smp;
   smp.t = t;
   smp.at_event = at_event;
@@ -98,7 +98,8 @@ void Run::Record(bool at_event) {
   smp.min_singular_value = result_.min_singular_value;
   smp.joints = x_.segment(L.q + 3, L.joints);
   smp.torques = ode_.tau();
-  result_.samples.push_back(std::move(smp));
+  if (options_.sample_sink != nullptr) options_.sample_sink->Take(smp);
+  if (options_.record_samples) result_.samples.push_back(std::move(smp));
 }
 
 Run::PeakValues Run::PeaksAt(double t, const integrators::DenseOutput& x) {

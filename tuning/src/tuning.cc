@@ -64,8 +64,11 @@ struct Evaluator {
     const Scenario reference = s;  // the penalty refers to the unshortened run
     planner::SimulationOptions sim;
     sim.cancel = options->cancel;
-    sim.record_samples = surrogate;
+    // The surrogate integrates the samples as they come; no evaluation keeps them.
+    sim.record_samples = false;
+    SoftCaptureTimeIntegral soft(reference, options->soft_energy_fraction);
     if (surrogate) {
+      sim.sample_sink = &soft;
       s.integrator.rtol = std::min(s.integrator.rtol, options->surrogate_rtol);
       s.integrator.atol = std::min(s.integrator.atol, options->surrogate_rtol * 1e-2);
     } else {
@@ -74,10 +77,7 @@ struct Evaluator {
     RunResult r = planner::Simulate(s, sim);
     out.cancelled = options->cancel != nullptr && options->cancel->load() &&
                     r.outcome == Outcome::kFault;
-    out.objective = surrogate ? SoftCaptureTime(r, reference, options->soft_energy_fraction)
-                              : CaptureObjective(r, reference);
-    r.samples.clear();
-    r.samples.shrink_to_fit();
+    out.objective = surrogate ? soft.Value(r) : CaptureObjective(r, reference);
     out.run = std::move(r);
     return out;
   }
@@ -275,29 +275,41 @@ double CaptureObjective(const RunResult& run, const Scenario& reference) {
   return t_max + t_max * std::min(remaining / InitialRelativeSpeed(reference), 2.0);
 }
 
-double SoftCaptureTime(const RunResult& run, const Scenario& scenario, double energy_fraction) {
-  if (run.outcome == Outcome::kFault || run.samples.empty()) return 3 * scenario.run.t_max;
-  const double m_t = scenario.model.target.mass, i_t = scenario.model.target.inertia;
-  const double m_c = scenario.model.robot.TotalMass();
-  auto energy = [&](const planner::Sample& s) {
-    const Eigen::Vector2d v_rel = s.target_velocity - s.chaser_momentum / m_c;
-    return 0.5 * m_t * v_rel.squaredNorm() + 0.5 * i_t * s.target_rate * s.target_rate;
-  };
-  const double e0 = std::max(energy(run.samples.front()), 1e-12);
-  const double e_c = energy_fraction * e0;
-  auto weight = [&](const planner::Sample& s) {
-    const double e = energy(s);
-    return e / (e + e_c);
-  };
-  double integral = 0.0;
-  for (size_t k = 1; k < run.samples.size(); ++k)
-    integral += 0.5 * (weight(run.samples[k]) + weight(run.samples[k - 1])) *
-                (run.samples[k].t - run.samples[k - 1].t);
+SoftCaptureTimeIntegral::SoftCaptureTimeIntegral(const Scenario& scenario, double energy_fraction)
+    : target_mass_(scenario.model.target.mass),
+      target_inertia_(scenario.model.target.inertia),
+      chaser_mass_(scenario.model.robot.TotalMass()),
+      energy_fraction_(energy_fraction),
+      t_max_(scenario.run.t_max) {}
+
+double SoftCaptureTimeIntegral::Weight(const planner::Sample& s) {
+  const Eigen::Vector2d v_rel = s.target_velocity - s.chaser_momentum / chaser_mass_;
+  const double e = 0.5 * target_mass_ * v_rel.squaredNorm() +
+                   0.5 * target_inertia_ * s.target_rate * s.target_rate;
+  if (!started_) threshold_ = energy_fraction_ * std::max(e, 1e-12);
+  return e / (e + threshold_);
+}
+
+void SoftCaptureTimeIntegral::Take(const planner::Sample& sample) {
+  const double w = Weight(sample);
+  if (started_) integral_ += 0.5 * (w + last_weight_) * (sample.t - last_t_);
+  started_ = true;
+  last_t_ = sample.t;
+  last_weight_ = w;
+}
+
+double SoftCaptureTimeIntegral::Value(const RunResult& run) const {
+  if (run.outcome == Outcome::kFault || !started_) return 3 * t_max_;
   // A run that ended without capture counts its last state until t_max.
   if (run.outcome != Outcome::kCaptured)
-    integral += std::max(0.0, scenario.run.t_max - run.samples.back().t) *
-                weight(run.samples.back());
-  return integral;
+    return integral_ + std::max(0.0, t_max_ - last_t_) * last_weight_;
+  return integral_;
+}
+
+double SoftCaptureTime(const RunResult& run, const Scenario& scenario, double energy_fraction) {
+  SoftCaptureTimeIntegral integral(scenario, energy_fraction);
+  for (const planner::Sample& s : run.samples) integral.Take(s);
+  return integral.Value(run);
 }
 
 std::vector<ScenarioDocument> SampleDocuments(const ScenarioDocument& base,

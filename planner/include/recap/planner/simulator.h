@@ -107,9 +107,22 @@ struct RunResult {
 // it like every other velocity, so the momentum drift measures the integration error.
 enum class Formulation { kMomentum, kFull };
 
+// Where a run's samples (every output point and every event point, in time order) go
+// besides RunResult::samples: a caller that needs one figure of the time series (e.g. an
+// integral) takes them here and keeps only that, with record_samples = false.
+class SampleSink {
+ public:
+  virtual ~SampleSink() = default;
+  virtual void Take(const Sample& sample) = 0;
+};
+
+// What a run keeps is the caller's choice: the metrics always; the time series in
+// RunResult::samples (record_samples: recap simulate, reports, Python); each sample handed
+// to a sink (sample_sink). Studies, tuning and landscapes keep the metrics only.
 struct SimulationOptions {
   Formulation formulation = Formulation::kMomentum;
-  bool record_samples = true;          // false: metrics only (studies and tuning)
+  bool record_samples = true;          // false: no RunResult::samples
+  SampleSink* sample_sink = nullptr;   // also handed every sample (not owned)
   const std::atomic<bool>* cancel = nullptr;  // set to stop early (outcome FAULT "cancelled")
 };
 

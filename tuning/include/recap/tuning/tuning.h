@@ -159,7 +159,26 @@ struct TuningResult {
 
 // The objective of one run (above); `reference` is the scenario the run came from.
 double CaptureObjective(const planner::RunResult& run, const planner::Scenario& reference);
-// ∫ E/(E + E_c) dt over the run's samples (trapezoidal); needs record_samples.
+// ∫ E/(E + E_c) dt over a run's samples (trapezoidal), E the target's kinetic energy
+// relative to the chaser's centre of mass and E_c = energy_fraction x E at the first sample;
+// a run that ended without capture counts its last state until t_max, a FAULT (or a run
+// without samples) is 3 t_max. The sink takes the samples as the run makes them, so the
+// run keeps none (the Ipopt surrogate's objective).
+class SoftCaptureTimeIntegral final : public planner::SampleSink {
+ public:
+  SoftCaptureTimeIntegral(const planner::Scenario& scenario, double energy_fraction);
+  void Take(const planner::Sample& sample) override;
+  // After the run: the integral, with its outcome's tail or penalty.
+  double Value(const planner::RunResult& run) const;
+
+ private:
+  double Weight(const planner::Sample& s);
+  double target_mass_, target_inertia_, chaser_mass_, energy_fraction_, t_max_;
+  bool started_ = false;
+  double threshold_ = 0.0;  // E_c
+  double last_t_ = 0.0, last_weight_ = 0.0, integral_ = 0.0;
+};
+// The same over a run that kept its samples (record_samples).
 double SoftCaptureTime(const planner::RunResult& run, const planner::Scenario& scenario,
                        double energy_fraction);
 
