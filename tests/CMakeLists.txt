@@ -9,6 +9,11 @@ function(recap_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endfunction()
 
+# The counting allocator of tests/support/allocation_counter.h: an allocation test links it into
+# an executable of its own (it replaces malloc, or operator new, for the whole process).
+add_library(recap_test_allocation_counter OBJECT support/allocation_counter.cc)
+target_include_directories(recap_test_allocation_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
 foreach(suite common dynamics integrators optimization planner estimation studies tuning reports cli
               python reliability)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)

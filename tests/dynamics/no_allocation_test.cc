@@ -1,25 +1,10 @@
-// The state derivative allocates no heap memory: every operator new in this binary is
-// counted while it runs.
+// The state derivative allocates no heap memory: every allocation of this binary (malloc,
+// which Eigen uses, and operator new) is counted while it runs (allocation_counter.h).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "allocation_counter.h"
 #include "recap/dynamics/system.h"
 #include "test_models.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace recap::dynamics {
 namespace {
@@ -33,7 +18,7 @@ TEST(NoAllocation, StateDerivativeAllocatesNothing) {
   Eigen::VectorXd xdot(x.size());
   SystemData<double> data(m.robot);
   TipJacobians<double> tips;
-  const long before = g_allocations.load();
+  const test_support::AllocationCount count;
   for (int i = 0; i < 10; ++i) {
     EvaluateSystem(m, {true, i % 2 == 0}, x, data);
     ComputeTipJacobians(m.robot, data.robot, tips);
@@ -41,11 +26,18 @@ TEST(NoAllocation, StateDerivativeAllocatesNothing) {
     const auto balance = ComputeBalance(m, data);
     ASSERT_TRUE(std::isfinite(balance.kinetic_energy));
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
-  // The counter itself works.
-  auto* probe = new int(3);
-  EXPECT_GT(g_allocations.load() - before, 0);
+  EXPECT_EQ(count.Since(), 0);
+  // The counter itself works, for operator new and for Eigen's heap arrays (std::malloc).
+  int* volatile probe = new int(3);
+  EXPECT_GT(count.Since(), 0);
   delete probe;
+  if (test_support::CountsMalloc()) {
+    const test_support::AllocationCount eigen;
+    const Eigen::VectorXd v = Eigen::VectorXd::Constant(x.size(), 2.0) + x;
+    const long seen = eigen.Since();
+    EXPECT_TRUE(std::isfinite(v.sum()));
+    EXPECT_EQ(seen, 1);
+  }
 }
 
 }  // namespace

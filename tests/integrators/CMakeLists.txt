@@ -1,7 +1,7 @@
 recap_add_test(integrators_test
   SOURCES integrators_test.cc options_test.cc
   LIBS recap::integrators)
-# Own executable: it replaces the global operator new to count allocations.
+# Own executable: the counting allocator replaces malloc for the whole process.
 recap_add_test(integrators_allocation_test
   SOURCES allocation_test.cc
-  LIBS recap::integrators)
+  LIBS recap::integrators recap_test_allocation_counter)

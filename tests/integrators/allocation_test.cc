@@ -1,33 +1,19 @@
 // The integration hot path allocates nothing (Drake's limit-malloc test in miniature): after
-// set-up, Advance calls that report no event make no C++ heap allocation. This binary replaces
-// the global operator new to count; SUNDIALS' own malloc is set-up only.
+// set-up, Advance calls that report no event make no C++ heap allocation, and no allocation
+// at all (malloc included: SUNDIALS') with the system's own Jacobian. CVODE's
+// difference-quotient Jacobian (SUNDIALS 6's cvLsDenseDQJac) clones an empty N_Vector, three
+// small mallocs, on every Jacobian update: only its C++ allocations are checked. This binary
+// links the counting allocator (allocation_counter.h).
 #include <gtest/gtest.h>
 
-#include <atomic>
+#include <Eigen/Core>
 #include <cstdlib>
-#include <new>
 #include <ostream>
+#include <utility>
 #include <vector>
 
+#include "allocation_counter.h"
 #include "recap/integrators/integrator.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-
-void* CountedAllocate(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t size) { return CountedAllocate(size); }
-void* operator new[](std::size_t size) { return CountedAllocate(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace recap::integrators {
 namespace {
@@ -47,13 +33,51 @@ class QuietOscillator : public OdeSystem {
   }
 };
 
+// The same with its exact Jacobian, which CVODE then uses.
+class QuietOscillatorWithJacobian : public QuietOscillator {
+ public:
+  bool HasJacobian() const override { return true; }
+  int Jacobian(double, std::span<const double>, Eigen::Ref<Eigen::MatrixXd> J) override {
+    J(0, 1) = 1.0;
+    J(1, 0) = -1.0;
+    return 0;
+  }
+};
+
+// Allocations over 49 Advance calls of `system` after the first: {all, operator new only}.
+std::pair<long, long> AllocationsOfAdvance(IntegratorKind kind, OdeSystem& system) {
+  IntegratorOptions options;
+  options.kind = kind;
+  auto integrator = MakeIntegrator(options);
+  const double x0[2] = {1.0, 0.0};
+  integrator->Initialize(system, 0.0, x0);
+  EXPECT_EQ(integrator->Advance(0.1, 10.0).status, AdvanceStatus::kOk);
+
+  const test_support::AllocationCount count;
+  bool all_ok = true;
+  for (int k = 2; k <= 50; ++k) {
+    all_ok = all_ok && integrator->Advance(0.1 * k, 10.0).status == AdvanceStatus::kOk;
+  }
+  const std::pair<long, long> seen{count.Since(), count.NewSince()};
+  EXPECT_TRUE(all_ok);
+  return seen;
+}
+
 TEST(AllocationCounterTest, SeesAllocations) {
-  g_allocations = 0;
-  g_counting = true;
-  auto* p = new std::vector<double>(16);
-  g_counting = false;
+  const test_support::AllocationCount count;
+  std::vector<double>* volatile p = new std::vector<double>(16);
+  const long seen = count.Since(), news = count.NewSince();
   delete p;
-  EXPECT_EQ(g_allocations.load(), 2);  // the vector object and its buffer
+  EXPECT_EQ(seen, 2);  // the vector object and its buffer
+  EXPECT_EQ(news, 2);
+  if (test_support::CountsMalloc()) {
+    const test_support::AllocationCount c_heap;
+    void* volatile q = std::malloc(8);
+    const long seen_malloc = c_heap.Since(), news_malloc = c_heap.NewSince();
+    std::free(q);
+    EXPECT_EQ(seen_malloc, 1);
+    EXPECT_EQ(news_malloc, 0);
+  }
 }
 
 }  // namespace
@@ -66,23 +90,20 @@ namespace {
 class AllocationTest : public ::testing::TestWithParam<IntegratorKind> {};
 
 TEST_P(AllocationTest, AdvanceWithoutEventsDoesNotAllocate) {
-  IntegratorOptions options;
-  options.kind = GetParam();
-  auto integrator = MakeIntegrator(options);
   QuietOscillator system;
-  const double x0[2] = {1.0, 0.0};
-  integrator->Initialize(system, 0.0, x0);
-  ASSERT_EQ(integrator->Advance(0.1, 10.0).status, AdvanceStatus::kOk);
-
-  g_allocations = 0;
-  g_counting = true;
-  bool all_ok = true;
-  for (int k = 2; k <= 50; ++k) {
-    all_ok = all_ok && integrator->Advance(0.1 * k, 10.0).status == AdvanceStatus::kOk;
+  const auto [all, news] = AllocationsOfAdvance(GetParam(), system);
+  EXPECT_EQ(news, 0);
+  // Only CVODE forms a Jacobian, by difference quotients here (see the top).
+  if (GetParam() != IntegratorKind::kCvodeBdf) {
+    EXPECT_EQ(all, 0);
   }
-  g_counting = false;
-  EXPECT_TRUE(all_ok);
-  EXPECT_EQ(g_allocations.load(), 0);
+}
+
+TEST_P(AllocationTest, AdvanceWithTheSystemJacobianAllocatesNothingAtAll) {
+  QuietOscillatorWithJacobian system;
+  const auto [all, news] = AllocationsOfAdvance(GetParam(), system);
+  EXPECT_EQ(news, 0);
+  EXPECT_EQ(all, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(AllIntegrators, AllocationTest,
