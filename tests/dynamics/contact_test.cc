@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <utility>
 
 #include "recap/dynamics/system.h"
 #include "test_models.h"
@@ -86,33 +87,60 @@ TEST(Contact, SpinOfTheTargetIsSlipAtTheContactPoint) {
   EXPECT_LT(f.target_torque * w, 0.0);
 }
 
+// The paper's model under one normal law (Hunt-Crossley stiff enough to hold the tips) in a
+// random state with both arms in contact, evaluated, with random joint torques and the state
+// derivative they give.
+struct InContact {
+  Model m;
+  Eigen::VectorXd x;
+  SystemData<double> data;
+  Eigen::VectorXd tau, xdot;
+};
+
+InContact RandomlyInContact(NormalLaw law, std::mt19937_64& rng) {
+  Model m = PaperSimulationModel();
+  m.contact.law = law;
+  m.contact.stiffness = law == NormalLaw::kHuntCrossley ? 1e6 : 900.0;
+  m.contact.hc_damping = 2.0;
+  Eigen::VectorXd x = RandomStateInContact(m, rng, 5e-3);  // sets the target's radius
+  InContact c{m, std::move(x), SystemData<double>(m.robot), {}, {}};
+  EvaluateSystem(c.m, {true, true}, c.x, c.data);
+  c.tau = RandomVector(m.robot.NumJoints(), 20.0, rng);
+  c.xdot.resize(c.x.size());
+  ComputeStateDerivative(c.m, c.tau, Eigen::VectorXd::Zero(6), c.data, c.xdot);
+  return c;
+}
+
+// The balance (momenta, energies) of m in state s, both arms in contact.
+SystemBalance<double> BalanceAt(const Model& m, const Eigen::VectorXd& s) {
+  SystemData<double> data(m.robot);
+  EvaluateSystem(m, {true, true}, s, data);
+  return ComputeBalance(m, data);
+}
+
+// d/dt f(x(t)) along xdot by a central difference of step h (evaluated: an Eigen expression
+// would outlive the two values it reads).
+template <typename F>
+auto RateAlong(F f, const Eigen::VectorXd& x, const Eigen::VectorXd& xdot, double h)
+    -> decltype(f(x)) {
+  return (f(x + h * xdot) - f(x - h * xdot)) / (2 * h);
+}
+
 class ConservationTest : public ::testing::TestWithParam<NormalLaw> {};
 
 TEST_P(ConservationTest, MomentumRatesVanishInContact) {
   std::mt19937_64 rng(11);
   for (int trial = 0; trial < 20; ++trial) {
-    Model m = PaperSimulationModel();
-    m.contact.law = GetParam();
-    m.contact.stiffness = GetParam() == NormalLaw::kHuntCrossley ? 1e6 : 900.0;
-    m.contact.hc_damping = 2.0;
-    const Eigen::VectorXd x = RandomStateInContact(m, rng, 5e-3);
-    SystemData<double> data(m.robot);
-    EvaluateSystem(m, {true, true}, x, data);
-    ASSERT_GT(data.contact[0].normal_force + data.contact[1].normal_force, 0.0);
-    Eigen::VectorXd tau = RandomVector(m.robot.NumJoints(), 20.0, rng);
-    Eigen::VectorXd xdot(x.size());
-    ComputeStateDerivative(m, tau, Eigen::VectorXd::Zero(6), data, xdot);
+    const InContact c = RandomlyInContact(GetParam(), rng);
+    ASSERT_GT(c.data.contact[0].normal_force + c.data.contact[1].normal_force, 0.0);
     // Momenta are linear in velocities at fixed positions; d/dt = dP/dx . xdot. Use a tiny
     // step along xdot and compare the momentum before and after (central difference).
-    const double h = 1e-7;
     auto momenta = [&](const Eigen::VectorXd& s) {
-      SystemData<double> dd(m.robot);
-      EvaluateSystem(m, {true, true}, s, dd);
-      const auto b = ComputeBalance(m, dd);
+      const SystemBalance<double> b = BalanceAt(c.m, s);
       return Eigen::Vector3d(b.linear_momentum.x(), b.linear_momentum.y(), b.angular_momentum);
     };
-    const Eigen::Vector3d rate = (momenta(x + h * xdot) - momenta(x - h * xdot)) / (2 * h);
-    const double scale = data.contact[0].force.norm() + data.contact[1].force.norm();
+    const Eigen::Vector3d rate = RateAlong(momenta, c.x, c.xdot, 1e-7);
+    const double scale = c.data.contact[0].force.norm() + c.data.contact[1].force.norm();
     EXPECT_LT(rate.head<2>().norm(), 1e-6 * scale) << rate.transpose();
     EXPECT_LT(std::abs(rate(2)), 1e-6 * scale) << rate.transpose();
   }
@@ -121,26 +149,14 @@ TEST_P(ConservationTest, MomentumRatesVanishInContact) {
 TEST_P(ConservationTest, PowerBalanceHolds) {
   std::mt19937_64 rng(23);
   for (int trial = 0; trial < 20; ++trial) {
-    Model m = PaperSimulationModel();
-    m.contact.law = GetParam();
-    m.contact.stiffness = GetParam() == NormalLaw::kHuntCrossley ? 1e6 : 900.0;
-    m.contact.hc_damping = 2.0;
-    const Eigen::VectorXd x = RandomStateInContact(m, rng, 5e-3);
-    SystemData<double> data(m.robot);
-    EvaluateSystem(m, {true, true}, x, data);
-    const Eigen::VectorXd tau = RandomVector(m.robot.NumJoints(), 20.0, rng);
-    Eigen::VectorXd xdot(x.size());
-    ComputeStateDerivative(m, tau, Eigen::VectorXd::Zero(6), data, xdot);
-    const auto b = ComputeBalance(m, data);
-    const double actuator = ActuatorPower(m.robot, data.robot, tau);
+    const InContact c = RandomlyInContact(GetParam(), rng);
+    const SystemBalance<double> b = ComputeBalance(c.m, c.data);
+    const double actuator = ActuatorPower(c.m.robot, c.data.robot, c.tau);
     auto energy = [&](const Eigen::VectorXd& s) {
-      SystemData<double> dd(m.robot);
-      EvaluateSystem(m, {true, true}, s, dd);
-      const auto bb = ComputeBalance(m, dd);
+      const SystemBalance<double> bb = BalanceAt(c.m, s);
       return bb.kinetic_energy + bb.contact_potential;
     };
-    const double h = 1e-6;
-    const double dEdt = (energy(x + h * xdot) - energy(x - h * xdot)) / (2 * h);
+    const double dEdt = RateAlong(energy, c.x, c.xdot, 1e-6);
     const double expected = actuator - b.contact_dissipation;
     EXPECT_NEAR(dEdt, expected, 1e-6 * (std::abs(actuator) + b.contact_dissipation + 1.0));
     EXPECT_GE(b.contact_dissipation, 0.0);

@@ -32,16 +32,28 @@ Eigen::VectorXd MomentumFd(const Robot& r, const Eigen::VectorXd& q, const Eigen
   return p;
 }
 
+// A random configuration of r (|q| up to 3, |qd| up to 1) with its kinematics, mass matrix
+// and velocity term evaluated (ComputeMassMatrix).
+struct Evaluated {
+  Eigen::VectorXd q, qd;
+  RobotData<double> d;
+};
+
+Evaluated EvaluatedAtRandom(const Robot& r, std::mt19937_64& rng) {
+  Evaluated e{RandomVector(r.Dof(), 3.0, rng), RandomVector(r.Dof(), 1.0, rng),
+              RobotData<double>(r)};
+  ForwardKinematics(r, e.q, e.qd, e.d);
+  ComputeMassMatrix(r, e.d);
+  return e;
+}
+
 class InertiaTest : public ::testing::TestWithParam<int> {};
 
 TEST_P(InertiaTest, MassMatrixIsSymmetricPositiveDefinite) {
   std::mt19937_64 rng(100 + GetParam());
   const Robot r = RandomRobot(GetParam(), GetParam(), rng);
   for (int trial = 0; trial < 10; ++trial) {
-    RobotData<double> d(r);
-    ForwardKinematics(r, RandomVector(r.Dof(), 3.0, rng), RandomVector(r.Dof(), 1.0, rng), d);
-    ComputeMassMatrix(r, d);
-    const Eigen::MatrixXd H = d.mass_matrix;
+    const Eigen::MatrixXd H = EvaluatedAtRandom(r, rng).d.mass_matrix;
     EXPECT_LT((H - H.transpose()).norm(), 1e-12 * H.norm());
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
     EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
@@ -57,11 +69,7 @@ TEST_P(InertiaTest, MassMatrixIsTheHessianOfKineticEnergy) {
   const Robot r = RandomRobot(GetParam(), GetParam(), rng);
   const int n = r.Dof();
   for (int trial = 0; trial < 5; ++trial) {
-    const Eigen::VectorXd q = RandomVector(n, 3.0, rng);
-    const Eigen::VectorXd qd = RandomVector(n, 1.0, rng);
-    RobotData<double> d(r);
-    ForwardKinematics(r, q, qd, d);
-    ComputeMassMatrix(r, d);
+    const auto [q, qd, d] = EvaluatedAtRandom(r, rng);
     // T is quadratic in qd: central second differences are exact up to round-off.
     const double h = 1e-3;
     for (int i = 0; i < n; ++i) {
@@ -84,11 +92,7 @@ TEST_P(InertiaTest, VelocityTermMatchesLagrangianByFiniteDifferences) {
   const Robot r = RandomRobot(GetParam(), GetParam(), rng);
   const int n = r.Dof();
   for (int trial = 0; trial < 5; ++trial) {
-    const Eigen::VectorXd q = RandomVector(n, 3.0, rng);
-    const Eigen::VectorXd qd = RandomVector(n, 1.0, rng);
-    RobotData<double> d(r);
-    ForwardKinematics(r, q, qd, d);
-    ComputeMassMatrix(r, d);
+    const auto [q, qd, d] = EvaluatedAtRandom(r, rng);
     // With qdd = 0: d/dt (dT/dqd) = (dT/dqd at q + h qd) - (at q - h qd), over 2h.
     const double h = 1e-5;
     const Eigen::VectorXd ddt = (MomentumFd(r, q + h * qd, qd, 1e-3) -
@@ -109,9 +113,7 @@ TEST_P(InertiaTest, VelocityTermMatchesLagrangianByFiniteDifferences) {
 TEST_P(InertiaTest, VelocityTermAloneEqualsTheOneComputedWithH) {
   std::mt19937_64 rng(400 + GetParam());
   const Robot r = RandomRobot(GetParam(), GetParam(), rng);
-  RobotData<double> d(r);
-  ForwardKinematics(r, RandomVector(r.Dof(), 3.0, rng), RandomVector(r.Dof(), 1.0, rng), d);
-  ComputeMassMatrix(r, d);
+  RobotData<double> d = EvaluatedAtRandom(r, rng).d;
   const Eigen::VectorXd c = d.bias;
   ComputeVelocityTerm(r, d);
   EXPECT_LT((d.bias - c).norm(), 1e-12 * (1 + c.norm()));
