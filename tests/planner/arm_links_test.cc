@@ -13,12 +13,15 @@
 
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
+#include "scenario_test_support.h"
 
 namespace recap::planner {
 namespace {
 
 using ::testing::HasSubstr;
 using ::testing::Not;
+using testing_support::ErrorOf;
+using testing_support::ExpectSameArms;
 
 // The smallest valid file (tests/planner/data/minimal.toml, one link per arm) without its
 // links table; each test adds the links it is about.
@@ -63,40 +66,12 @@ std::string File(const std::string& links, const std::string& joints = kJoints) 
   return "[chaser]\n" + joints + kBase + links;
 }
 
-template <typename F>
-std::optional<InputError> ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return std::nullopt;
-}
-
 // The line (1-based) of the first occurrence of `text` in `file`.
 int LineOf(const std::string& file, const std::string& text) {
   const size_t at = file.find(text);
   int line = 1;
   for (size_t i = 0; i < at; ++i) line += file[i] == '\n';
   return line;
-}
-
-void ExpectSameLinks(const Scenario& a, const Scenario& b) {
-  for (int k = 0; k < dynamics::kNumArms; ++k) {
-    SCOPED_TRACE("arm " + std::to_string(k + 1));
-    ASSERT_EQ(a.model.robot.arms[k].links.size(), b.model.robot.arms[k].links.size());
-    for (size_t j = 0; j < a.model.robot.arms[k].links.size(); ++j) {
-      const dynamics::Link& p = a.model.robot.arms[k].links[j];
-      const dynamics::Link& q = b.model.robot.arms[k].links[j];
-      EXPECT_EQ(p.length, q.length);
-      EXPECT_EQ(p.com, q.com);
-      EXPECT_EQ(p.mass, q.mass);
-      EXPECT_EQ(p.inertia, q.inertia);
-    }
-    EXPECT_EQ(a.initial.joint_angles[k], b.initial.joint_angles[k]);
-    EXPECT_EQ(a.model.robot.arms[k].mount, b.model.robot.arms[k].mount);
-  }
 }
 
 TEST(ArmLinksTest, AnArmTableOverridesTheSharedTableForThatArmOnly) {
@@ -247,7 +222,7 @@ TEST(ArmLinksTest, DifferentArmsAreWrittenAndReadBackExactly) {
   EXPECT_THAT(toml, HasSubstr("[chaser.arm2_links]"));
   EXPECT_THAT(toml, Not(HasSubstr("[chaser.links]")));  // every field differs
   const ScenarioDocument again = ScenarioDocument::FromString(toml, "resolved.toml");
-  ExpectSameLinks(again.Build(), s);
+  ExpectSameArms(again.Build(), s);
   EXPECT_EQ(again.Hash(), doc.Hash());
   EXPECT_EQ(from_code.Hash(), doc.Hash());
   EXPECT_EQ(again.ToJson(), doc.ToJson());
@@ -255,7 +230,7 @@ TEST(ArmLinksTest, DifferentArmsAreWrittenAndReadBackExactly) {
   // The mirror image swaps the arms' tables; it too has a file form.
   const Scenario m = Mirrored(s);
   EXPECT_EQ(m.model.robot.NumLinks(0), 2);
-  ExpectSameLinks(ScenarioDocument::FromScenario(m).Build(), m);
+  ExpectSameArms(ScenarioDocument::FromScenario(m).Build(), m);
 }
 
 TEST(ArmLinksTest, OnlyTheFieldsThatDifferAreWrittenPerArm) {
@@ -265,7 +240,7 @@ TEST(ArmLinksTest, OnlyTheFieldsThatDifferAreWrittenPerArm) {
   EXPECT_THAT(toml, HasSubstr("[chaser.links]\nlength = [0.6, 0.5, 0.25]"));
   EXPECT_THAT(toml, HasSubstr("[chaser.arm1_links]\nmass = [24.0, 20.0, 12.0]"));
   EXPECT_THAT(toml, HasSubstr("[chaser.arm2_links]\nmass = [24.0, 20.0, 13.0]"));
-  ExpectSameLinks(ScenarioDocument::FromString(toml, "r.toml").Build(), s);
+  ExpectSameArms(ScenarioDocument::FromString(toml, "r.toml").Build(), s);
 }
 
 TEST(ArmLinksTest, AnArmTableEqualToTheSharedOneChangesNothing) {

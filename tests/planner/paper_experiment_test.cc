@@ -16,21 +16,19 @@
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
+#include "scenario_test_support.h"
 
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using testing_support::kDeg;
 
-const RunResult& ExperimentRun() {
-  static const RunResult r = Simulate(PaperExperimentScenario());
-  return r;
-}
+const RunResult& ExperimentRun() { return testing_support::SharedRun<PaperExperimentScenario>(); }
 
 TEST(PaperExperiment, TheFileIsTheCalibratedTestBed) {
-  const Scenario s = ScenarioDocument::FromFile(std::string(RECAP_SOURCE_DIR) +
-                                                "/scenarios/paper-experiment.toml")
-                         .Build();
+  const Scenario s =
+      ScenarioDocument::FromFile(testing_support::SourcePath("scenarios/paper-experiment.toml"))
+          .Build();
   // The paper's control values and 100 Hz feedback, MODEL.md 7.2's assumed test bed.
   EXPECT_EQ(s.sensing.rate_hz, 100.0);
   EXPECT_DOUBLE_EQ(s.control.theta_h, 60 * kDeg);

@@ -1,4 +1,5 @@
-// What the scenario tests share: source paths, the paper's file, the InputError a call throws.
+// What the scenario tests share: source paths, the paper's file, the InputError a call throws,
+// the run of a built-in scenario.
 #pragma once
 
 #include <gmock/gmock.h>
@@ -13,14 +14,23 @@
 #include <sstream>
 #include <string>
 
+#include "recap/common/units.h"
 #include "recap/dynamics/kinematics.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
+#include "recap/planner/simulator.h"
 
 namespace recap::planner::testing_support {
 
+inline constexpr double kDeg = common::kDegToRad;
 
-inline constexpr double kDeg = M_PI / 180.0;
+// The run of a built-in scenario (PaperSimulationScenario, ...), simulated once per test binary
+// for every test that reads it.
+template <Scenario (*make)()>
+const RunResult& SharedRun() {
+  static const RunResult run = Simulate(make());
+  return run;
+}
 
 inline std::string SourcePath(const std::string& relative) {
   return std::string(RECAP_SOURCE_DIR) + "/" + relative;
@@ -33,14 +43,10 @@ inline std::string ReadText(const std::string& path) {
   return text.str();
 }
 
-// Every field of a Scenario, compared exactly: a file must reproduce the code bit for bit.
-inline void ExpectSameScenario(const Scenario& a, const Scenario& b) {
-  EXPECT_EQ(a.name, b.name);
+// The two arms of two scenarios compared exactly: mount, tip, every link, start joint angles.
+inline void ExpectSameArms(const Scenario& a, const Scenario& b) {
   const dynamics::Robot& ra = a.model.robot;
   const dynamics::Robot& rb = b.model.robot;
-  EXPECT_EQ(ra.base.mass, rb.base.mass);
-  EXPECT_EQ(ra.base.inertia, rb.base.inertia);
-  EXPECT_EQ(ra.base.size, rb.base.size);
   for (int k = 0; k < dynamics::kNumArms; ++k) {
     SCOPED_TRACE("arm " + std::to_string(k + 1));
     EXPECT_EQ(ra.arms[k].mount, rb.arms[k].mount);
@@ -55,6 +61,17 @@ inline void ExpectSameScenario(const Scenario& a, const Scenario& b) {
     }
     EXPECT_EQ(a.initial.joint_angles[k], b.initial.joint_angles[k]);
   }
+}
+
+// Every field of a Scenario, compared exactly: a file must reproduce the code bit for bit.
+inline void ExpectSameScenario(const Scenario& a, const Scenario& b) {
+  EXPECT_EQ(a.name, b.name);
+  const dynamics::Robot& ra = a.model.robot;
+  const dynamics::Robot& rb = b.model.robot;
+  EXPECT_EQ(ra.base.mass, rb.base.mass);
+  EXPECT_EQ(ra.base.inertia, rb.base.inertia);
+  EXPECT_EQ(ra.base.size, rb.base.size);
+  ExpectSameArms(a, b);
   EXPECT_EQ(a.model.target.radius, b.model.target.radius);
   EXPECT_EQ(a.model.target.mass, b.model.target.mass);
   EXPECT_EQ(a.model.target.inertia, b.model.target.inertia);

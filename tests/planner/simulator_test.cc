@@ -7,16 +7,14 @@
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
+#include "scenario_test_support.h"
 
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using testing_support::kDeg;
 
-const RunResult& PaperRun() {
-  static const RunResult r = Simulate(PaperSimulationScenario());
-  return r;
-}
+const RunResult& PaperRun() { return testing_support::SharedRun<PaperSimulationScenario>(); }
 
 TEST(PaperSimulation, CapturesTheTarget) {
   const RunResult& r = PaperRun();

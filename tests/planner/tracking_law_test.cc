@@ -42,6 +42,20 @@ SlopeForm PaperSlopeForm(const TrackingInput& in, const ControlParams& p) {
   return s;
 }
 
+// The paper's disc (r_t = 0.35 m) at target_position moving with target_velocity, and the
+// tip (r_e = 0.1 m) of the arm on `side` at `tip`.
+TrackingInput PaperInput(int side, const Eigen::Vector2d& target_position,
+                         const Eigen::Vector2d& target_velocity, const Eigen::Vector2d& tip) {
+  TrackingInput in;
+  in.side = side;
+  in.target_radius = 0.35;
+  in.tip_radius = 0.1;
+  in.target_position = target_position;
+  in.target_velocity = target_velocity;
+  in.tip = tip;
+  return in;
+}
+
 TEST(TrackingLaw, VectorFormEqualsSlopeFormWhereDefined) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -52,13 +66,13 @@ TEST(TrackingLaw, VectorFormEqualsSlopeFormWhereDefined) {
     p.theta_p = 30.0 * u(rng) * M_PI / 180;
     p.k_h = 1.0 + 10.0 * (0.5 + 0.5 * u(rng));
     p.v_max = 1e9;  // compare the unclamped laws
-    TrackingInput in;
-    in.side = u(rng) > 0 ? 1 : -1;
-    in.target_radius = 0.35;
-    in.tip_radius = 0.1;
-    in.target_position = Eigen::Vector2d(u(rng), 1.2 + u(rng));
-    in.tip = in.target_position + Eigen::Vector2d(0.8 * u(rng), 0.8 * u(rng));
-    in.target_velocity = Eigen::Vector2d(0.05 * u(rng), 0.05 * u(rng));
+    // Drawn in this order: side, target position, tip offset, target velocity.
+    const int side = u(rng) > 0 ? 1 : -1;
+    const double px = u(rng), py = 1.2 + u(rng);
+    const double dx = 0.8 * u(rng), dy = 0.8 * u(rng);
+    const double vx = 0.05 * u(rng), vy = 0.05 * u(rng);
+    const TrackingInput in = PaperInput(side, Eigen::Vector2d(px, py), Eigen::Vector2d(vx, vy),
+                                        Eigen::Vector2d(px + dx, py + dy));
     if (std::abs(in.target_velocity.x()) < 1e-3) continue;  // slope undefined
     const SlopeForm slope = PaperSlopeForm(in, p);
     const TrackingCommand v = TrackingLaw(in, p);
@@ -76,11 +90,8 @@ TEST(TrackingLaw, VectorFormEqualsSlopeFormWhereDefined) {
 TEST(TrackingLaw, AimPointsOfTheTwoArmsAreDiametricallyOpposite) {
   ControlParams p;
   p.theta_p = 0.3;
-  TrackingInput in;
-  in.target_position = Eigen::Vector2d(0.1, 1.2);
-  in.target_radius = 0.35;
-  in.tip_radius = 0.1;
-  in.side = -1;
+  TrackingInput in =
+      PaperInput(-1, Eigen::Vector2d(0.1, 1.2), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero());
   const Eigen::Vector2d a = AimPoint(in, p);
   in.side = 1;
   const Eigen::Vector2d b = AimPoint(in, p);
@@ -90,13 +101,9 @@ TEST(TrackingLaw, AimPointsOfTheTwoArmsAreDiametricallyOpposite) {
 
 TEST(TrackingLaw, ConfluencePointLiesOnThePredictedPath) {
   ControlParams p;
-  TrackingInput in;
-  in.side = 1;
-  in.target_radius = 0.35;
-  in.tip_radius = 0.1;
-  in.target_position = Eigen::Vector2d(0.0, 1.2);
-  in.target_velocity = Eigen::Vector2d(0.0, 0.02);  // vertical: the slope form is undefined
-  in.tip = Eigen::Vector2d(0.6, 1.3);
+  // The target moves vertically: the slope form is undefined.
+  const TrackingInput in = PaperInput(1, Eigen::Vector2d(0.0, 1.2), Eigen::Vector2d(0.0, 0.02),
+                                      Eigen::Vector2d(0.6, 1.3));
   const TrackingCommand c = TrackingLaw(in, p);
   ASSERT_TRUE(c.predicted);
   const Eigen::Vector2d u = in.target_velocity.normalized();
@@ -109,13 +116,8 @@ TEST(TrackingLaw, ConfluencePointLiesOnThePredictedPath) {
 TEST(TrackingLaw, GainAboveOneReachesTheConfluencePointFirst) {
   ControlParams p;
   p.v_max = 1e9;
-  TrackingInput in;
-  in.side = -1;
-  in.target_radius = 0.35;
-  in.tip_radius = 0.1;
-  in.target_position = Eigen::Vector2d(0.0, 1.2);
-  in.target_velocity = Eigen::Vector2d(0.03, -0.01);
-  in.tip = Eigen::Vector2d(-0.7, 1.0);
+  const TrackingInput in = PaperInput(-1, Eigen::Vector2d(0.0, 1.2), Eigen::Vector2d(0.03, -0.01),
+                                      Eigen::Vector2d(-0.7, 1.0));
   for (double k_h : {1.0, 2.0, 10.0}) {
     p.k_h = k_h;
     const TrackingCommand c = TrackingLaw(in, p);
@@ -127,12 +129,8 @@ TEST(TrackingLaw, GainAboveOneReachesTheConfluencePointFirst) {
 
 TEST(TrackingLaw, SlowTargetRuleHeadsForTheAimPointAtApproachSpeed) {
   ControlParams p;
-  TrackingInput in;
-  in.side = 1;
-  in.target_radius = 0.35;
-  in.tip_radius = 0.1;
-  in.target_position = Eigen::Vector2d(0.0, 1.2);
-  in.tip = Eigen::Vector2d(0.6, 1.25);
+  TrackingInput in =
+      PaperInput(1, Eigen::Vector2d(0.0, 1.2), Eigen::Vector2d::Zero(), Eigen::Vector2d(0.6, 1.25));
   in.predict_path = false;
   const TrackingCommand c = TrackingLaw(in, p);
   EXPECT_FALSE(c.predicted);
@@ -142,13 +140,8 @@ TEST(TrackingLaw, SlowTargetRuleHeadsForTheAimPointAtApproachSpeed) {
 
 TEST(TrackingLaw, CommandedSpeedIsClampedToVmax) {
   ControlParams p;
-  TrackingInput in;
-  in.side = 1;
-  in.target_radius = 0.35;
-  in.tip_radius = 0.1;
-  in.target_position = Eigen::Vector2d(0.0, 1.2);
-  in.target_velocity = Eigen::Vector2d(-0.5, 0.0);
-  in.tip = Eigen::Vector2d(1.5, 2.0);
+  const TrackingInput in = PaperInput(1, Eigen::Vector2d(0.0, 1.2), Eigen::Vector2d(-0.5, 0.0),
+                                      Eigen::Vector2d(1.5, 2.0));
   const TrackingCommand c = TrackingLaw(in, p);
   EXPECT_NEAR(c.velocity.norm(), p.v_max, 1e-15);
 }

@@ -76,13 +76,26 @@ bool HolderRecorded(const fs::path& folder) {
   return ReadFile(lock).find("pid ") != std::string::npos;
 }
 
+// `recap montecarlo` over a study of `samples` runs written in dir, into dir/out with one
+// thread, started in the background (stderr to dir/err_file), once it holds out's lock.
+struct Holder {
+  fs::path study;
+  pid_t pid;
+  bool holds_lock;  // false: the lock file did not name it within a minute
+};
+
+Holder StartHolder(const fs::path& dir, int samples, const std::string& err_file) {
+  const fs::path study = WriteStudy(dir, samples);
+  const pid_t pid = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
+                               dir, dir / err_file);
+  return {study, pid, WaitFor([&] { return HolderRecorded(dir / "out"); })};
+}
+
 TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
   const fs::path dir = FreshDirectory("lock_refused");
   const int samples = 20;  // a second or more: time to start the second one meanwhile
-  const fs::path study = WriteStudy(dir, samples);
-  const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
-                                 dir, dir / "first.err");
-  ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
+  const auto [study, first, holds_lock] = StartHolder(dir, samples, "first.err");
+  ASSERT_TRUE(holds_lock);
 
   const Outcome second =
       RunRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"}, dir);
@@ -101,10 +114,8 @@ TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
 TEST(FolderLock, SigkilledHolderDoesNotBlockTheNextRun) {
   const fs::path dir = FreshDirectory("lock_sigkill");
   const int samples = 4;
-  const fs::path study = WriteStudy(dir, samples);
-  const pid_t holder = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
-                                  dir, dir / "holder.err");
-  ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
+  const auto [study, holder, holds_lock] = StartHolder(dir, samples, "holder.err");
+  ASSERT_TRUE(holds_lock);
   kill(holder, SIGKILL);
   ASSERT_EQ(WaitStatus(holder), 128 + SIGKILL);
   // The lock file stays (with the dead holder's line): it must not matter.
@@ -119,10 +130,8 @@ TEST(FolderLock, SigkilledHolderDoesNotBlockTheNextRun) {
 TEST(FolderLock, WaitLockQueuesBehindTheHolderAndThenResumes) {
   const fs::path dir = FreshDirectory("lock_wait");
   const int samples = 16;
-  const fs::path study = WriteStudy(dir, samples);
-  const pid_t first = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
-                                 dir, dir / "first.err");
-  ASSERT_TRUE(WaitFor([&] { return HolderRecorded(dir / "out"); }));
+  const auto [study, first, holds_lock] = StartHolder(dir, samples, "first.err");
+  ASSERT_TRUE(holds_lock);
   const Outcome second =
       RunRecap({"montecarlo", study.string(), "--out", "out", "--wait-lock"}, dir);
   EXPECT_EQ(second.status, 0) << second.err;
