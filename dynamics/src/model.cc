@@ -113,44 +113,42 @@ Link UniformRod(double length, double mass) {
   return Link{length, length / 2.0, mass, mass * length * length / 12.0};
 }
 
-}  // namespace
-
-Model PaperSimulationModel() {
+// Both of the paper's chasers: two identical arms mounted symmetrically at (-x, y) and (x, y)
+// of the base, and a spring-damper contact with the usual regularisation of friction.
+Model SymmetricChaser(const Base& base, const std::vector<Link>& links,
+                      const Eigen::Vector2d& right_mount, double tip_radius, const Target& target,
+                      double stiffness, double damping, double friction) {
   Model m;
-  m.robot.base = Base{100.0, 16.7, Eigen::Vector2d(1.0, 1.0)};
-  const std::vector<Link> links = {UniformRod(0.6, 24.0), UniformRod(0.5, 20.0),
-                                   UniformRod(0.25, 12.0)};
-  m.robot.arms[0] = Arm{Eigen::Vector2d(-0.5, 0.5), links, 0.1};
-  m.robot.arms[1] = Arm{Eigen::Vector2d(0.5, 0.5), links, 0.1};
-  m.target.radius = 0.35;
-  m.target.mass = 50.0;
-  m.target.inertia = 0.5 * 50.0 * 0.35 * 0.35;
+  m.robot.base = base;
+  m.robot.arms[0] = Arm{Eigen::Vector2d(-right_mount.x(), right_mount.y()), links, tip_radius};
+  m.robot.arms[1] = Arm{right_mount, links, tip_radius};
+  m.target = target;
   m.contact.law = NormalLaw::kSpringDamper;
-  m.contact.stiffness = 900.0;
-  m.contact.damping = 6.0;
-  m.contact.friction = 0.1;
+  m.contact.stiffness = stiffness;
+  m.contact.damping = damping;
+  m.contact.friction = friction;
   m.contact.regularization = 1e-4;
   return m;
 }
 
+}  // namespace
+
+Model PaperSimulationModel() {
+  const std::vector<Link> links = {UniformRod(0.6, 24.0), UniformRod(0.5, 20.0),
+                                   UniformRod(0.25, 12.0)};
+  return SymmetricChaser(Base{100.0, 16.7, Eigen::Vector2d(1.0, 1.0)}, links,
+                         Eigen::Vector2d(0.5, 0.5), 0.1,
+                         Target{0.35, 50.0, 0.5 * 50.0 * 0.35 * 0.35},
+                         /*stiffness=*/900.0, /*damping=*/6.0, /*friction=*/0.1);
+}
+
 Model PaperExperimentModel() {
   // MODEL.md 7.2's calibrated test-bed values (the paper's Figure 12 table is not available).
-  Model m;
-  m.robot.base = Base{7.7, 0.0978, Eigen::Vector2d(0.32, 0.218)};
   const std::vector<Link> links = {Link{0.251, 0.251 / 2, 0.57, 1.78e-4},
-                                   Link{0.181, 0.181 / 2, 0.57, 1.78e-4},
-                                   Link{0.25, 0.25 / 2, 1.5, 1.5 * 0.25 * 0.25 / 12}};
-  m.robot.arms[0] = Arm{Eigen::Vector2d(-0.16, 0.109), links, 0.01};
-  m.robot.arms[1] = Arm{Eigen::Vector2d(0.16, 0.109), links, 0.01};
-  m.target.radius = 0.13;
-  m.target.mass = 2.0;
-  m.target.inertia = 0.020;
-  m.contact.law = NormalLaw::kSpringDamper;
-  m.contact.stiffness = 2000.0;
-  m.contact.damping = 5.0;
-  m.contact.friction = 0.5;
-  m.contact.regularization = 1e-4;
-  return m;
+                                   Link{0.181, 0.181 / 2, 0.57, 1.78e-4}, UniformRod(0.25, 1.5)};
+  return SymmetricChaser(Base{7.7, 0.0978, Eigen::Vector2d(0.32, 0.218)}, links,
+                         Eigen::Vector2d(0.16, 0.109), 0.01, Target{0.13, 2.0, 0.020},
+                         /*stiffness=*/2000.0, /*damping=*/5.0, /*friction=*/0.5);
 }
 
 namespace {

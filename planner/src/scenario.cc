@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <utility>
 
+#include "recap/common/units.h"
 #include "recap/dynamics/kinematics.h"
 #include "recap/dynamics/paper_model.h"
 #include "schema.h"
@@ -15,7 +16,7 @@
 namespace recap::planner {
 namespace {
 
-using schema::kDeg;
+using common::kDegToRad;
 using schema::kSharedLinks;
 using schema::LinkFileKey;
 
@@ -164,52 +165,63 @@ std::string Scenario::Validate() const {
   return p ? p->message : "";
 }
 
-Scenario PaperSimulationScenario() {
+namespace {
+
+// What tells the paper's two scenes apart (Section 4's simulation, Section 5's test bed),
+// besides the chaser and its start joint angles. The rest is common: the target at rest on the
+// chaser's axis spinning at 10 deg/s, theta_p = 0, 120 s.
+struct PaperScene {
+  double target_offset;   // [m]
+  double theta_h_deg;     // [deg]
+  double k_h;             // [-]
+  double approach_speed;  // [m/s]
+  double kp, kd;          // joint PD gains
+  double tau_max;         // [N m]
+  double rate_hz;         // 0: continuous control; the test bed's motion capture: 100 Hz
+};
+
+// clang-format off
+//                                    offset theta_h k_h   approach kp     kd     tau_max rate_hz
+constexpr PaperScene kPaperSimulation{0.02,  40.0,   10.0, 0.05,    500.0, 100.0, 50.0,   0.0};
+constexpr PaperScene kPaperExperiment{0.01,  60.0,   6.0,  0.015,   120.0, 1.5,   5.0,    100.0};
+// clang-format on
+
+Scenario PaperScenario(std::string name, dynamics::Model model,
+                       std::array<std::vector<double>, dynamics::kNumArms> joint_angles,
+                       const PaperScene& p) {
   Scenario s;
-  s.name = "paper-simulation";
-  s.model = dynamics::PaperSimulationModel();
+  s.name = std::move(name);
+  s.model = std::move(model);
   s.initial = InitialState{};
-  s.initial.joint_angles = dynamics::PaperSimulationJointAngles();
-  s.initial.target_offset = 0.02;
+  s.initial.joint_angles = std::move(joint_angles);
+  s.initial.target_offset = p.target_offset;
   s.initial.target_lateral = 0.0;
   s.initial.target_velocity = Eigen::Vector2d::Zero();
-  s.initial.target_spin = 10 * kDeg;
+  s.initial.target_spin = 10 * kDegToRad;
   s.control = ControlParams{};
   s.control.theta_p = 0.0;
-  s.control.theta_h = 40 * kDeg;
-  s.control.k_h = 10.0;
-  s.control.approach_speed = 0.05;
-  s.control.kp = 500.0;
-  s.control.kd = 100.0;
-  s.control.tau_max = 50.0;
+  s.control.theta_h = p.theta_h_deg * kDegToRad;
+  s.control.k_h = p.k_h;
+  s.control.approach_speed = p.approach_speed;
+  s.control.kp = p.kp;
+  s.control.kd = p.kd;
+  s.control.tau_max = p.tau_max;
   s.sensing = SensingParams{};
-  s.sensing.rate_hz = 0.0;  // continuous control
+  s.sensing.rate_hz = p.rate_hz;
   s.run.t_max = 120.0;
   return s;
 }
 
+}  // namespace
+
+Scenario PaperSimulationScenario() {
+  return PaperScenario("paper-simulation", dynamics::PaperSimulationModel(),
+                       dynamics::PaperSimulationJointAngles(), kPaperSimulation);
+}
+
 Scenario PaperExperimentScenario() {
-  Scenario s;
-  s.name = "paper-experiment";
-  s.model = dynamics::PaperExperimentModel();
-  s.initial = InitialState{};
-  s.initial.joint_angles = dynamics::PaperExperimentJointAngles();
-  s.initial.target_offset = 0.01;
-  s.initial.target_lateral = 0.0;
-  s.initial.target_velocity = Eigen::Vector2d::Zero();
-  s.initial.target_spin = 10 * kDeg;
-  s.control = ControlParams{};
-  s.control.theta_p = 0.0;
-  s.control.theta_h = 60 * kDeg;
-  s.control.k_h = 6.0;
-  s.control.approach_speed = 0.015;
-  s.control.kp = 120.0;
-  s.control.kd = 1.5;
-  s.control.tau_max = 5.0;
-  s.sensing = SensingParams{};
-  s.sensing.rate_hz = 100.0;  // the test bed's motion capture
-  s.run.t_max = 120.0;
-  return s;
+  return PaperScenario("paper-experiment", dynamics::PaperExperimentModel(),
+                       dynamics::PaperExperimentJointAngles(), kPaperExperiment);
 }
 
 Scenario Mirrored(const Scenario& s) {
