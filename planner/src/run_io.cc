@@ -5,15 +5,15 @@
 #include <cmath>
 
 #include "recap/common/format.h"
+#include "recap/common/units.h"
 #include "recap/common/version.h"
 #include "recap/planner/metrics.h"
 
 namespace recap::planner {
 
 using common::FormatNumber;
+using common::kRadToDeg;
 namespace {
-
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 // A JSON number, or null for NaN/inf (JSON has no NaN).
 nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }

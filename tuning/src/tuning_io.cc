@@ -5,8 +5,9 @@
 #include <cmath>
 #include <iterator>
 
-#include "recap/planner/metrics.h"
 #include "recap/common/format.h"
+#include "recap/common/units.h"
+#include "recap/planner/metrics.h"
 
 namespace recap::tuning {
 namespace {
@@ -23,7 +24,8 @@ constexpr const char* kElapsed = kElapsedColumn;
 nlohmann::json NumberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; }
 std::string CellOf(double v) { return std::isfinite(v) ? FormatNumber(v) : std::string(); }
 
-double AttitudeDeg(const TuningEvaluation& e) { return e.peak_base_attitude * 180 / M_PI; }
+// As summary.json and runs.csv convert it (planner/src/metrics.cc).
+double AttitudeDeg(const TuningEvaluation& e) { return e.peak_base_attitude * common::kRadToDeg; }
 bool AllCaptured(const TuningEvaluation& e) { return e.samples > 0 && e.captured == e.samples; }
 
 // The run metrics of an evaluation (worst or mean over its samples, tuning.h), by the names
