@@ -365,5 +365,26 @@ TEST(TuningFiles, NameKeysAndMetricsAsTheOtherFilesAndWriteBooleansAndMissingVal
   EXPECT_TRUE(TuningEvaluationJson(captured, params)["captured"].get<bool>());
 }
 
+TEST(TuningFiles, PrintTheRunMetricsAsSummaryJsonDoesToTheLastDigit) {
+  // tune.json and history.csv convert an evaluation's peaks to file units as the run metrics
+  // table does for summary.json and runs.csv, so one run reads the same in every file: over
+  // a sweep of angles, where x * 180 / pi and x * (180 / pi) differ for some.
+  const std::vector<ParameterRange> params = {DefaultRange("k_h")};
+  const planner::Metric& attitude = planner::FindMetric(planner::metric::kPeakBaseAttitude);
+  const planner::Metric& force = planner::FindMetric(planner::metric::kPeakContactForce);
+  for (int k = 1; k <= 200; ++k) {
+    RunResult run;
+    run.peak_base_attitude = 0.00123 * k;
+    run.peak_contact_force = 0.37 * k;
+    TuningEvaluation e;
+    e.values = {10};
+    e.peak_base_attitude = run.peak_base_attitude;
+    e.peak_contact_force = run.peak_contact_force;
+    const nlohmann::json j = TuningEvaluationJson(e, params);
+    EXPECT_EQ(j[planner::metric::kPeakBaseAttitude].get<double>(), attitude.get(run)) << k;
+    EXPECT_EQ(j[planner::metric::kPeakContactForce].get<double>(), force.get(run)) << k;
+  }
+}
+
 }  // namespace
 }  // namespace recap::tuning
