@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <random>
 
+#include "recap/common/units.h"
 #include "recap/dynamics/kinematics.h"
 #include "test_models.h"
 
@@ -13,7 +14,7 @@ namespace {
 using testing::RandomRobot;
 using testing::RandomVector;
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = common::kDegToRad;
 
 TEST(Kinematics, PaperAnglesPointBothLastLinksAtTheTarget) {
   const Model m = PaperSimulationModel();

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "recap/common/units.h"
 #include "recap/dynamics/dynamics.h"
 #include "recap/dynamics/kinematics.h"
 #include "recap/planner/controller.h"
@@ -26,7 +27,7 @@
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = common::kDegToRad;
 
 std::vector<dynamics::Link> Rods(const std::vector<double>& lengths,
                                  const std::vector<double>& masses) {

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "recap/common/units.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
@@ -13,7 +14,7 @@
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = common::kDegToRad;
 
 Eigen::Matrix2d Rotation(double angle) { return Eigen::Rotation2Dd(angle).toRotationMatrix(); }
 

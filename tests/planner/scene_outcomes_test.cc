@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "recap/common/units.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
@@ -10,7 +11,7 @@
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = common::kDegToRad;
 
 // mu = 0: the normal force points through the disc's centre (MODEL.md 4: n = d/|d|, P on
 // the surface), so no contact exerts a torque on the target and its spin cannot change, at
