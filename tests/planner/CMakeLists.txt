@@ -4,7 +4,7 @@ recap_add_test(planner_test SOURCES ${planner_tests} LIBS recap::planner)
 # The capture ODE's internals (planner/src/capture_ode.h): its exact Jacobian.
 recap_add_test(capture_ode_test SOURCES capture_ode_jacobian_test.cc LIBS recap::planner Ceres::ceres)
 target_include_directories(capture_ode_test PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)
-# Own executable: it replaces the global operator new to count allocations.
+# Own executable: the counting allocator replaces malloc for the whole process.
 recap_add_test(capture_ode_allocation_test SOURCES capture_ode_allocation_test.cc
-               LIBS recap::planner Ceres::ceres)
+               LIBS recap::planner Ceres::ceres recap_test_allocation_counter)
 target_include_directories(capture_ode_allocation_test PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)

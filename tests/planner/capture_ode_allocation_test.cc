@@ -1,30 +1,16 @@
 // The capture ODE's right-hand side, exact Jacobian and event functions allocate no heap
 // memory, and neither does a CVODE step of it between events (the integrator's Advance with
 // the step observer of the run), nor a whole run's steps, output points and controller
-// samples: every operator new in this binary is counted.
+// samples: every allocation in this binary (malloc, which Eigen uses, and operator new) is
+// counted (allocation_counter.h).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "allocation_counter.h"
 #include "capture_ode.h"
 #include "recap/integrators/integrator.h"
 #include "recap/planner/controller.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace recap::planner::internal {
 namespace {
@@ -50,7 +36,7 @@ TEST(CaptureOdeAllocation, RhsJacobianAndEventsAllocateNothing) {
   const int n = f.ode.Size();
   Eigen::VectorXd ydot(n), g(kNumEvents);
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
-  const long before = g_allocations.load();
+  const test_support::AllocationCount count;
   for (int i = 0; i < 4; ++i) {
     f.discrete.force_active = {i % 2 == 1, i >= 2};
     f.discrete.controller.phase = i < 2 ? Phase::kApproach : Phase::kTrack;
@@ -59,9 +45,9 @@ TEST(CaptureOdeAllocation, RhsJacobianAndEventsAllocateNothing) {
     ASSERT_EQ(f.ode.Jacobian(0.0, AsSpan(f.y), J), 0);
     f.ode.Events(0.0, AsSpan(f.y), AsSpan(g));
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
-  auto* probe = new int(3);  // the counter itself works
-  EXPECT_GT(g_allocations.load() - before, 0);
+  EXPECT_EQ(count.Since(), 0);
+  int* volatile probe = new int(3);  // the counter itself works
+  EXPECT_GT(count.Since(), 0);
   delete probe;
 }
 
@@ -80,12 +66,12 @@ TEST(CaptureOdeAllocation, CvodeStepsBetweenEventsAllocateNothing) {
   auto integrator = integrators::MakeIntegrator(o);
   integrator->Initialize(f.ode, 0.0, AsSpan(f.y));
   ASSERT_EQ(integrator->Advance(0.02, 0.02).status, integrators::AdvanceStatus::kOk);
-  const long before = g_allocations.load();
+  const test_support::AllocationCount count;
   for (int i = 2; i <= 45; ++i) {  // to 0.9 s: the first contact is at 0.98 s
     const auto r = integrator->Advance(0.02 * i, 0.02 * i);
     ASSERT_EQ(r.status, integrators::AdvanceStatus::kOk);
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(count.Since(), 0);
   EXPECT_GT(observer.steps, 10);
   EXPECT_GT(integrator->Stats().jacobian_evaluations, 0);
 }
@@ -98,9 +84,9 @@ long AllocationsOfARunTo(Scenario s, double t_max) {
   s.run.t_max = t_max;
   SimulationOptions o;
   o.record_samples = false;
-  const long before = g_allocations.load();
+  const test_support::AllocationCount count;
   const RunResult r = Simulate(s, o);
-  const long used = g_allocations.load() - before;
+  const long used = count.Since();
   EXPECT_EQ(r.outcome, Outcome::kTimeout) << r.message;
   return used;
 }

@@ -98,6 +98,24 @@ TEST(SoftCaptureTime, CountsTimeWeightedByEnergyOverEnergyPlusThreshold) {
   EXPECT_NEAR(SoftCaptureTime(run, s, 0.01), 0.5 * 0.1 / 1.01, 1e-9);
 }
 
+TEST(SoftCaptureTime, TakenAsTheRunGoesEqualsTheIntegralOverTheSamplesItWouldHaveKept) {
+  // The Ipopt surrogate's runs keep no samples: the sink integrates them as they come.
+  Scenario s = planner::PaperSimulationScenario();
+  s.run.t_max = 8.0;  // three impacts, then TIMEOUT: the tail until t_max counts too
+  const RunResult recorded = planner::Simulate(s);
+  SoftCaptureTimeIntegral integral(s, 0.01);
+  planner::SimulationOptions o;
+  o.record_samples = false;
+  o.sample_sink = &integral;
+  const RunResult bare = planner::Simulate(s, o);
+  ASSERT_EQ(bare.outcome, Outcome::kTimeout);
+  EXPECT_TRUE(bare.samples.empty());
+  EXPECT_EQ(integral.Value(bare), SoftCaptureTime(recorded, s, 0.01));
+  // Energy is taken out by the impacts: the integral is below the run's length.
+  EXPECT_LT(integral.Value(bare), s.run.t_max);
+  EXPECT_GT(integral.Value(bare), 0.5 * s.run.t_max);
+}
+
 TEST(Parameters, AreScenarioKeysWithTheShortNamesAsAliasesAndTheSchemasTuningRange) {
   EXPECT_EQ(ParameterKey("theta_h"), "control.theta_h_deg");
   EXPECT_EQ(ParameterKey("control.theta_h_deg"), "control.theta_h_deg");
