@@ -3,7 +3,9 @@
 // added. Internal to recap::reports.
 #pragma once
 
+#include <cmath>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,6 +47,16 @@ struct Section {
   std::string id, title;
   std::vector<Block> blocks;
   void Paragraph(std::string text) { blocks.push_back(Block::Of(Block::Kind::kParagraph, std::move(text))); }
+};
+
+// A quantity a table shows from a result file: its column or key there, its label, unit and
+// decimals, and its LaTeX label ("" for the label as it is).
+struct Quantity {
+  const char* key;
+  const char* label;
+  const char* unit;
+  int decimals;
+  const char* latex;
 };
 
 // The one-column versions of a figure (PDF and LaTeX): width and height [in], font [pt].
@@ -89,6 +101,25 @@ class ReportContext {
   ReportSummary* summary_;
   int figure_count_ = 0;
 };
+
+// Writes a table's files (ReportContext::AddTable) and adds it to the section.
+inline void AddTableBlock(Section& sec, ReportContext& ctx, const Table& t) {
+  ctx.AddTable(t);
+  sec.blocks.push_back(Block::OfTable(t));
+}
+
+// Adds a figure (made by ReportContext::AddFigure) to the section.
+inline void AddFigureBlock(Section& sec, Figure f) {
+  Block b = Block::Of(Block::Kind::kFigure);
+  b.figure = std::move(f);
+  sec.blocks.push_back(std::move(b));
+}
+
+// j[key] as a number; NAN when j is not an object, or the key is missing or not a number.
+inline double JsonNumber(const nlohmann::json& j, const std::string& key) {
+  if (!j.is_object() || !j.contains(key) || !j[key].is_number()) return NAN;
+  return j[key].get<double>();
+}
 
 // Makes gnuplot's standalone SVG fit inside the page: drops the XML prolog and DOCTYPE,
 // declares the SVG and XLink namespaces once on the root <svg> (the page is polyglot

@@ -19,7 +19,6 @@ namespace recap::reports::internal {
 namespace fs = std::filesystem;
 namespace metric = planner::metric;
 using simulate::ImpactTable;
-using simulate::JsonNumber;
 using simulate::Panel;
 using simulate::PlayerHtml;
 using simulate::PoseReader;
@@ -28,6 +27,28 @@ using simulate::SnapshotTimes;
 using simulate::SummaryTable;
 using simulate::TimeFigure;
 using simulate::WriteGif;
+
+namespace {
+
+// The chaser's and the target's motion, the panels Figures 9 and 14 share, lettered from
+// `first` on.
+std::vector<Panel> MotionPanels(char first) {
+  auto title = [first](int i, const char* what) {
+    return fmt::format("{}: {}", static_cast<char>(first + i), what);
+  };
+  return {{title(0, "chaser position"), "[m]", {{"base_x_m", "x_0"}, {"base_y_m", "y_0"}}},
+          {title(1, "chaser attitude"), "[deg]", {{"base_attitude_deg", "θ_0"}}},
+          {title(2, "target velocity"), "[m/s]",
+           {{"target_vx_m_s", "v_x"}, {"target_vy_m_s", "v_y"}}},
+          {title(3, "target angular velocity"), "[deg/s]", {{"target_spin_deg_s", "ω_t"}}}};
+}
+
+std::vector<Panel> Concat(std::vector<Panel> a, const std::vector<Panel>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+}  // namespace
 
 Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
   const nlohmann::json summary = nlohmann::json::parse(ReadTextFile(folder / "summary.json"));
@@ -63,9 +84,7 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
   if (!message.empty()) lead += " (" + message + ")";
   sec.Paragraph(lead + ".");
 
-  Table st = SummaryTable(summary, ctx.prefix + "summary");
-  ctx.AddTable(st);
-  sec.blocks.push_back(Block::OfTable(st));
+  AddTableBlock(sec, ctx, SummaryTable(summary, ctx.prefix + "summary"));
 
   if (ts.rows.size() < 2) {
     sec.Paragraph("The time series has fewer than two rows: no figure can be drawn.");
@@ -96,10 +115,9 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
       ctx.notes().push_back(folder.string() + ": timeseries.csv lacks " + missing +
                             ": no snapshots or animation");
     } else {
-      Block fig = Block::Of(Block::Kind::kFigure);
-      fig.figure = SnapshotFigure(ctx, poses, SnapshotTimes(ctx.options().snapshot_times, t_end),
-                                  r_t, r_e);
-      sec.blocks.push_back(fig);
+      AddFigureBlock(sec, SnapshotFigure(ctx, poses,
+                                         SnapshotTimes(ctx.options().snapshot_times, t_end),
+                                         r_t, r_e));
       Block player = Block::Of(Block::Kind::kHtml);
       player.text = "<h3>Animation of the capture</h3>\n" +
                     PlayerHtml(ctx.prefix + "player", poses, ts, robot, r_t, r_e,
@@ -124,23 +142,17 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
     ctx.notes().push_back(folder.string() + ": no scenario.toml: no snapshots or animation");
   }
 
-  Block f9 = Block::Of(Block::Kind::kFigure);
-  f9.figure = TimeFigure(
+  AddFigureBlock(sec, TimeFigure(
       ctx, ts, "fig9-time-histories", "Figure 9: time histories",
       "Chaser base position and attitude, the target's linear and angular velocity, and the "
       "total force and torque the tips exert on the target (the paper's Figure 9). Dashed "
       "lines: impact onsets (events.csv).",
-      {{"A: chaser position", "[m]", {{"base_x_m", "x_0"}, {"base_y_m", "y_0"}}},
-       {"B: chaser attitude", "[deg]", {{"base_attitude_deg", "θ_0"}}},
-       {"C: target velocity", "[m/s]", {{"target_vx_m_s", "v_x"}, {"target_vy_m_s", "v_y"}}},
-       {"D: target angular velocity", "[deg/s]", {{"target_spin_deg_s", "ω_t"}}},
-       {"E: force on the target", "[N]", {{"force_x_N", "F_x"}, {"force_y_N", "F_y"}}},
-       {"F: torque on the target", "[N m]", {{"torque_Nm", "τ_t"}}}},
-      3, 2, onsets);
-  sec.blocks.push_back(f9);
+      Concat(MotionPanels('A'),
+             {{"E: force on the target", "[N]", {{"force_x_N", "F_x"}, {"force_y_N", "F_y"}}},
+              {"F: torque on the target", "[N m]", {{"torque_Nm", "τ_t"}}}}),
+      3, 2, onsets));
 
-  Block f10 = Block::Of(Block::Kind::kFigure);
-  f10.figure = TimeFigure(
+  AddFigureBlock(sec, TimeFigure(
       ctx, ts, "fig10-momentum", "Figure 10: momentum",
       "Linear momentum (x, y) and angular momentum about the inertial origin of the chaser, "
       "the target and the whole system (the paper's Figure 10): the exchange between chaser "
@@ -151,8 +163,7 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
         {{"chaser_py_Ns", "chaser"}, {"target_py_Ns", "target"}, {"total_py_Ns", "total"}}},
        {"C: angular momentum", "[N m s]",
         {{"chaser_L_Nms", "chaser"}, {"target_L_Nms", "target"}, {"total_L_Nms", "total"}}}},
-      3, 1, onsets);
-  sec.blocks.push_back(f10);
+      3, 1, onsets));
 
   // The paper's Figure 14 (its test-bed experiment): the joint angles of each arm next to
   // the chaser's and the target's motion.
@@ -167,27 +178,18 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
   if (joints[0].series.empty() && joints[1].series.empty()) {
     ctx.notes().push_back(folder.string() + ": timeseries.csv has no joint_*_deg: no Figure 14");
   } else {
-    Block f14 = Block::Of(Block::Kind::kFigure);
-    f14.figure = TimeFigure(
+    AddFigureBlock(sec, TimeFigure(
         ctx, ts, "fig14-joints-and-motion", "Figure 14: joint angles and motion",
         "The joint angles of arm 1 and of arm 2, the chaser base's position and attitude, and "
         "the target's linear and angular velocity (the panels of the paper's Figure 14, its "
         "test-bed experiment). Dashed lines: impact onsets (events.csv).",
-        {joints[0], joints[1],
-         {"C: chaser position", "[m]", {{"base_x_m", "x_0"}, {"base_y_m", "y_0"}}},
-         {"D: chaser attitude", "[deg]", {{"base_attitude_deg", "θ_0"}}},
-         {"E: target velocity", "[m/s]", {{"target_vx_m_s", "v_x"}, {"target_vy_m_s", "v_y"}}},
-         {"F: target angular velocity", "[deg/s]", {{"target_spin_deg_s", "ω_t"}}}},
-        3, 2, onsets);
-    sec.blocks.push_back(f14);
+        Concat({joints[0], joints[1]}, MotionPanels('C')), 3, 2, onsets));
   }
 
   if (ev.rows.empty()) {
     sec.Paragraph("No impact happened (events.csv is empty).");
   } else {
-    Table it = ImpactTable(ev, ctx.prefix + "impacts");
-    ctx.AddTable(it);
-    sec.blocks.push_back(Block::OfTable(it));
+    AddTableBlock(sec, ctx, ImpactTable(ev, ctx.prefix + "impacts"));
   }
   return sec;
 }

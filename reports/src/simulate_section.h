@@ -18,12 +18,6 @@ namespace recap::reports::internal::simulate {
 
 inline constexpr double kDegToRad = M_PI / 180.0;
 
-// j[key] as a number; NAN when it is missing or not a number.
-inline double JsonNumber(const nlohmann::json& j, const char* key) {
-  if (!j.contains(key) || !j[key].is_number()) return NAN;
-  return j[key].get<double>();
-}
-
 // The pose of chaser and target in one time-series row, in drawing terms.
 struct Pose {
   double t = 0;

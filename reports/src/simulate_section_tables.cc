@@ -58,14 +58,7 @@ Table ImpactTable(const CsvTable& ev, const std::string& name) {
           "Impacts: onset and release, peak contact force $F_\\mathrm{max}$, normal and "
           "friction impulses $J_n$, $J_t$, the target's spin $\\omega_t$ before and after, and "
           "the change $\\Delta v$ of its speed (\\texttt{events.csv})");
-  struct Col {
-    const char* csv;
-    const char* header;
-    const char* unit;
-    int decimals;
-    const char* latex;
-  };
-  static const Col kCols[] = {
+  static const Quantity kCols[] = {
       {"impact", "impact", "", 0, "impact"},
       {"arm", "arm", "", 0, "arm"},
       {"onset_s", "onset", "s", 3, "onset"},
@@ -79,10 +72,10 @@ Table ImpactTable(const CsvTable& ev, const std::string& name) {
       {"speed_change_m_s", "speed change", "m/s", 5, "$\\Delta v$"},
   };
   std::vector<int> idx;
-  for (const Col& c : kCols) {
-    if (ev.Has(c.csv)) {
-      t.AddColumn(c.header, c.unit, c.latex);
-      idx.push_back(ev.Column(c.csv));
+  for (const Quantity& c : kCols) {
+    if (ev.Has(c.key)) {
+      t.AddColumn(c.label, c.unit, c.latex);
+      idx.push_back(ev.Column(c.key));
     } else {
       idx.push_back(-1);
     }
