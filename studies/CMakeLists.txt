@@ -6,6 +6,9 @@ set(studies_sources
   ${CMAKE_CURRENT_SOURCE_DIR}/src/study.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/statistics.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/runner.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/runs_csv.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/study_folder.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/merge_shards.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/summary.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/mpi_runner.cc)
 add_library(recap_studies ${studies_sources})
