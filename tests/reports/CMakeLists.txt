@@ -3,9 +3,9 @@
 # estimate and montecarlo sections, from small result folders made with the recap binary.
 # reports_browser_test: headless Chromium renders the report. The HTML checks need xmllint
 # (Debian package libxml2-utils).
-recap_add_test(reports_test SOURCES report_test.cc checks_test.cc report_checks.cc
+recap_add_test(reports_test SOURCES report_test.cc checks_test.cc report_checks.cc latex_checks.cc
                LIBS recap::reports recap::planner nlohmann_json::nlohmann_json)
-recap_add_test(reports_sections_test SOURCES sections_test.cc report_checks.cc
+recap_add_test(reports_sections_test SOURCES sections_test.cc report_checks.cc latex_checks.cc
                LIBS recap::reports nlohmann_json::nlohmann_json)
 target_compile_definitions(reports_sections_test PRIVATE RECAP_BINARY="$<TARGET_FILE:recap>")
 add_dependencies(reports_sections_test recap)

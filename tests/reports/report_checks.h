@@ -2,7 +2,8 @@
 // (through xmllint), references to anything outside the report, the files the HTML names,
 // and a reader of the LaTeX tables that checks their structure and parses their numbers.
 // Each checker returns what is wrong ("" or empty when nothing), so the tests can also show
-// that a broken input is rejected.
+// that a broken input is rejected. report_checks.cc holds the HTML and folder checks,
+// latex_checks.cc the LaTeX ones.
 #pragma once
 
 #include <cmath>
