@@ -6,6 +6,7 @@
 //   progress.Start(total, resumed);          // totals count what an earlier run finished
 //   progress.Update(done_now);               // after each finished item (one thread at a time)
 //   progress.Finish();
+//   InterruptGuard guard(/*also_sigterm=*/true);   // Ctrl-C sets g_interrupted meanwhile
 //
 // On a terminal Progress redraws one line (a bar, the percentage, the rate and the ETA) at
 // most 4 times a second. Otherwise (a log file, a pipe, mpirun's forwarded stderr) it writes
@@ -18,8 +19,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <chrono>
+#include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -60,6 +63,33 @@ inline ThreadChoice ChooseThreads(int requested) {
   }
   return choice;
 }
+
+// Set by the signals an InterruptGuard catches (one command runs in a process): the command
+// hands it to the libraries as their cancel flag, stops, writes what finished and exits.
+inline std::atomic<bool> g_interrupted{false};
+static_assert(std::atomic<bool>::is_always_lock_free);
+inline void OnInterrupt(int) { g_interrupted.store(true); }
+
+// While it lives, SIGINT (Ctrl-C) and with `also_sigterm` SIGTERM (a batch system's stop)
+// set g_interrupted instead of ending the process; the previous handlers come back after.
+class InterruptGuard {
+ public:
+  explicit InterruptGuard(bool also_sigterm) : also_sigterm_(also_sigterm) {
+    previous_int_ = std::signal(SIGINT, OnInterrupt);
+    if (also_sigterm_) previous_term_ = std::signal(SIGTERM, OnInterrupt);
+  }
+  ~InterruptGuard() {
+    std::signal(SIGINT, previous_int_);
+    if (also_sigterm_) std::signal(SIGTERM, previous_term_);
+  }
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+
+ private:
+  bool also_sigterm_;
+  void (*previous_int_)(int) = SIG_DFL;
+  void (*previous_term_)(int) = SIG_DFL;
+};
 
 inline std::string Duration(double seconds) {
   const long s = static_cast<long>(seconds + 0.5);

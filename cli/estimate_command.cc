@@ -9,6 +9,7 @@
 #include <string>
 
 #include "commands.h"
+#include "options.h"
 #include "validators.h"
 #include "recap/common/output.h"
 #include "recap/estimation/estimate_io.h"
@@ -82,13 +83,7 @@ void Print(const estimation::EstimationResult& r, const estimation::ObservationL
 }
 
 void RunEstimate(EstimateOptions opts) {
-  if (!opts.old_sigma_angle.empty()) {
-    throw UsageError(fmt::format(
-        "--sigma-angle {} is no longer accepted: it took radians, and every angle recap reads "
-        "is in degrees now; use --sigma-angle-deg DEG (--sigma-angle 0.0087266 is "
-        "--sigma-angle-deg 0.5)",
-        opts.old_sigma_angle.front()));
-  }
+  RefuseRemovedRadianOption("--sigma-angle", opts.old_sigma_angle);
   if (std::isfinite(opts.sigma_angle_deg)) opts.fit.sigma_angle = opts.sigma_angle_deg * M_PI / 180.0;
   estimation::ObservationLog log;
   try {
@@ -153,7 +148,7 @@ void RegisterEstimate(CLI::App& app) {
   cmd->add_option("--sigma-angle-deg", opts->sigma_angle_deg,
                   "Target attitude noise [deg] (default: sidecar, else measured)")
       ->check(Positive());
-  cmd->add_option("--sigma-angle", opts->old_sigma_angle)->group("");  // refused: radians
+  AddRemovedRadianOption(cmd, "--sigma-angle", opts->old_sigma_angle);
   cmd->add_option("--target-radius", opts->fit.target_radius, "r_t [m] (default: sidecar)")
       ->check(Positive());
   cmd->add_option("--tip-radius", opts->tip_radius, "r_e of both tips [m] (default: sidecar)")
@@ -210,9 +205,8 @@ void RegisterEstimate(CLI::App& app) {
   cmd->add_option("--angle-unit", opts->angle_unit,
                   "Unit of the log's angle columns, rad or deg (default: the sidecar's "
                   "units.angle, else the column names)");
-  cmd->add_option("--out", opts->out, "Result folder (default: <log folder>/estimate)");
-  cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
-  cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
+  AddResultFolderOptions(cmd, opts->out, opts->force, opts->quiet,
+                         "Result folder (default: <log folder>/estimate)");
   cmd->footer(
       "Writes estimate.json, estimate.csv, estimate.md and residuals.csv. Exit status 0 for\n"
       "a converged fit (a parameter the log cannot identify is reported by name as 'not\n"

@@ -21,6 +21,7 @@
 
 #include "batch.h"
 #include "commands.h"
+#include "options.h"
 #include "recap/common/output.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/studies/mpi_runner.h"
@@ -126,30 +127,6 @@ std::optional<studies::SampleRange> ChooseSamples(const MonteCarloOptions& opts,
   return std::nullopt;
 }
 
-// Set by SIGINT/SIGTERM: the runner stops handing out samples, drops the ones in flight and
-// the command writes the summaries of what finished (a later run resumes).
-std::atomic<bool> g_interrupted{false};
-static_assert(std::atomic<bool>::is_always_lock_free);
-void OnInterrupt(int) { g_interrupted.store(true); }
-
-class InterruptGuard {
- public:
-  InterruptGuard() {
-    previous_int_ = std::signal(SIGINT, OnInterrupt);
-    previous_term_ = std::signal(SIGTERM, OnInterrupt);
-  }
-  ~InterruptGuard() {
-    std::signal(SIGINT, previous_int_);
-    std::signal(SIGTERM, previous_term_);
-  }
-  InterruptGuard(const InterruptGuard&) = delete;
-  InterruptGuard& operator=(const InterruptGuard&) = delete;
-
- private:
-  void (*previous_int_)(int) = SIG_DFL;
-  void (*previous_term_)(int) = SIG_DFL;
-};
-
 void PrintResult(const studies::Study& study, const studies::StudyFolder& folder,
                  const studies::RunStats& stats, const nlohmann::json& s,
                  const std::string& workers) {
@@ -219,10 +196,7 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
   if (opts.threads < 0) {
     throw UsageError("--threads must be >= 0 (0: the CPUs this process may run on)");
   }
-  if (!(opts.progress_interval > 0)) {
-    throw UsageError(fmt::format("--progress-interval {}: allowed > 0 [s]",
-                                 opts.progress_interval));
-  }
+  CheckProgressInterval(opts.progress_interval);
   if (!opts.shard.empty() && !opts.samples.empty()) {
     throw UsageError("--shard and --samples: give one of them");
   }
@@ -291,7 +265,9 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
   g_interrupted.store(false);
   studies::RunStats stats;
   {
-    InterruptGuard guard;
+    // SIGINT/SIGTERM (g_interrupted, batch.h): the runner stops handing out samples, drops
+    // the ones in flight and the summaries of what finished are written (a later run resumes).
+    InterruptGuard guard(/*also_sigterm=*/true);
     stats = mpi ? studies::RunStudyMpi(study, folder.get(), run, *mpi)
                 : studies::RunStudy(study, *folder, run);
   }
@@ -340,9 +316,7 @@ void RegisterMonteCarlo(CLI::App& app) {
   cmd->add_flag("--wait-lock", opts->wait_lock,
                 "When another process writes the folder (or shard), wait for it to end "
                 "instead of refusing (also RECAP_WAIT_LOCK=1)");
-  cmd->add_option("--progress-interval", opts->progress_interval,
-                  "Seconds between progress lines when stderr is not a terminal")
-      ->capture_default_str();
+  AddProgressIntervalOption(cmd, opts->progress_interval);
   cmd->footer(
       "Each finished sample is appended to runs.csv at once: an interrupted study resumes\n"
       "when run again into the same folder. A study file changed since is refused, and so\n"

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "options.h"
 #include "validators.h"
 #include "recap/common/output.h"
 #include "recap/planner/observation_log.h"
@@ -38,13 +39,7 @@ struct SimulateOptions {
 };
 
 void RunSimulate(SimulateOptions opts) {
-  if (!opts.old_noise_angle.empty()) {
-    throw UsageError(fmt::format(
-        "--noise-angle {} is no longer accepted: it took radians, and every angle recap reads "
-        "is in degrees now; use --noise-angle-deg DEG (--noise-angle 0.0087266 is "
-        "--noise-angle-deg 0.5)",
-        opts.old_noise_angle.front()));
-  }
+  RefuseRemovedRadianOption("--noise-angle", opts.old_noise_angle);
   opts.observe.noise_angle = opts.noise_angle_deg * M_PI / 180.0;
   planner::ScenarioDocument doc;
   planner::Scenario scenario;
@@ -131,9 +126,8 @@ void RegisterSimulate(CLI::App& app) {
   cmd->add_option("--set", opts->overrides,
                   "Override a scenario key, e.g. --set target.offset=0.015 (repeatable)")
       ->type_name("KEY=VALUE");
-  cmd->add_option("--out", opts->out, "Result folder (default: results/<scenario name>)");
-  cmd->add_flag("--force", opts->force, "Replace the result folder if it exists");
-  cmd->add_flag("--quiet", opts->quiet, "Print nothing on success");
+  AddResultFolderOptions(cmd, opts->out, opts->force, opts->quiet,
+                         "Result folder (default: results/<scenario name>)");
   cmd->add_flag("--error-estimate", opts->error_estimate,
                 "Run again at 1/100 of the tolerances and put the differences of t_c and of the "
                 "impact onsets into summary.json (error_estimate)");
@@ -152,9 +146,7 @@ void RegisterSimulate(CLI::App& app) {
                   "Observed target attitude noise sigma [deg]")
       ->needs(observe)
       ->check(NonNegative());
-  // The radian flag of earlier versions: refused with a message (RunSimulate), never
-  // silently read as degrees.
-  cmd->add_option("--noise-angle", opts->old_noise_angle)->group("");
+  AddRemovedRadianOption(cmd, "--noise-angle", opts->old_noise_angle);
   cmd->add_option("--seed", opts->observe.seed, "Seed of the observation noise")->needs(observe);
   cmd->footer(
       "Exit status 0 whatever the outcome (CAPTURED, ESCAPED, TIMEOUT and FAULT are results,\n"

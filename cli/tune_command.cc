@@ -14,12 +14,14 @@
 #include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "batch.h"
 #include "commands.h"
+#include "options.h"
 #include "recap/common/format.h"
 #include "recap/common/output.h"
 #include "recap/common/version.h"
@@ -59,10 +61,6 @@ struct TuneOptions {
   bool quiet = false;
   double progress_interval = 10.0;  // [s] between progress lines in a log (batch.h)
 };
-
-// Set by SIGINT: the running simulations and the optimiser stop, the best so far is written.
-std::atomic<bool> g_interrupted{false};
-extern "C" void OnInterrupt(int) { g_interrupted.store(true); }
 
 std::vector<std::string> SplitList(const std::string& text) {
   std::vector<std::string> items;
@@ -114,15 +112,12 @@ tuning::TargetSpread ParseSpread(const std::string& text) {
     const size_t eq = item.find('=');
     const std::string name = item.substr(0, eq);
     const double v = eq == std::string::npos ? NAN : ParseNumber(item.substr(eq + 1), "--spread");
-    if (name == "mass") s.mass = v;
-    else if (name == "inertia") s.inertia = v;
-    else if (name == "friction") s.friction = v;
-    else if (name == "spin") s.spin = v;
-    else if (name == "offset") s.offset = v;
-    else
+    double* spread = s.Named(name);
+    if (spread == nullptr)
       throw UsageError(fmt::format(
           "--spread '{}': expected NAME=VALUE with NAME mass, inertia, friction, spin or offset",
           item));
+    *spread = v;
   }
   return s;
 }
@@ -298,107 +293,104 @@ void RunTune(const TuneOptions& opts) {
           : std::filesystem::path(opts.out);
   common::ResultDirectory dir(out, opts.force);
 
+  // Ctrl-C (g_interrupted, batch.h): the running simulations and the optimiser stop, the
+  // best so far is written.
   g_interrupted = false;
-  auto previous = std::signal(SIGINT, OnInterrupt);
+  std::optional<InterruptGuard> interrupt;
+  interrupt.emplace(/*also_sigterm=*/false);
   const bool progress = !opts.quiet && isatty(STDERR_FILENO);
-  if (!(opts.progress_interval > 0))
-    throw UsageError(fmt::format("--progress-interval {}: allowed > 0 [s]", opts.progress_interval));
+  CheckProgressInterval(opts.progress_interval);
   Progress evaluations("tune", "evaluations", !opts.quiet, opts.progress_interval);
   nlohmann::json summary =
       tuning::TuneJson(doc.ToJson(), opts.scenario, t, opts.max_attitude_deg);
   const auto start = std::chrono::steady_clock::now();
 
-  try {
-    if (!axes.empty()) {
-      std::vector<tuning::ParameterRange> params;
-      for (const tuning::LandscapeAxis& a : axes) params.push_back(a.range);
-      if (progress) fmt::print(stderr, "evaluating a grid of {} points...\n", [&] {
-          int n = 1;
-          for (const auto& a : axes) n *= a.points;
-          return n;
-        }());
-      std::vector<TuningEvaluation> grid;
-      try {
-        grid = tuning::EvaluateLandscape(doc, axes, t);
-      } catch (const std::invalid_argument& e) {
-        throw UsageError(e.what());
-      }
-      if (grid.empty()) throw std::runtime_error("interrupted: the landscape was not written");
-      common::WriteFileAtomically(dir.Path("landscape.csv"),
-                                  tuning::TuningHistoryCsv(grid, params));
-      const TuningEvaluation* best = &grid.front();
-      for (const TuningEvaluation& e : grid)
-        if (e.objective < best->objective) best = &e;
-      tuning::AddLandscapeResult(
-          &summary, grid, params,
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-      // The grid's own range is the box of a landscape.
-      const std::vector<std::string> warnings =
-          TuningWarnings(scenario, opts, params, *best, notes);
-      summary["warnings"] = warnings;
-      common::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
-      common::WriteFileAtomically(
-          dir.Path("tuned.toml"),
-          TunedToml(doc, opts, params, *best,
-                    fmt::format("The best point of a landscape of {} grid points", grid.size())));
-      dir.Commit();
-      std::signal(SIGINT, previous);
-      if (!opts.quiet) {
-        fmt::print("{}: {} grid points in {:.1f} s; best {}: {}\n", scenario.name, grid.size(),
-                   summary["wall_time_s"].get<double>(), Describe(best->values, params),
-                   TimeText(*best));
-        fmt::print("  peaks:   {}\n", PeaksText(*best, scenario));
-        for (const std::string& w : warnings) fmt::print("warning: {}\n", w);
-        fmt::print("results in {}/ (tuned.toml: the best point as a scenario)\n", out.string());
-      }
-      return;
-    }
-
-    evaluations.Start(opts.max_evals, 0);
-    auto observer = [&](const TuningEvaluation& e, const TuningEvaluation& best) {
-      evaluations.Update(e.index + 1, fmt::format("best {} ({})", TimeText(best),
-                                                  Describe(best.values, t.parameters)));
-    };
-    tuning::TuningResult r;
+  if (!axes.empty()) {
+    std::vector<tuning::ParameterRange> params;
+    for (const tuning::LandscapeAxis& a : axes) params.push_back(a.range);
+    if (progress) fmt::print(stderr, "evaluating a grid of {} points...\n", [&] {
+        int n = 1;
+        for (const auto& a : axes) n *= a.points;
+        return n;
+      }());
+    std::vector<TuningEvaluation> grid;
     try {
-      r = tuning::Tune(doc, t, observer);
+      grid = tuning::EvaluateLandscape(doc, axes, t);
     } catch (const std::invalid_argument& e) {
       throw UsageError(e.what());
     }
-    evaluations.Finish();
-    tuning::AddTuneResult(&summary, r, t, opts.max_attitude_deg, g_interrupted);
-    const TuningEvaluation& shown = r.best_true ? *r.best_true : r.best;
-    const TuningEvaluation tuned = tuning::TunedPoint(r);
+    if (grid.empty()) throw std::runtime_error("interrupted: the landscape was not written");
+    common::WriteFileAtomically(dir.Path("landscape.csv"),
+                                tuning::TuningHistoryCsv(grid, params));
+    const TuningEvaluation* best = &grid.front();
+    for (const TuningEvaluation& e : grid)
+      if (e.objective < best->objective) best = &e;
+    tuning::AddLandscapeResult(
+        &summary, grid, params,
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    // The grid's own range is the box of a landscape.
     const std::vector<std::string> warnings =
-        TuningWarnings(scenario, opts, t.parameters, tuned, notes);
+        TuningWarnings(scenario, opts, params, *best, notes);
     summary["warnings"] = warnings;
     common::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
-    common::WriteFileAtomically(dir.Path("history.csv"),
-                                tuning::TuningHistoryCsv(r.history, t.parameters));
     common::WriteFileAtomically(
         dir.Path("tuned.toml"),
-        TunedToml(doc, opts, t.parameters, tuned,
-                  fmt::format("Tuned {} by {} in {} evaluations ({}{})", opts.params,
-                              r.optimizer.algorithm, r.history.size(),
-                              summary["status"].get<std::string>(),
-                              r.feasible ? "" : ", no feasible point")));
+        TunedToml(doc, opts, params, *best,
+                  fmt::format("The best point of a landscape of {} grid points", grid.size())));
     dir.Commit();
-    std::signal(SIGINT, previous);
+    interrupt.reset();
     if (!opts.quiet) {
-      fmt::print("{}: {} ({}, {} evaluations, {:.1f} s{})\n", scenario.name,
-                 summary["status"].get<std::string>(), r.optimizer.algorithm, r.history.size(),
-                 r.wall_time, r.feasible ? "" : ", no feasible point");
-      fmt::print("  best:    {}: {}{}\n", Describe(r.best.values, t.parameters), TimeText(shown),
-                 r.best_true ? fmt::format(" (surrogate {:.3f} s)", r.best.objective) : "");
-      fmt::print("  peaks:   {}\n", PeaksText(tuned, scenario));
-      fmt::print("  nominal: {}: {}\n", Describe(r.nominal.values, t.parameters),
-                 TimeText(r.nominal));
+      fmt::print("{}: {} grid points in {:.1f} s; best {}: {}\n", scenario.name, grid.size(),
+                 summary["wall_time_s"].get<double>(), Describe(best->values, params),
+                 TimeText(*best));
+      fmt::print("  peaks:   {}\n", PeaksText(*best, scenario));
       for (const std::string& w : warnings) fmt::print("warning: {}\n", w);
-      fmt::print("results in {}/ (tuned.toml: the tuned scenario)\n", out.string());
+      fmt::print("results in {}/ (tuned.toml: the best point as a scenario)\n", out.string());
     }
-  } catch (...) {
-    std::signal(SIGINT, previous);
-    throw;
+    return;
+  }
+
+  evaluations.Start(opts.max_evals, 0);
+  auto observer = [&](const TuningEvaluation& e, const TuningEvaluation& best) {
+    evaluations.Update(e.index + 1, fmt::format("best {} ({})", TimeText(best),
+                                                Describe(best.values, t.parameters)));
+  };
+  tuning::TuningResult r;
+  try {
+    r = tuning::Tune(doc, t, observer);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  evaluations.Finish();
+  tuning::AddTuneResult(&summary, r, t, opts.max_attitude_deg, g_interrupted);
+  const TuningEvaluation& shown = r.best_true ? *r.best_true : r.best;
+  const TuningEvaluation tuned = tuning::TunedPoint(r);
+  const std::vector<std::string> warnings =
+      TuningWarnings(scenario, opts, t.parameters, tuned, notes);
+  summary["warnings"] = warnings;
+  common::WriteFileAtomically(dir.Path("tune.json"), summary.dump(2) + "\n");
+  common::WriteFileAtomically(dir.Path("history.csv"),
+                              tuning::TuningHistoryCsv(r.history, t.parameters));
+  common::WriteFileAtomically(
+      dir.Path("tuned.toml"),
+      TunedToml(doc, opts, t.parameters, tuned,
+                fmt::format("Tuned {} by {} in {} evaluations ({}{})", opts.params,
+                            r.optimizer.algorithm, r.history.size(),
+                            summary["status"].get<std::string>(),
+                            r.feasible ? "" : ", no feasible point")));
+  dir.Commit();
+  interrupt.reset();
+  if (!opts.quiet) {
+    fmt::print("{}: {} ({}, {} evaluations, {:.1f} s{})\n", scenario.name,
+               summary["status"].get<std::string>(), r.optimizer.algorithm, r.history.size(),
+               r.wall_time, r.feasible ? "" : ", no feasible point");
+    fmt::print("  best:    {}: {}{}\n", Describe(r.best.values, t.parameters), TimeText(shown),
+               r.best_true ? fmt::format(" (surrogate {:.3f} s)", r.best.objective) : "");
+    fmt::print("  peaks:   {}\n", PeaksText(tuned, scenario));
+    fmt::print("  nominal: {}: {}\n", Describe(r.nominal.values, t.parameters),
+               TimeText(r.nominal));
+    for (const std::string& w : warnings) fmt::print("warning: {}\n", w);
+    fmt::print("results in {}/ (tuned.toml: the tuned scenario)\n", out.string());
   }
 }
 
@@ -447,16 +439,14 @@ void RegisterTune(CLI::App& app) {
   cmd->add_option("--robust-seed", o->robust_seed,
                   "Seed of the --spread study (a study file has its own)")->capture_default_str();
   cmd->add_option("--threads", o->threads, "Threads for robust samples and grids (0: the CPUs it may run on, at most OMP_NUM_THREADS/SLURM_CPUS_PER_TASK)")->capture_default_str();
-  cmd->add_option("--progress-interval", o->progress_interval,
-                  "Seconds between progress lines when stderr is not a terminal")->capture_default_str();
+  AddProgressIntervalOption(cmd, o->progress_interval);
   cmd->add_option("--landscape", o->landscape,
                   "Evaluate a grid instead, e.g. control.theta_h_deg=10:80:15,k_h=1:20:20 "
                   "(landscape.csv)");
   cmd->add_flag("--no-shorten", o->no_shorten,
                 "Run every evaluation to t_max (default: stop at 1.5 x best t_c + dwell + 1 s)");
-  cmd->add_option("--out", o->out, "Result folder (default: results/<scenario>-tune)");
-  cmd->add_flag("--force", o->force, "Replace the result folder if it exists");
-  cmd->add_flag("--quiet", o->quiet, "Print nothing on success");
+  AddResultFolderOptions(cmd, o->out, o->force, o->quiet,
+                         "Result folder (default: results/<scenario>-tune)");
   cmd->footer(
       "Writes tune.json (best parameters, objective, t_c, constraints, warnings, evaluations,\n"
       "wall time, options, the scenario's own parameters for comparison), history.csv and\n"

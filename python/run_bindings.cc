@@ -137,14 +137,11 @@ tuning::TargetSpread Spread(const py::dict& spread) {
   for (const auto& [key, value] : spread) {
     const std::string name = py::str(key);
     const double v = value.cast<double>();
-    if (name == "mass") s.mass = v;
-    else if (name == "inertia") s.inertia = v;
-    else if (name == "friction") s.friction = v;
-    else if (name == "spin") s.spin = v;
-    else if (name == "offset") s.offset = v;
-    else
+    double* field = s.Named(name);
+    if (field == nullptr)
       throw py::value_error(fmt::format(
           "tune: spread '{}': allowed names mass, inertia, friction, spin, offset", name));
+    *field = v;
   }
   return s;
 }

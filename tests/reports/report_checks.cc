@@ -20,7 +20,6 @@ namespace {
 namespace fs = std::filesystem;
 using text::Context;
 using text::IsSpace;
-using text::Trim;
 
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));

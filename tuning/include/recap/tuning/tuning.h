@@ -97,6 +97,16 @@ struct TuningConstraints {  // each inactive when not finite
 // below): target.mass, target.inertia, contact.friction, target.spin_deg_s, target.offset.
 struct TargetSpread {
   double mass = 0.0, inertia = 0.0, friction = 0.0, spin = 0.0, offset = 0.0;
+  // The spread called `name` (mass, inertia, friction, spin, offset); nullptr for another
+  // name. For the readers of the shorthand (the CLI's --spread, Python's spread=).
+  double* Named(const std::string& name) {
+    if (name == "mass") return &mass;
+    if (name == "inertia") return &inertia;
+    if (name == "friction") return &friction;
+    if (name == "spin") return &spin;
+    if (name == "offset") return &offset;
+    return nullptr;
+  }
 };
 // The study of a spread around `base` with `samples` samples and `seed`. Throws
 // std::invalid_argument for a negative or non-finite spread, mass or inertia spreads of 1/3
