@@ -218,7 +218,7 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
   studies::Study study;
   try {
     study = studies::Study::FromFile(opts.study);
-  } catch (const planner::InputError& e) {
+  } catch (const common::ParseError& e) {
     // Every rank reads the same file and fails alike: one message is enough.
     if (!root) throw CLI::RuntimeError(kExitUsageError);
     throw UsageError(e.what());

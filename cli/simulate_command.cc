@@ -62,7 +62,7 @@ void RunSimulate(SimulateOptions opts) {
     }
     for (const std::string& assignment : opts.overrides) doc.Set(assignment);
     scenario = doc.Build();
-  } catch (const planner::InputError& e) {
+  } catch (const common::ParseError& e) {
     throw UsageError(e.what());
   }
   // The log takes the output samples on its grid (docs/estimation.md).

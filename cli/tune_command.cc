@@ -188,7 +188,7 @@ void RunTune(const TuneOptions& opts) {
     doc = planner::ScenarioDocument::FromFile(opts.scenario);
     for (const std::string& assignment : opts.overrides) doc.Set(assignment);
     scenario = doc.Build();
-  } catch (const planner::InputError& e) {
+  } catch (const common::ParseError& e) {
     throw UsageError(e.what());
   }
 
@@ -257,7 +257,7 @@ void RunTune(const TuneOptions& opts) {
       t.robust.study = std::make_shared<studies::Study>(
           tuning::SpreadStudy(doc, ParseSpread(opts.spread), opts.robust, opts.robust_seed));
     }
-  } catch (const planner::InputError& e) {
+  } catch (const common::ParseError& e) {
     throw UsageError(e.what());
   } catch (const std::invalid_argument& e) {
     throw UsageError(fmt::format("--spread {}: {}", opts.spread, e.what()));

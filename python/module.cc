@@ -40,8 +40,9 @@ through repeated impacts (Nagaoka, Kameoka and Yoshida, Front. Robot. AI 5:115, 
 See docs/python.md.)doc";
   m.attr("__version__") = recap::common::RecapVersion();
 
-  // recap.InputError: a bad scenario or study file, key or value (the CLI's exit status 2).
-  static py::exception<recap::planner::InputError> input_error(m, "InputError",
+  // recap.InputError: a bad scenario, study or other input file, key or value, every
+  // common::ParseError (the CLI's exit status 2).
+  static py::exception<recap::common::ParseError> input_error(m, "InputError",
                                                                 PyExc_ValueError);
   input_error.doc() =
       "A bad scenario or study: the message names the source, line, column, key, value and "
@@ -49,7 +50,7 @@ See docs/python.md.)doc";
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
-    } catch (const recap::planner::InputError& e) {
+    } catch (const recap::common::ParseError& e) {
       py::object error = py::handle(input_error.ptr())(py::str(e.what()));
       error.attr("key") = e.key();
       error.attr("source") = e.source();

@@ -27,4 +27,7 @@ std::string Diagnostic::ToString() const {
 ParseError::ParseError(Diagnostic diagnostic)
     : std::invalid_argument(diagnostic.ToString()), diagnostic_(std::move(diagnostic)) {}
 
+ParseError::ParseError(Diagnostic diagnostic, const std::string& text)
+    : std::invalid_argument(text), diagnostic_(std::move(diagnostic)) {}
+
 }  // namespace recap::common

@@ -75,9 +75,9 @@ struct DocumentData {
       toml::node* n = table->get(parts[i]);
       if (!n) n = &table->insert_or_assign(parts[i], toml::table{}).first->second;
       if (!n->is_table()) {
-        throw InputError(fmt::format("{}: {} is not a table in {}, so {} cannot be set", source,
-                                     prefix, this->source, key),
-                         source, 0, 0, key);
+        throw InputErrorAt(fmt::format("{}: {} is not a table in {}, so {} cannot be set", source,
+                                       prefix, this->source, key),
+                           source, 0, 0, key);
       }
       table = n->as_table();
     }

@@ -8,20 +8,25 @@
 
 namespace recap::planner {
 
-InputError::InputError(std::string message, std::string source, int line, int column,
-                       std::string key)
-    : std::runtime_error(std::move(message)),
-      source_(std::move(source)),
-      line_(line),
-      column_(column),
-      key_(std::move(key)) {}
+common::ParseError InputErrorAt(const std::string& text, std::string source, int line,
+                                int column, std::string key) {
+  const std::string place = fmt::format("{}:{}:{}: ", source, line, column);
+  std::string message = text.starts_with(place) ? text.substr(place.size()) : text;
+  return common::ParseError({std::move(source), line, column, std::move(message), std::move(key)},
+                            text);
+}
 
 std::string ReadInputFile(const std::string& path, std::string_view what) {
+  // The message names the file itself: what() is the message alone.
+  auto unreadable = [&](const char* verb) {
+    const std::string message = fmt::format("cannot {} {} file '{}'", verb, what, path);
+    return common::ParseError({path, 0, 0, message}, message);
+  };
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("cannot open {} file '{}'", what, path), path, 0, 0, "");
+  if (!in) throw unreadable("open");
   std::ostringstream text;
   text << in.rdbuf();
-  if (in.bad()) throw InputError(fmt::format("cannot read {} file '{}'", what, path), path, 0, 0, "");
+  if (in.bad()) throw unreadable("read");
   return text.str();
 }
 
@@ -31,7 +36,7 @@ toml::table ParseToml(const std::string& text, const std::string& source_name) {
   } catch (const toml::parse_error& e) {
     const int line = static_cast<int>(e.source().begin.line);
     const int column = static_cast<int>(e.source().begin.column);
-    throw InputError(
+    throw InputErrorAt(
         fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, line, column, e.description()),
         source_name, line, column, "");
   }
@@ -44,8 +49,8 @@ void FailAt(const std::string& source, const toml::node* where, const std::strin
     line = static_cast<int>(where->source().begin.line);
     column = static_cast<int>(where->source().begin.column);
   }
-  throw InputError(fmt::format("{}:{}:{}: {}", source, line, column, message), source, line,
-                   column, key);
+  throw InputErrorAt(fmt::format("{}:{}:{}: {}", source, line, column, message), source, line,
+                     column, key);
 }
 
 }  // namespace recap::planner

@@ -151,7 +151,7 @@ void Resolver::ThrowIfAny() {
     message += p.Text();
   }
   const Problem& first = problems_.front();
-  throw InputError(message, first.source, first.line, first.column, first.key);
+  throw InputErrorAt(message, first.source, first.line, first.column, first.key);
 }
 
 void Resolver::Walk(const toml::table& table, const std::string& prefix) {

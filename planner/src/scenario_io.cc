@@ -21,8 +21,9 @@ namespace {
 const KeySpec& SpecOrThrow(const KeyRef& ref, const std::string& shown, const std::string& source,
                            const std::string& via) {
   if (!ref.ok) {
-    throw InputError(fmt::format("{}: '{}' is not a key: expected name or name[index]", via, shown),
-                     source, 0, 0, shown);
+    throw InputErrorAt(
+        fmt::format("{}: '{}' is not a key: expected name or name[index]", via, shown), source,
+        0, 0, shown);
   }
   const KeySpec* spec = FindSpec(ref.base);
   if (!spec && TableNames().count(ref.base)) {
@@ -32,13 +33,14 @@ const KeySpec& SpecOrThrow(const KeyRef& ref, const std::string& shown, const st
       if (!keys.empty()) keys += ", ";
       keys += k.key;
     }
-    throw InputError(
+    throw InputErrorAt(
         fmt::format("{}: {} is a table, not a key: set one of {}", via, ref.base, keys), source, 0,
         0, ref.base);
   }
   if (!spec) {
-    throw InputError(fmt::format("{}: unknown key '{}'{}", via, ref.base, KeySuggestion(ref.base)),
-                     source, 0, 0, ref.base);
+    throw InputErrorAt(
+        fmt::format("{}: unknown key '{}'{}", via, ref.base, KeySuggestion(ref.base)), source, 0,
+        0, ref.base);
   }
   return *spec;
 }
@@ -53,8 +55,8 @@ void ThrowNotNumeric(const KeySpec& spec, const KeyRef& ref, const std::string& 
   } else {
     hint = fmt::format(": it is a {}", KindName(spec));
   }
-  throw InputError(fmt::format("{}: {} is not a numeric key{}", via, ref.Display(), hint), source,
-                   0, 0, ref.Display());
+  throw InputErrorAt(fmt::format("{}: {} is not a numeric key{}", via, ref.Display(), hint), source,
+                     0, 0, ref.Display());
 }
 
 // Element `ref.index` of the array `spec` in `doc` (the default array if the key is unset),
@@ -73,27 +75,27 @@ void SetElement(Impl& doc, const KeySpec& spec, const KeyRef& ref, toml::node&& 
       InsertValue(parent, leaf, *spec.fallback);
     } else if (IsSharedLinksKey(spec.key) && doc.Find(ArmLinksKey(0, leaf)) &&
                doc.Find(ArmLinksKey(1, leaf))) {
-      throw InputError(fmt::format("{}: {} is not set: both arms have their own ({} and {}); "
-                                   "set those",
-                                   via, spec.key, ArmLinksKey(0, leaf), ArmLinksKey(1, leaf)),
-                       source, 0, 0, ref.Display());
+      throw InputErrorAt(fmt::format("{}: {} is not set: both arms have their own ({} and {}); "
+                                     "set those",
+                                     via, spec.key, ArmLinksKey(0, leaf), ArmLinksKey(1, leaf)),
+                         source, 0, 0, ref.Display());
     } else {
-      throw InputError(fmt::format("{}: {} is not set, so element {} cannot be changed: set "
-                                   "the whole array",
-                                   via, spec.key, ref.index),
-                       source, 0, 0, ref.Display());
+      throw InputErrorAt(fmt::format("{}: {} is not set, so element {} cannot be changed: set "
+                                     "the whole array",
+                                     via, spec.key, ref.index),
+                         source, 0, 0, ref.Display());
     }
     node = parent.get(leaf);
   }
   toml::array* array = node->as_array();
   if (!array) {
-    throw InputError(fmt::format("{}: {} = {} is not an array", via, spec.key, NodeText(*node)),
-                     source, 0, 0, ref.Display());
+    throw InputErrorAt(fmt::format("{}: {} = {} is not an array", via, spec.key, NodeText(*node)),
+                       source, 0, 0, ref.Display());
   }
   if (static_cast<size_t>(ref.index) >= array->size()) {
-    throw InputError(fmt::format("{}: index {} is out of range: {} has {} entries", via, ref.index,
-                                 spec.key, array->size()),
-                     source, 0, 0, ref.Display());
+    throw InputErrorAt(fmt::format("{}: index {} is out of range: {} has {} entries", via,
+                                   ref.index, spec.key, array->size()),
+                       source, 0, 0, ref.Display());
   }
   array->replace(array->cbegin() + ref.index, std::move(value));
 }
@@ -177,17 +179,17 @@ void ScenarioDocument::Set(const std::string& assignment) {
   const std::string source = "--set";
   const size_t eq = assignment.find('=');
   if (eq == std::string::npos) {
-    throw InputError(
+    throw InputErrorAt(
         fmt::format("--set {}: expected key=value, e.g. --set target.offset=0.015", assignment),
         source, 0, 0, "");
   }
   const std::string key = Trim(assignment.substr(0, eq));
   const std::string text = Trim(assignment.substr(eq + 1));
   if (key.empty()) {
-    throw InputError(fmt::format("--set {}: the key before '=' is empty; expected key=value, "
-                                 "e.g. --set target.offset=0.015",
-                                 assignment),
-                     source, 0, 0, "");
+    throw InputErrorAt(fmt::format("--set {}: the key before '=' is empty; expected key=value, "
+                                   "e.g. --set target.offset=0.015",
+                                   assignment),
+                       source, 0, 0, "");
   }
   const std::string via = fmt::format("--set {}={}", key, text);
   const KeyRef ref = ParseKeyRef(key);
@@ -210,23 +212,23 @@ void ScenarioDocument::Set(const std::string& assignment) {
     node = parsed.get("value");
   }
   if (!node) {
-    throw InputError(fmt::format("{}: cannot read '{}' as a TOML value (numbers: 1.5, arrays: "
-                                 "[1, 2], strings: \"text\", booleans: true)",
-                                 via, text),
-                     source, 0, 0, ref.Display());
+    throw InputErrorAt(fmt::format("{}: cannot read '{}' as a TOML value (numbers: 1.5, arrays: "
+                                   "[1, 2], strings: \"text\", booleans: true)",
+                                   via, text),
+                       source, 0, 0, ref.Display());
   }
 
   Impl next = *impl_;
   if (ref.index >= 0) {
     if (spec.kind != Kind::kNumberArray) {
-      throw InputError(
+      throw InputErrorAt(
           fmt::format("{}: {} is not an array, write --set {}=value", via, spec.key, spec.key),
           source, 0, 0, ref.Display());
     }
     if (!node->is_number()) {
-      throw InputError(fmt::format("{}: {} = {} is {}: expected a number{}", via, ref.Display(),
-                                   NodeText(*node), TypeName(*node), UnitSuffix(spec)),
-                       source, 0, 0, ref.Display());
+      throw InputErrorAt(fmt::format("{}: {} = {} is {}: expected a number{}", via, ref.Display(),
+                                     NodeText(*node), TypeName(*node), UnitSuffix(spec)),
+                         source, 0, 0, ref.Display());
     }
     SetElement(next, spec, ref, std::move(*parsed.get("value")), source, via);
   } else {
@@ -248,8 +250,8 @@ void ScenarioDocument::SetNumber(const std::string& key, double value) {
   Impl next = *impl_;
   if (spec.kind == Kind::kInteger) {
     if (!(std::isfinite(value) && value == std::floor(value) && std::abs(value) < 0x1p63)) {
-      throw InputError(fmt::format("{}: {} = {} must be an integer", via, key, NumberText(value)),
-                       source, 0, 0, key);
+      throw InputErrorAt(fmt::format("{}: {} = {} must be an integer", via, key, NumberText(value)),
+                         source, 0, 0, key);
     }
     next.Parent(spec.key, source)
         .insert_or_assign(LastSegment(spec.key), static_cast<std::int64_t>(value));
@@ -275,17 +277,17 @@ double ScenarioDocument::GetNumber(const std::string& key) const {
   r.ThrowIfAny();
   if (IsAbsent(*v)) {
     const std::string leaf = LastSegment(spec.key);
-    throw InputError(fmt::format("{}: {} is not set: both arms have their own ({} and {})", via,
-                                 spec.key, ArmLinksKey(0, leaf), ArmLinksKey(1, leaf)),
-                     impl_->source, 0, 0, key);
+    throw InputErrorAt(fmt::format("{}: {} is not set: both arms have their own ({} and {})", via,
+                                   spec.key, ArmLinksKey(0, leaf), ArmLinksKey(1, leaf)),
+                       impl_->source, 0, 0, key);
   }
   if (const auto* d = std::get_if<double>(&*v)) return *d;
   if (const auto* i = std::get_if<std::int64_t>(&*v)) return static_cast<double>(*i);
   const auto& a = std::get<std::vector<double>>(*v);
   if (static_cast<size_t>(ref.index) >= a.size()) {
-    throw InputError(fmt::format("{}: index {} is out of range: {} has {} entries", via, ref.index,
-                                 spec.key, a.size()),
-                     impl_->source, 0, 0, key);
+    throw InputErrorAt(fmt::format("{}: index {} is out of range: {} has {} entries", via,
+                                   ref.index, spec.key, a.size()),
+                       impl_->source, 0, 0, key);
   }
   return a[ref.index];
 }
@@ -319,7 +321,7 @@ Scenario ScenarioDocument::Build() const {
     const Problem p = problem->key.empty()
                           ? Problem{"", problem->message, impl_->source, 0, 0, ""}
                           : Resolver(*impl_).At(problem->key, problem->message);
-    throw InputError(p.Text(), p.source, p.line, p.column, problem->key);
+    throw InputErrorAt(p.Text(), p.source, p.line, p.column, problem->key);
   }
   return s;
 }
@@ -391,7 +393,7 @@ std::string KeyAlias(std::string_view key) {
 std::string KeyUnit(std::string_view key) {
   const KeyRef ref = ParseKeyRef(key);
   const KeySpec* spec = ref.ok ? FindSpec(ref.base) : nullptr;
-  if (!spec) throw InputError(fmt::format("unknown key '{}'", key), "", 0, 0, std::string(key));
+  if (!spec) throw InputErrorAt(fmt::format("unknown key '{}'", key), "", 0, 0, std::string(key));
   return spec->unit;
 }
 

@@ -29,7 +29,7 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
   try {
     scenario = study.Resolve(row.values).Build();
   } catch (const std::exception& e) {
-    // planner::InputError: a drawn value outside its key's range or geometry that does not
+    // common::ParseError: a drawn value outside its key's range or geometry that does not
     // fit. A result of the study (its distributions reach such values), not an error.
     row.outcome = kInvalidOutcome;
     row.message = e.what();

@@ -454,7 +454,7 @@ Study Study::FromString(const std::string& text, const std::string& source_name,
       const std::string assignment = element.as_string()->get();
       try {
         study.base_.Set(assignment);
-      } catch (const planner::InputError& e) {
+      } catch (const common::ParseError& e) {
         problems.Fail(&element, e.key(), fmt::format("study.set \"{}\": {}", assignment, e.what()));
       }
       study.overrides_.push_back(assignment);
@@ -478,7 +478,7 @@ Study Study::FromString(const std::string& text, const std::string& source_name,
       std::string why;
       try {
         study.base_.GetNumber(key);
-      } catch (const planner::InputError& e) {
+      } catch (const common::ParseError& e) {
         why = e.what();
       }
       problems.Fail(table, key,
@@ -508,7 +508,7 @@ Study Study::FromString(const std::string& text, const std::string& source_name,
       planner::ScenarioDocument copy = study.base_;
       try {
         copy.SetNumber(key, value);
-      } catch (const planner::InputError& e) {
+      } catch (const common::ParseError& e) {
         problems.Fail(table, key,
                       fmt::format("[distributions] {}: {} is not an allowed value: {}", key,
                                   common::FormatNumber(value), e.what()));
@@ -556,7 +556,8 @@ Study Study::FromDistributions(planner::ScenarioDocument base,
   study.samples_ = samples;
   study.seed_ = seed;
   auto fail = [&](const std::string& key, const std::string& message) {
-    throw planner::InputError(fmt::format("{}: {}", source_name, message), source_name, 0, 0, key);
+    throw common::ParseError({source_name, 0, 0, message, key},
+                             fmt::format("{}: {}", source_name, message));
   };
   if (samples < 1) fail("samples", fmt::format("samples = {}: need >= 1", samples));
   base.Build();
@@ -570,7 +571,7 @@ Study Study::FromDistributions(planner::ScenarioDocument base,
       planner::ScenarioDocument copy = base;
       try {
         copy.SetNumber(d.key, value);
-      } catch (const planner::InputError& e) {
+      } catch (const common::ParseError& e) {
         fail(d.key, fmt::format("{}: {} is not an allowed value: {}", d.key,
                                 common::FormatNumber(value), e.what()));
       }

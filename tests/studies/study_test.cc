@@ -31,12 +31,12 @@ Study Load(const std::string& distributions, const std::string& head = "samples 
   return Study::FromString(text, "test.study.toml", kScenarios);
 }
 
-// The message of the InputError that loading throws ("" if none).
+// The message of the ParseError (planner::InputError) that loading throws ("" if none).
 std::string LoadError(const std::string& distributions,
                       const std::string& head = "samples = 10\nseed = 7\n") {
   try {
     Load(distributions, head);
-  } catch (const planner::InputError& e) {
+  } catch (const common::ParseError& e) {
     return e.what();
   }
   return "";

@@ -54,7 +54,7 @@ struct Evaluator {
       for (size_t k = 0; k < values.size(); ++k)
         doc.SetNumber(options->parameters[k].key, values[k]);
       s = doc.Build();
-    } catch (const planner::InputError& e) {
+    } catch (const common::ParseError& e) {
       // A cross-key check the tuned values break: the worst objective, like a FAULT.
       out.run.outcome = Outcome::kFault;
       out.run.message = e.what();
@@ -235,7 +235,7 @@ std::string TuningOptions::Validate(const ScenarioDocument& base) const {
       ScenarioDocument copy = base;
       try {
         copy.SetNumber(r.key, v);
-      } catch (const planner::InputError& e) {
+      } catch (const common::ParseError& e) {
         return fmt::format("bounds of {} are {}:{}: {}", r.key, common::FormatNumber(r.lower),
                            common::FormatNumber(r.upper), e.what());
       }
@@ -323,7 +323,7 @@ std::vector<ScenarioDocument> SampleDocuments(const ScenarioDocument& base,
       ScenarioDocument doc = study.ApplyTo(base, study.Draw(k));
       doc.Build();
       out.push_back(std::move(doc));
-    } catch (const planner::InputError& e) {
+    } catch (const common::ParseError& e) {
       throw std::invalid_argument(fmt::format(
           "sample {} of {} is not a valid scenario (an INVALID run of recap montecarlo; "
           "truncated-normal keeps draws inside a key's range): {}",

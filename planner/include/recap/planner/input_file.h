@@ -1,5 +1,6 @@
 // Reading the TOML input files (scenarios, studies) with one kind of diagnostic: an InputError
-// whose message starts with "source:line:column: " and which names the key it concerns.
+// (common::ParseError) whose message starts with "source:line:column: " and which names the
+// key it concerns.
 //
 //   const std::string text = ReadInputFile(path, "study");   // InputError if unreadable
 //   toml::table root = ParseToml(text, path);                // InputError on a syntax error
@@ -8,29 +9,24 @@
 
 #include <toml++/toml.h>
 
-#include <stdexcept>
 #include <string>
 #include <string_view>
 
+#include "recap/common/diagnostics.h"
+
 namespace recap::planner {
 
-// An error in user input: the file (or "--set"), line and column when known (0 otherwise)
-// and the key it concerns ("" for syntax errors). what() is the full message, starting with
-// "source:line:column: " and listing every problem found, one per line.
-class InputError : public std::runtime_error {
- public:
-  InputError(std::string message, std::string source, int line, int column, std::string key);
-  const std::string& source() const { return source_; }
-  int line() const { return line_; }
-  int column() const { return column_; }
-  const std::string& key() const { return key_; }
+// An error in user input, the ParseError of every reader: source() is the file (or
+// "--set"), line() and column() are 0 when unknown, key() is the key it concerns ("" for
+// syntax errors). what() is the full message, starting with "source:line:column: " (or the
+// --set it came from) and listing every problem found, one per line.
+using InputError = common::ParseError;
 
- private:
-  std::string source_;
-  int line_;
-  int column_;
-  std::string key_;
-};
+// The InputError of the scenario and study readers: what() is `text`; its Diagnostic has
+// `source`, `line`, `column`, `key` and as message `text` without its leading
+// "source:line:column: " (the text as it is when it starts otherwise).
+common::ParseError InputErrorAt(const std::string& text, std::string source, int line,
+                                int column, std::string key);
 
 // The whole file as bytes; `what` names it in the error ("scenario", "study").
 std::string ReadInputFile(const std::string& path, std::string_view what);

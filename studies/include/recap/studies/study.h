@@ -2,7 +2,7 @@
 // and a seed (docs/montecarlo.md has the file format).
 //
 // Usage:
-//   Study study = Study::FromFile("scenarios/paper-robustness.study.toml");  // InputError
+//   Study study = Study::FromFile("scenarios/paper-robustness.study.toml");  // ParseError
 //   for (int64_t k = 0; k < study.samples(); ++k) {
 //     std::vector<double> x = study.Draw(k);               // one value per study.keys()
 //     planner::ScenarioDocument doc = study.Resolve(k);    // base scenario with x applied
@@ -76,13 +76,13 @@ double DrawValue(const Distribution& d, SampleGenerator& gen);
 
 class Study {
  public:
-  // Throws planner::InputError naming the file, line, column, key and the allowed values.
+  // Throws common::ParseError naming the file, line, column, key and the allowed values.
   static Study FromFile(const std::string& path);
   static Study FromString(const std::string& text, const std::string& source_name,
                           const std::string& base_dir);
   // A study built in code (recap tune --spread): `base` with `distributions` (file units,
   // checked as a file's are: numeric keys, extreme values allowed), named `source_name`.
-  // Throws planner::InputError.
+  // Throws common::ParseError.
   static Study FromDistributions(planner::ScenarioDocument base,
                                  std::vector<Distribution> distributions, int64_t samples,
                                  uint64_t seed, const std::string& source_name);
@@ -101,7 +101,7 @@ class Study {
 
   // Sample k's values, one per key, in file units.
   std::vector<double> Draw(int64_t sample) const;
-  // The base with Draw(sample) applied. Throws planner::InputError when a value is out of
+  // The base with Draw(sample) applied. Throws common::ParseError when a value is out of
   // the key's range; Build() may still reject cross-key problems.
   planner::ScenarioDocument Resolve(int64_t sample) const;
   planner::ScenarioDocument Resolve(const std::vector<double>& values) const;
