@@ -193,34 +193,19 @@ void RunTune(const TuneOptions& opts) {
   }
 
   tuning::TuningOptions t;
-  for (const std::string& name : SplitList(opts.params)) {
-    const std::string key = ParameterNamed(name, "--params");
-    // A key without a tuning range in the schema needs --bounds (checked below).
-    tuning::ParameterRange range{key, NAN, NAN};
-    try {
-      range = tuning::DefaultRange(key);
-    } catch (const std::invalid_argument&) {
-    }
-    t.parameters.push_back(range);
-  }
+  std::vector<std::string> keys;
+  for (const std::string& name : SplitList(opts.params)) keys.push_back(ParameterNamed(name, "--params"));
+  t.parameters = tuning::RangesOf(keys);
   for (const std::string& item : SplitList(opts.bounds)) {
     const auto [name, numbers] = ParseAssignment(item, "--bounds", 2);
     const std::string key = ParameterNamed(name, "--bounds");
-    bool found = false;
-    for (tuning::ParameterRange& r : t.parameters)
-      if (r.key == key) {
-        r.lower = numbers[0];
-        r.upper = numbers[1];
-        found = true;
-      }
-    if (!found)
+    if (!tuning::SetBounds(t.parameters, key, numbers[0], numbers[1]))
       throw UsageError(fmt::format("--bounds {}: {} is not in --params", item, key));
   }
-  for (const tuning::ParameterRange& r : t.parameters)
-    if (std::isnan(r.lower))
-      throw UsageError(fmt::format("--params {}: {} has no tuning range in the schema: give "
-                                   "--bounds {}=LOW:HIGH",
-                                   opts.params, r.key, r.key));
+  if (const tuning::ParameterRange* r = tuning::FirstWithoutBounds(t.parameters))
+    throw UsageError(fmt::format("--params {}: {} has no tuning range in the schema: give "
+                                 "--bounds {}=LOW:HIGH",
+                                 opts.params, r->key, r->key));
   std::vector<tuning::LandscapeAxis> axes;
   for (const std::string& item : SplitList(opts.landscape)) {
     const auto [name, numbers] = ParseAssignment(item, "--landscape", 3);

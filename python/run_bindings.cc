@@ -157,32 +157,20 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
   const planner::Scenario scenario = doc.Build();
   // What cli/tune_command.cc does with its flags, with the same defaults.
   tuning::TuningOptions t;
-  for (const std::string& name : params) {
-    tuning::ParameterRange range{ParameterNamed(name, "params"), NAN, NAN};
-    try {
-      range = tuning::DefaultRange(range.key);
-    } catch (const std::invalid_argument&) {  // no tuning range: bounds must give it
-    }
-    t.parameters.push_back(range);
-  }
+  std::vector<std::string> keys;
+  for (const std::string& name : params) keys.push_back(ParameterNamed(name, "params"));
+  t.parameters = tuning::RangesOf(keys);
   for (const auto& [key, value] : bounds) {
     const std::string name = py::str(key);
     const std::string k = ParameterNamed(name, "bounds");
     const std::vector<double> numbers = Numbers(value, 2, "bounds " + name + " (low, high)");
-    bool found = false;
-    for (tuning::ParameterRange& r : t.parameters)
-      if (r.key == k) {
-        r.lower = numbers[0];
-        r.upper = numbers[1];
-        found = true;
-      }
-    if (!found) throw py::value_error(fmt::format("tune: bounds: {} is not in params", name));
+    if (!tuning::SetBounds(t.parameters, k, numbers[0], numbers[1]))
+      throw py::value_error(fmt::format("tune: bounds: {} is not in params", name));
   }
-  for (const tuning::ParameterRange& r : t.parameters)
-    if (std::isnan(r.lower))
-      throw py::value_error(fmt::format(
-          "tune: params: {} has no tuning range in the schema: give bounds {{\"{}\": (low, high)}}",
-          r.key, r.key));
+  if (const tuning::ParameterRange* r = tuning::FirstWithoutBounds(t.parameters))
+    throw py::value_error(fmt::format(
+        "tune: params: {} has no tuning range in the schema: give bounds {{\"{}\": (low, high)}}",
+        r->key, r->key));
   std::vector<tuning::LandscapeAxis> axes;
   for (const auto& [key, value] : landscape) {
     const std::string name = py::str(key);

@@ -406,3 +406,27 @@ TEST(TuningFiles, PrintTheRunMetricsAsSummaryJsonDoesToTheLastDigit) {
 
 }  // namespace
 }  // namespace recap::tuning
+
+namespace recap::tuning {
+namespace {
+
+TEST(TuningRanges, ComeFromTheSchemaAndBoundsGiveTheRest) {
+  // control.theta_h_deg has a tuning range in the schema; target.mass has none.
+  std::vector<ParameterRange> r = RangesOf({"control.theta_h_deg", "target.mass"});
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r[0].key, "control.theta_h_deg");
+  EXPECT_EQ(r[0].lower, DefaultRange("theta_h").lower);
+  EXPECT_EQ(r[0].upper, DefaultRange("theta_h").upper);
+  ASSERT_NE(FirstWithoutBounds(r), nullptr);
+  EXPECT_EQ(FirstWithoutBounds(r)->key, "target.mass");
+  EXPECT_FALSE(SetBounds(r, "control.k_h", 1.0, 2.0));  // not tuned here
+  EXPECT_TRUE(SetBounds(r, "target.mass", 40.0, 60.0));
+  EXPECT_EQ(FirstWithoutBounds(r), nullptr);
+  EXPECT_EQ(r[1].lower, 40.0);
+  EXPECT_EQ(r[1].upper, 60.0);
+  EXPECT_TRUE(SetBounds(r, "control.theta_h_deg", 10.0, 20.0));  // a schema range overridden
+  EXPECT_EQ(r[0].lower, 10.0);
+}
+
+}  // namespace
+}  // namespace recap::tuning

@@ -170,6 +170,34 @@ ParameterRange DefaultRange(const std::string& name) {
   return {key, range->lower, range->upper};
 }
 
+std::vector<ParameterRange> RangesOf(const std::vector<std::string>& keys) {
+  std::vector<ParameterRange> ranges;
+  for (const std::string& key : keys) {
+    const std::optional<planner::TuningRange> range = planner::TuningRangeOf(key);
+    ranges.push_back(range ? ParameterRange{key, range->lower, range->upper}
+                           : ParameterRange{key, NAN, NAN});
+  }
+  return ranges;
+}
+
+bool SetBounds(std::vector<ParameterRange>& ranges, const std::string& key, double lower,
+               double upper) {
+  bool found = false;
+  for (ParameterRange& r : ranges) {
+    if (r.key != key) continue;
+    r.lower = lower;
+    r.upper = upper;
+    found = true;
+  }
+  return found;
+}
+
+const ParameterRange* FirstWithoutBounds(const std::vector<ParameterRange>& ranges) {
+  for (const ParameterRange& r : ranges)
+    if (std::isnan(r.lower) || std::isnan(r.upper)) return &r;
+  return nullptr;
+}
+
 std::string UnitOf(const std::string& key) { return planner::KeyUnit(key); }
 
 studies::Study SpreadStudy(const ScenarioDocument& base, const TargetSpread& spread,

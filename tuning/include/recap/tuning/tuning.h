@@ -81,6 +81,14 @@ struct ParameterRange {
 // Throws std::invalid_argument for an unknown name or a key without a tuning range (give
 // bounds then).
 ParameterRange DefaultRange(const std::string& name);
+// The ranges of `keys` (scenario keys, in this order): the schema's tuning range where the
+// key has one, else NaN bounds for SetBounds to give (the CLI's --bounds, Python's bounds=).
+std::vector<ParameterRange> RangesOf(const std::vector<std::string>& keys);
+// Sets the bounds of `key` among `ranges`; false when `key` is not among them.
+bool SetBounds(std::vector<ParameterRange>& ranges, const std::string& key, double lower,
+               double upper);
+// The first of `ranges` still without bounds, or nullptr.
+const ParameterRange* FirstWithoutBounds(const std::vector<ParameterRange>& ranges);
 // "deg", "m/s", "" (dimensionless): the key's unit as the schema gives it.
 std::string UnitOf(const std::string& key);
 
