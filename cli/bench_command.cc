@@ -29,6 +29,7 @@
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
+#include "recap/common/units.h"
 
 extern char** environ;
 
@@ -157,7 +158,7 @@ void RunCoverage(const BenchOptions& opts) {
   report["machine"] = {{"cores", std::thread::hardware_concurrency()}};
   report["seeds"] = opts.seeds;
   report["starts"] = opts.starts;
-  report["noise"] = {{"position_m", 1e-3}, {"angle_rad", 0.5 * M_PI / 180.0}};
+  report["noise"] = {{"position_m", 1e-3}, {"angle_rad", 0.5 * common::kDegToRad}};
   const char* names[3] = {"mass", "inertia", "friction"};
   fmt::print("{:<8} {:>5} {:>9} | {:>22} | {:>22} | {:>22} | {:>7}\n", "scene", "fits",
              "estimated", "mass: profile/cov/max|z|", "inertia", "friction", "s/fit");
@@ -177,7 +178,7 @@ void RunCoverage(const BenchOptions& opts) {
         planner::ObservationOptions o;
         o.rate_hz = 100.0;
         o.noise_position = 1e-3;
-        o.noise_angle = 0.5 * M_PI / 180.0;
+        o.noise_angle = 0.5 * common::kDegToRad;
         o.seed = static_cast<std::uint64_t>(k + 1);
         estimation::ObservationLog log =
             estimation::ParseObservationCsv(planner::ObservationCsv(run, sc, o), sc.name);

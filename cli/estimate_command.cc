@@ -15,6 +15,7 @@
 #include "recap/estimation/estimate_io.h"
 #include "recap/estimation/estimator.h"
 #include "recap/estimation/observations.h"
+#include "recap/common/units.h"
 
 namespace recap::cli {
 namespace {
@@ -84,7 +85,7 @@ void Print(const estimation::EstimationResult& r, const estimation::ObservationL
 
 void RunEstimate(EstimateOptions opts) {
   RefuseRemovedRadianOption("--sigma-angle", opts.old_sigma_angle);
-  if (std::isfinite(opts.sigma_angle_deg)) opts.fit.sigma_angle = opts.sigma_angle_deg * M_PI / 180.0;
+  if (std::isfinite(opts.sigma_angle_deg)) opts.fit.sigma_angle = opts.sigma_angle_deg * common::kDegToRad;
   estimation::ObservationLog log;
   try {
     opts.fit.estimate = estimation::ParseParameterList(opts.estimate);

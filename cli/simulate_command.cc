@@ -19,6 +19,7 @@
 #include "recap/planner/simulator.h"
 #include "recap/reports/report.h"
 #include "recap/studies/study.h"
+#include "recap/common/units.h"
 
 namespace recap::cli {
 namespace {
@@ -40,7 +41,7 @@ struct SimulateOptions {
 
 void RunSimulate(SimulateOptions opts) {
   RefuseRemovedRadianOption("--noise-angle", opts.old_noise_angle);
-  opts.observe.noise_angle = opts.noise_angle_deg * M_PI / 180.0;
+  opts.observe.noise_angle = opts.noise_angle_deg * common::kDegToRad;
   planner::ScenarioDocument doc;
   planner::Scenario scenario;
   std::string name = opts.scenario;  // names the default result folder

@@ -31,6 +31,7 @@
 #include "recap/studies/study.h"
 #include "recap/tuning/tuning.h"
 #include "recap/tuning/tuning_io.h"
+#include "recap/common/units.h"
 
 namespace recap::cli {
 namespace {
@@ -216,7 +217,7 @@ void RunTune(const TuneOptions& opts) {
   }
   t.constraints.max_contact_force = opts.max_force;
   t.constraints.max_joint_torque = opts.max_torque;
-  t.constraints.max_base_attitude = opts.max_attitude_deg * M_PI / 180;
+  t.constraints.max_base_attitude = opts.max_attitude_deg * common::kDegToRad;
   // Robust mode: the study's distributions (or the --spread shorthand's) over the scenario.
   std::vector<std::string> notes;
   if (!opts.study.empty() && !opts.spread.empty())

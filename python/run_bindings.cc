@@ -29,6 +29,7 @@
 #include "recap/tuning/tuning.h"
 #include "recap/tuning/tuning_io.h"
 #include "run_without_gil.h"
+#include "recap/common/units.h"
 
 namespace recap::python {
 namespace {
@@ -183,7 +184,7 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
   const double attitude_deg = OrInfinity(max_attitude_deg);
   t.constraints.max_contact_force = OrInfinity(max_force);
   t.constraints.max_joint_torque = OrInfinity(max_torque);
-  t.constraints.max_base_attitude = attitude_deg * M_PI / 180;
+  t.constraints.max_base_attitude = attitude_deg * common::kDegToRad;
   if (study && !spread.empty())
     throw py::value_error("tune: study and spread: give one (spread is a shorthand for a study)");
   if (!spread.empty() && robust < 1)
@@ -309,7 +310,7 @@ EstimateResult Estimate(const std::string& log_path, const py::object& estimate,
   fit.sigma_position = Checked(sigma_position, fit.sigma_position, "sigma_position", true);
   // Degrees, as every angle a user types (the CLI's --sigma-angle-deg).
   fit.sigma_angle = Checked(sigma_angle_deg, fit.sigma_angle, "sigma_angle_deg", true);
-  if (sigma_angle_deg) fit.sigma_angle *= M_PI / 180.0;
+  if (sigma_angle_deg) fit.sigma_angle *= common::kDegToRad;
   fit.target_radius = Checked(target_radius, fit.target_radius, "target_radius", true);
   if (tip_radius) {
     const double r = Checked(tip_radius, NAN, "tip_radius", true);

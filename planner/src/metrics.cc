@@ -1,11 +1,12 @@
 #include "recap/planner/metrics.h"
+#include "recap/common/units.h"
 
 #include <stdexcept>
 
 namespace recap::planner {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
+using common::kRadToDeg;
 
 std::vector<Metric> MakeMetrics() {
   using R = const RunResult&;

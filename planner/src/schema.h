@@ -19,10 +19,11 @@
 
 #include "recap/dynamics/model.h"
 #include "recap/planner/scenario.h"
+#include "recap/common/units.h"
 
 namespace recap::planner::schema {
 
-inline constexpr double kDeg = M_PI / 180.0;
+inline constexpr double kDeg = common::kDegToRad;
 
 enum class Kind { kNumber, kInteger, kBool, kString, kEnum, kNumberArray };
 

@@ -13,10 +13,11 @@
 
 #include "document.h"
 #include "recap/reports/csv.h"
+#include "recap/common/units.h"
 
 namespace recap::reports::internal::simulate {
 
-inline constexpr double kDegToRad = M_PI / 180.0;
+using common::kDegToRad;
 
 // The pose of chaser and target in one time-series row, in drawing terms.
 struct Pose {
