@@ -8,6 +8,7 @@ add_library(recap_integrators
   src/eigen_linear_solver.cc
   src/integrator.cc
   src/rk4_integrator.cc
+  src/sundials_integrator.cc
   src/sundials_support.cc)
 add_library(recap::integrators ALIAS recap_integrators)
 

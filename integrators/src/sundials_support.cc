@@ -32,6 +32,13 @@ VectorPtr MakeSerialVector(int size, SUNContext context) {
   return VectorPtr(vector);
 }
 
+VectorPtr MakeSerialVector(std::span<double> data, SUNContext context) {
+  N_Vector vector =
+      N_VMake_Serial(static_cast<sunindextype>(data.size()), data.data(), context);
+  if (vector == nullptr) throw std::runtime_error("N_VMake_Serial failed");
+  return VectorPtr(vector);
+}
+
 std::string TakeFlagName(char* malloced_name) {
   std::unique_ptr<char, decltype(&std::free)> owner(malloced_name, &std::free);
   return owner ? std::string(owner.get()) : std::string("unknown flag");
@@ -81,84 +88,6 @@ void ErrorHandler(int error_code, const char* module, const char* function, char
     bridge.solver_message += ": ";
     bridge.solver_message += message ? message : "";
   } catch (...) {  // out of memory: the return flag still reports the failure
-  }
-}
-
-namespace {
-
-// The solver's interpolant on the observed part of its last step.
-class SolverDenseOutput final : public DenseOutput {
- public:
-  SolverDenseOutput(SteppedAdvance::Solver& solver, N_Vector scratch, int size)
-      : solver_(solver), scratch_(scratch), size_(size) {}
-  void Evaluate(double t, std::span<double> x) const override {
-    solver_.Interpolate(t, scratch_);
-    const double* y = N_VGetArrayPointer(scratch_);
-    std::copy(y, y + size_, x.data());
-  }
-
- private:
-  SteppedAdvance::Solver& solver_;
-  N_Vector scratch_;
-  int size_;
-};
-
-}  // namespace
-
-void SteppedAdvance::Reset(double t) {
-  pending_ = false;
-  observed_until_ = t;
-}
-
-void SteppedAdvance::Observe(Solver& solver, OdeSystem& system, double until, N_Vector scratch) {
-  if (!(until > observed_until_)) return;
-  const SolverDenseOutput dense(solver, scratch, system.Size());
-  system.ObserveSteps(observed_until_, until, dense);
-  observed_until_ = until;
-}
-
-AdvanceResult SteppedAdvance::Advance(Solver& solver, OdeSystem& system, double t_out,
-                                      long max_steps, N_Vector state, N_Vector scratch,
-                                      double& t, int& failure_flag) {
-  failure_flag = 0;
-  for (long steps = 0;;) {
-    if (pending_ && pending_time_ <= t_out) {
-      pending_ = false;
-      Observe(solver, system, pending_time_, scratch);
-      solver.Interpolate(pending_time_, state);
-      t = pending_time_;
-      AdvanceResult result;
-      result.status = AdvanceStatus::kEvent;
-      for (size_t i = 0; i < pending_roots_.size(); ++i) {
-        if (pending_roots_[i] == 0) continue;
-        result.events.push_back(static_cast<int>(i));
-        result.signs.push_back(pending_roots_[i] > 0 ? 1 : -1);
-      }
-      return result;
-    }
-    const double tn = solver.InternalTime();
-    if (tn >= t_out) {
-      Observe(solver, system, t_out, scratch);
-      solver.Interpolate(t_out, state);
-      t = t_out;
-      return {};
-    }
-    Observe(solver, system, tn, scratch);  // no root pending here: it would lie beyond tn
-    if (++steps > max_steps) {
-      return Failure("too much work: max_steps = " + std::to_string(max_steps) +
-                     " steps taken in one Advance call before reaching t_out = " +
-                     std::to_string(t_out));
-    }
-    double t_reached = tn;
-    const int flag = solver.Step(t_out, &t_reached, pending_roots_);
-    if (flag < 0) {
-      failure_flag = flag;
-      return Failure("");
-    }
-    if (flag == 1) {
-      pending_ = true;
-      pending_time_ = t_reached;
-    }
   }
 }
 

@@ -13,6 +13,7 @@
 #include <sundials/sundials_linearsolver.h>
 #include <sundials/sundials_matrix.h>
 
+#include <algorithm>
 #include <memory>
 #include <span>
 #include <string>
@@ -48,6 +49,8 @@ using LinearSolverPtr =
 // Throw std::runtime_error on failure (set-up time only, never inside a callback).
 ContextPtr MakeContext();
 VectorPtr MakeSerialVector(int size, SUNContext context);
+// A serial vector over `data` (which must outlive it and is not freed with it).
+VectorPtr MakeSerialVector(std::span<double> data, SUNContext context);
 
 inline std::span<double> Data(N_Vector vector, int size) {
   return {N_VGetArrayPointer(vector), static_cast<std::size_t>(size)};
@@ -60,8 +63,25 @@ std::string TakeFlagName(char* malloced_name);
 // Passed to SUNDIALS as user_data (and as the error handler's data).
 struct CallbackBridge {
   OdeSystem* system = nullptr;
-  int size = 0;
+  int size = 0;  // OdeSystem::Size()
   int num_events = 0;
+  // The solver integrates the first solver_size = size - quadratures components (CVODE with
+  // OdeSystem::NumQuadratures() > 0; else all of them). The callbacks then hand the system
+  // the full state in x: the solver's part copied in, the quadratures as they were at the
+  // last (re)start (the system must not read them).
+  int solver_size = 0;
+  int quadratures = 0;
+  std::vector<double> x, xdot;  // size components, only with quadratures
+
+  void SetQuadratures(int q) {
+    quadratures = q;
+    solver_size = size - q;
+    x.assign(q > 0 ? size : 0, 0.0);
+    xdot.assign(q > 0 ? size : 0, 0.0);
+  }
+  void SetStaleQuadratures(std::span<const double> state) {
+    if (quadratures > 0) std::copy(state.end() - quadratures, state.end(), x.end() - quadratures);
+  }
   CallbackErrors errors;
   // Last message of SUNDIALS' error handler (warnings excluded) since the last Clear().
   std::string solver_message;
@@ -86,74 +106,5 @@ void ErrorHandler(int error_code, const char* module, const char* function, char
 // "<solver> failed (<flag name>): <SUNDIALS message>; <callback message>".
 std::string DescribeFailure(const char* solver, const std::string& flag_name,
                             const CallbackBridge& bridge);
-
-// Advance for a system that observes its steps (OdeSystem::WantsSteps): the solver is driven
-// one internal step at a time (CV_ONE_STEP / ARK_ONE_STEP), and after each step the part of
-// it up to min(step end, t_out, located root) is handed to OdeSystem::ObserveSteps with the
-// solver's interpolant. In one-step mode SUNDIALS locates roots over the whole step, also
-// beyond t_out; such a root is kept pending and reported by the Advance call whose t_out
-// reaches it, exactly as CV_NORMAL would report it on its next call.
-//
-//   loop:
-//     if a root is pending at or before t_out: observe up to it, y = y(root), report it
-//     if the last step reaches t_out:          observe up to t_out, y = y(t_out), return
-//     observe the rest of the last step; take one more step (a root found becomes pending)
-class SteppedAdvance {
- public:
-  // The solver behind it (CVODE or ARKODE ERKStep).
-  struct Solver {
-    virtual ~Solver() = default;
-    virtual double InternalTime() = 0;  // t_n, the end of the last internal step
-    // One internal step towards t_out: < 0 failure, 0 success or stop time, 1 root found
-    // (then *t_reached is the root and `roots` its directions, one entry per event).
-    virtual int Step(double t_out, double* t_reached, std::vector<int>& roots) = 0;
-    virtual int Interpolate(double t, N_Vector y) = 0;  // y(t) within the last step
-  };
-
-  // Solver over SUNDIALS functions of one shape (CVODE's and ERKStep's agree): `Evolve` is
-  // CVode or ERKStepEvolve, called with `one_step` (CV_ONE_STEP, ARK_ONE_STEP), whose root
-  // return is `root_return`.
-  template <int (*GetTime)(void*, realtype*), int (*Evolve)(void*, realtype, N_Vector, realtype*, int),
-            int (*GetRootInfo)(void*, int*), int (*GetDky)(void*, realtype, int, N_Vector),
-            int one_step, int root_return>
-  class Over final : public Solver {
-   public:
-    Over(void* memory, N_Vector state, int num_events)
-        : memory_(memory), state_(state), num_events_(num_events) {}
-    double InternalTime() override {
-      double tn = 0.0;
-      GetTime(memory_, &tn);
-      return tn;
-    }
-    int Step(double t_out, double* t_reached, std::vector<int>& roots) override {
-      const int flag = Evolve(memory_, t_out, state_, t_reached, one_step);
-      if (flag < 0) return flag;
-      if (flag != root_return) return 0;
-      roots.resize(num_events_);
-      GetRootInfo(memory_, roots.data());
-      return 1;
-    }
-    int Interpolate(double t, N_Vector y) override { return GetDky(memory_, t, 0, y); }
-
-   private:
-    void* memory_;
-    N_Vector state_;
-    int num_events_;
-  };
-
-  void Reset(double t);  // at Initialize and Restart
-  // `state` receives y at the returned time `t`. A flag < 0 from Solver::Step is returned as
-  // `failure_flag` with status kFailure and an empty message for the caller to describe.
-  AdvanceResult Advance(Solver& solver, OdeSystem& system, double t_out, long max_steps,
-                        N_Vector state, N_Vector scratch, double& t, int& failure_flag);
-
- private:
-  void Observe(Solver& solver, OdeSystem& system, double until, N_Vector scratch);
-
-  bool pending_ = false;
-  double pending_time_ = 0.0;
-  std::vector<int> pending_roots_;
-  double observed_until_ = 0.0;
-};
 
 }  // namespace recap::integrators::internal
