@@ -1,0 +1,113 @@
+// Accuracy: convergence at each integrator's order on a problem with a closed form, a stiff
+// problem that only BDF solves in few steps, and CVODE's use of a system's own Jacobian.
+#include "integrator_test_support.h"
+
+namespace recap::integrators::test {
+namespace {
+
+TYPED_TEST_SUITE(IntegratorTest, Implementations, TraitsName);
+
+// ---------------------------------------------------------------------------------------------
+// Convergence.
+
+TYPED_TEST(IntegratorTest, ConvergesOnHarmonicOscillatorAtItsOrder) {
+  if constexpr (TypeParam::kFixedStep) {
+    // Halving h divides the global error of an order-p method by 2^p.
+    std::vector<double> errors;
+    for (double h : {0.04, 0.02, 0.01, 0.005}) {
+      errors.push_back(OscillatorError(TypeParam::WithStep(h)));
+    }
+    for (std::size_t k = 1; k < errors.size(); ++k) {
+      const double order = std::log2(errors[k - 1] / errors[k]);
+      std::cout << "[convergence] " << TypeParam::kName << " error " << errors[k]
+                << " measured order " << order << "\n";
+      EXPECT_GT(order, 3.7);
+      EXPECT_LT(order, 4.3);
+    }
+  } else {
+    // Tolerance proportionality: the global error follows rtol with slope near 1.
+    const double e6 = OscillatorError(TypeParam::WithTolerance(1e-6));
+    const double e8 = OscillatorError(TypeParam::WithTolerance(1e-8));
+    const double e10 = OscillatorError(TypeParam::WithTolerance(1e-10));
+    const double e12 = OscillatorError(TypeParam::WithTolerance(1e-12));
+    const double slope = std::log10(e6 / e10) / 4.0;
+    std::cout << "[convergence] " << TypeParam::kName << " errors at rtol 1e-6, 1e-8, 1e-10, "
+              << "1e-12: " << e6 << " " << e8 << " " << e10 << " " << e12 << "; slope " << slope
+              << "\n";
+    EXPECT_GT(e6, e8);
+    EXPECT_GT(e8, e10);
+    EXPECT_GT(e10, e12);
+    EXPECT_LT(e10 * 100.0, e6);
+    EXPECT_GT(slope, 0.6);
+    EXPECT_LT(slope, 1.4);
+    // A global error some 10-100 times rtol is normal for five periods of oscillation.
+    EXPECT_LT(e12, 1e-8);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Stiffness.
+
+TYPED_TEST(IntegratorTest, SolvesStiffRobertsonKineticsAndOnlyBdfDoesSoInFewSteps) {
+  Robertson system;
+  const long steps = RobertsonSteps(TypeParam::Stiff(), system);
+  Robertson reference_system;
+  const long bdf_steps = RobertsonSteps(CvodeTraits::Stiff(), reference_system);
+  std::cout << "[stiff] Robertson to t = 40: " << TypeParam::kName << " " << steps
+            << " steps, CVODE BDF " << bdf_steps << " steps\n";
+  this->RecordProperty("robertson_steps", static_cast<int>(steps));
+  if constexpr (TypeParam::kKind == IntegratorKind::kCvodeBdf) {
+    EXPECT_LT(steps, 500);
+  } else {
+    EXPECT_GT(steps, 10 * bdf_steps);  // explicit methods are held back by stability
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// CVODE only: the analytic Jacobian.
+
+TEST(CvodeJacobianTest, RobertsonJacobianMatchesFiniteDifferences) {
+  Robertson system(true);
+  const double y[3] = {0.7, 2e-5, 0.3};
+  Eigen::MatrixXd J(3, 3);
+  ASSERT_EQ(system.Jacobian(0.0, y, J), 0);
+  double f0[3], f1[3];
+  system.Rhs(0.0, y, f0);
+  for (int j = 0; j < 3; ++j) {
+    double yp[3] = {y[0], y[1], y[2]};
+    const double h = 1e-7 * std::max(std::abs(y[j]), 1e-6);
+    yp[j] += h;
+    system.Rhs(0.0, yp, f1);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_NEAR((f1[i] - f0[i]) / h, J(i, j), 1e-5 * std::max(1.0, std::abs(J(i, j))))
+          << "J(" << i << ", " << j << ")";
+    }
+  }
+}
+
+TEST(CvodeJacobianTest, AnalyticJacobianReplacesDifferenceQuotients) {
+  Robertson dq_system(false), analytic_system(true);
+  auto dq = MakeIntegrator(CvodeTraits::Stiff());
+  auto analytic = MakeIntegrator(CvodeTraits::Stiff());
+  const double y0[3] = {1.0, 0.0, 0.0};
+  dq->Initialize(dq_system, 0.0, y0);
+  analytic->Initialize(analytic_system, 0.0, y0);
+  ASSERT_EQ(dq->Advance(40.0, 40.0).status, AdvanceStatus::kOk);
+  ASSERT_EQ(analytic->Advance(40.0, 40.0).status, AdvanceStatus::kOk);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(dq->State()[i], analytic->State()[i], 1e-6);
+  EXPECT_EQ(dq_system.jacobian_calls, 0);
+  EXPECT_GT(dq->Stats().jacobian_evaluations, 0);  // difference-quotient Jacobians
+  EXPECT_GT(analytic_system.jacobian_calls, 0);
+  EXPECT_EQ(analytic->Stats().jacobian_evaluations, analytic_system.jacobian_calls);
+  // Rhs calls made for difference quotients are counted as evaluations too.
+  EXPECT_EQ(dq->Stats().rhs_evaluations, dq_system.rhs_calls);
+  EXPECT_EQ(analytic->Stats().rhs_evaluations, analytic_system.rhs_calls);
+  std::cout << "[jacobian] Robertson with difference quotients: " << dq->Stats().steps << " steps, "
+            << dq->Stats().rhs_evaluations << " rhs, " << dq->Stats().jacobian_evaluations
+            << " jacobians; analytic: " << analytic->Stats().steps << " steps, "
+            << analytic->Stats().rhs_evaluations << " rhs, "
+            << analytic->Stats().jacobian_evaluations << " jacobians\n";
+}
+
+}  // namespace
+}  // namespace recap::integrators::test
