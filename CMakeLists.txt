@@ -40,7 +40,7 @@ endif()
 find_package(PkgConfig REQUIRED)
 find_package(Eigen3 3.4 REQUIRED CONFIG)
 find_package(SUNDIALS 6.4 REQUIRED CONFIG
-  COMPONENTS cvode arkode nvecserial sunmatrixdense sunlinsoldense)
+  COMPONENTS cvodes arkode nvecserial sunmatrixdense sunlinsoldense)
 find_package(Ceres 2.1 REQUIRED CONFIG)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt>=3.11)
 find_package(NLopt 2.7 CONFIG QUIET

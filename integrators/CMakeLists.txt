@@ -18,5 +18,5 @@ target_include_directories(recap_integrators
 target_compile_features(recap_integrators PUBLIC cxx_std_20)
 target_link_libraries(recap_integrators
   PUBLIC Eigen3::Eigen
-  PRIVATE SUNDIALS::cvode SUNDIALS::arkode SUNDIALS::nvecserial
+  PRIVATE SUNDIALS::cvodes SUNDIALS::arkode SUNDIALS::nvecserial
           SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)

@@ -48,6 +48,23 @@ int CallRhs(OdeSystem& system, double t, std::span<const double> x, std::span<do
   return -1;
 }
 
+int CallQuadratureRhs(OdeSystem& system, double t, std::span<const double> x,
+                      std::span<double> xdot, CallbackErrors& errors) noexcept {
+  try {
+    const int code = system.QuadratureRhs(t, x, xdot);
+    if (code < 0) {
+      errors.Record("OdeSystem::QuadratureRhs", t, code);
+      return -1;
+    }
+    return code;
+  } catch (const std::exception& e) {
+    errors.RecordException("OdeSystem::QuadratureRhs", t, e.what());
+  } catch (...) {
+    errors.RecordException("OdeSystem::QuadratureRhs", t, "unknown exception");
+  }
+  return -1;
+}
+
 int CallEvents(OdeSystem& system, double t, std::span<const double> x, std::span<double> g,
                CallbackErrors& errors) noexcept {
   try {
@@ -70,6 +87,12 @@ void CheckSystemAndState(const OdeSystem& system, std::span<const double> x) {
   if (x.size() != static_cast<std::size_t>(size)) {
     throw std::invalid_argument("initial state has " + std::to_string(x.size()) +
                                 " components but OdeSystem::Size() = " + std::to_string(size));
+  }
+  if (system.NumQuadratures() < 0 || system.NumQuadratures() >= size) {
+    throw std::invalid_argument("OdeSystem::NumQuadratures() = " +
+                                std::to_string(system.NumQuadratures()) +
+                                " is out of range: allowed 0 <= NumQuadratures() < Size() = " +
+                                std::to_string(size));
   }
   if (system.NumEvents() < 0) {
     throw std::invalid_argument("OdeSystem::NumEvents() = " + std::to_string(system.NumEvents()) +
@@ -124,6 +147,7 @@ IntegratorStats Sum(const IntegratorStats& a, const IntegratorStats& b) {
   s.error_test_failures = a.error_test_failures + b.error_test_failures;
   s.newton_failures = a.newton_failures + b.newton_failures;
   s.event_evaluations = a.event_evaluations + b.event_evaluations;
+  s.quadrature_evaluations = a.quadrature_evaluations + b.quadrature_evaluations;
   s.restarts = a.restarts + b.restarts;
   return s;
 }

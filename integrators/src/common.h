@@ -29,10 +29,13 @@ class CallbackErrors {
 // (Rhs, Jacobian) and -1 for an unrecoverable one or an exception (stored in `errors`).
 int CallRhs(OdeSystem& system, double t, std::span<const double> x, std::span<double> xdot,
             CallbackErrors& errors) noexcept;
+int CallQuadratureRhs(OdeSystem& system, double t, std::span<const double> x,
+                      std::span<double> xdot, CallbackErrors& errors) noexcept;
 int CallEvents(OdeSystem& system, double t, std::span<const double> x, std::span<double> g,
                CallbackErrors& errors) noexcept;
 
-// Throws std::invalid_argument unless the system and x0 fit together and NumEvents() >= 0.
+// Throws std::invalid_argument unless the system and x0 fit together, NumEvents() >= 0 and
+// 0 <= NumQuadratures() < Size().
 void CheckSystemAndState(const OdeSystem& system, std::span<const double> x);
 
 // "" when Advance(t_out, t_stop) is a valid request at time t, else the reason.

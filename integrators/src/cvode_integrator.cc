@@ -2,8 +2,8 @@
 
 #include "eigen_linear_solver.h"
 
-#include <cvode/cvode.h>
-#include <cvode/cvode_ls.h>
+#include <cvodes/cvodes.h>
+#include <cvodes/cvodes_ls.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <stdexcept>
@@ -53,15 +53,35 @@ void CvodeIntegrator::Configure(OdeSystem& system) {
     Check(CVodeSetJacFn(mem, internal::JacobianCallback), "SetJacFn");
   }
   Check(CVodeSetMaxOrd(mem, Options().max_order), "SetMaxOrd");
+  if (Quadratures() != nullptr) {
+    Check(CVodeQuadInit(mem, internal::QuadratureRhsCallback, Quadratures()), "QuadInit");
+    Check(CVodeQuadSStolerances(mem, Options().rtol, Options().atol), "QuadSStolerances");
+    Check(CVodeSetQuadErrCon(mem, Options().quadrature_error_control ? SUNTRUE : SUNFALSE),
+          "SetQuadErrCon");
+  }
 }
 
-void CvodeIntegrator::ReInit(double t) { Check(CVodeReInit(Memory(), t, SolverState()), "ReInit"); }
+void CvodeIntegrator::ReInit(double t) {
+  Check(CVodeReInit(Memory(), t, SolverState()), "ReInit");
+  if (Quadratures() != nullptr) Check(CVodeQuadReInit(Memory(), Quadratures()), "QuadReInit");
+}
+
+int CvodeIntegrator::GetQuadratures(double t, N_Vector q) {
+  return CVodeGetQuadDky(Memory(), t, 0, q);
+}
 
 void CvodeIntegrator::ReadSolverStats(IntegratorStats& segment) {
   void* mem = Memory();
   long newton_fails = 0;
   CVodeGetNumNonlinSolvConvFails(mem, &newton_fails);
   segment.newton_failures = newton_fails;
+  if (Quadratures() != nullptr) {
+    long quadrature_rhs = 0, quadrature_error_fails = 0;
+    CVodeGetQuadNumRhsEvals(mem, &quadrature_rhs);
+    CVodeGetQuadNumErrTestFails(mem, &quadrature_error_fails);
+    segment.quadrature_evaluations = quadrature_rhs;
+    segment.error_test_failures += quadrature_error_fails;
+  }
   // The linear solver zeroes its counters only in CVODE's initial set-up of a segment, which
   // has run once f was first called: before that they still hold the previous segment's.
   long dq_rhs = 0, jacobians = 0;

@@ -44,14 +44,46 @@ std::string TakeFlagName(char* malloced_name) {
   return owner ? std::string(owner.get()) : std::string("unknown flag");
 }
 
+namespace {
+
+// The full state for the system: x itself, or (with quadratures) the solver's part copied
+// into the bridge's full vector.
+std::span<const double> FullState(CallbackBridge& bridge, N_Vector x) {
+  if (bridge.quadratures == 0) return Data(x, bridge.size);
+  const double* data = N_VGetArrayPointer(x);
+  std::copy(data, data + bridge.solver_size, bridge.x.begin());
+  return {bridge.x.data(), bridge.x.size()};
+}
+
+}  // namespace
+
 int RhsCallback(realtype t, N_Vector x, N_Vector xdot, void* user_data) {
   CallbackBridge& bridge = Bridge(user_data);
-  return CallRhs(*bridge.system, t, Data(x, bridge.size), Data(xdot, bridge.size), bridge.errors);
+  if (bridge.quadratures == 0) {
+    return CallRhs(*bridge.system, t, Data(x, bridge.size), Data(xdot, bridge.size),
+                   bridge.errors);
+  }
+  const int code = CallRhs(*bridge.system, t, FullState(bridge, x),
+                           std::span<double>(bridge.xdot.data(), bridge.xdot.size()),
+                           bridge.errors);
+  std::copy(bridge.xdot.begin(), bridge.xdot.begin() + bridge.solver_size,
+            N_VGetArrayPointer(xdot));
+  return code;
+}
+
+int QuadratureRhsCallback(realtype t, N_Vector x, N_Vector qdot, void* user_data) {
+  CallbackBridge& bridge = Bridge(user_data);
+  const int code = CallQuadratureRhs(*bridge.system, t, FullState(bridge, x),
+                                     std::span<double>(bridge.xdot.data(), bridge.xdot.size()),
+                                     bridge.errors);
+  std::copy(bridge.xdot.begin() + bridge.solver_size, bridge.xdot.end(),
+            N_VGetArrayPointer(qdot));
+  return code;
 }
 
 int EventsCallback(realtype t, N_Vector x, realtype* g, void* user_data) {
   CallbackBridge& bridge = Bridge(user_data);
-  return CallEvents(*bridge.system, t, Data(x, bridge.size),
+  return CallEvents(*bridge.system, t, FullState(bridge, x),
                     std::span<double>(g, static_cast<std::size_t>(bridge.num_events)),
                     bridge.errors);
 }
@@ -61,9 +93,10 @@ int JacobianCallback(realtype t, N_Vector x, N_Vector /*fx*/, SUNMatrix jacobian
   CallbackBridge& bridge = Bridge(user_data);
   try {
     // SUNDenseMatrix stores its columns contiguously: the same layout as Eigen's default.
-    Eigen::Map<Eigen::MatrixXd> J(SUNDenseMatrix_Data(jacobian), bridge.size, bridge.size);
+    const int n = bridge.solver_size;
+    Eigen::Map<Eigen::MatrixXd> J(SUNDenseMatrix_Data(jacobian), n, n);
     J.setZero();  // systems may fill only the structural non-zeros
-    const int code = bridge.system->Jacobian(t, Data(x, bridge.size), J);
+    const int code = bridge.system->Jacobian(t, FullState(bridge, x), J);
     if (code < 0) {
       bridge.errors.Record("OdeSystem::Jacobian", t, code);
       return -1;

@@ -95,7 +95,9 @@ struct CallbackBridge {
 // Signatures shared by CVRhsFn/ARKRhsFn, CVRootFn/ARKRootFn, CVErrHandlerFn/ARKErrHandlerFn.
 int RhsCallback(realtype t, N_Vector x, N_Vector xdot, void* user_data);
 int EventsCallback(realtype t, N_Vector x, realtype* g, void* user_data);
-// CVLsJacFn: dense df/dx from OdeSystem::Jacobian.
+// CVQuadRhsFn (CVODES): the quadratures' derivative from OdeSystem::QuadratureRhs.
+int QuadratureRhsCallback(realtype t, N_Vector x, N_Vector qdot, void* user_data);
+// CVLsJacFn: dense df/dx from OdeSystem::Jacobian (solver_size x solver_size).
 int JacobianCallback(realtype t, N_Vector x, N_Vector fx, SUNMatrix jacobian, void* user_data,
                      N_Vector tmp1, N_Vector tmp2, N_Vector tmp3);
 // Stores the message instead of printing it to stderr. Warnings (CV_WARNING, ARK_WARNING)

@@ -24,6 +24,9 @@ CaptureOde::CaptureOde(const Scenario& s, const CaptureController& controller,
       discrete_(discrete),
       w_(s.model.robot, layout_.size + kNumQuadratures),
       packed_(Eigen::VectorXd::Zero(Size())),
+      quadrature_ws_(s.model.robot, layout_.size + kNumQuadratures),
+      integrands_y_(Eigen::VectorXd::Zero(Size() - kNumQuadratures)),
+      integrands_discrete_(s.model.robot.NumJoints()),
       events_robot_(s.model.robot),
       jets_(std::make_unique<JetScratch>(s.model.robot, FullSize(), Size())) {}
 
@@ -119,28 +122,78 @@ int CaptureOde::Rhs(double /*t*/, std::span<const double> y, std::span<double> y
   return 0;
 }
 
-void CaptureOde::EvaluateForPeaks(std::span<const double> y) {
-  Expand<double>(y, w_.x, w_.data.robot);
-  const auto xv = w_.x.head(layout_.size);
-  auto& data = w_.data;
+void CaptureOde::EvaluateIntegrands(std::span<const double> y, OdeWorkspace<double>& ws) const {
+  Expand<double>(y, ws.x, ws.data.robot);
+  const auto xv = ws.x.head(layout_.size);
+  auto& data = ws.data;
   dynamics::EvaluateContacts(model_, discrete_.force_active, xv, data);
   // The controller needs H: Expand computed it in the momentum formulation.
   if (!reduced_) dynamics::ComputeMassMatrix(model_.robot, data.robot);
   if (discrete_.continuous) {
     const ControllerInput in{&data.robot, data.target_position, data.target_velocity};
-    controller_.JointRatesOf(discrete_.controller, in, w_.controller, w_.rates);
+    controller_.JointRatesOf(discrete_.controller, in, ws.controller, ws.rates);
   } else {
-    w_.rates = discrete_.held_rates;
+    ws.rates = discrete_.held_rates;
   }
   const int n = layout_.joints;
   controller_.ServoTorquesOf(xv.segment(layout_.phi_ref, n), xv.segment(layout_.q + 3, n),
-                             xv.segment(layout_.qd + 3, n), w_.rates, w_.tau);
+                             xv.segment(layout_.qd + 3, n), ws.rates, ws.tau);
+}
+
+bool CaptureOde::SameDiscreteStateAsIntegrands() const {
+  const DiscreteState& now = discrete_;
+  const DiscreteState& then = integrands_discrete_;
+  const ControllerState& a = now.controller;
+  const ControllerState& b = then.controller;
+  return now.force_active == then.force_active && now.continuous == then.continuous &&
+         a.phase == b.phase && a.tracking_arm == b.tracking_arm &&
+         a.in_contact == b.in_contact && a.predict_path == b.predict_path &&
+         a.first_contact_seen == b.first_contact_seen &&
+         (now.continuous || now.held_rates == then.held_rates);
+}
+
+int CaptureOde::QuadratureRhs(double /*t*/, std::span<const double> y, std::span<double> ydot) {
+  OdeWorkspace<double>& ws = quadrature_ws_;
+  EvaluateIntegrands(y, ws);
+  const int m = Size() - kNumQuadratures;
+  double* quad = ydot.data() + m;
+  quad[0] = 0.0;
+  quad[1] = dynamics::ActuatorPower(model_.robot, ws.data.robot, ws.tau);
+  for (int k = 0; k < kNumArms; ++k) {
+    quad[0] += dynamics::ContactDissipation(ws.data.contact[k]);
+    quad[kImpulse0 + 2 * k] = ws.data.contact[k].normal_force;
+    quad[kImpulse0 + 1 + 2 * k] = ws.data.contact[k].friction_force;
+  }
+  std::copy(y.begin(), y.begin() + m, integrands_y_.data());
+  integrands_discrete_.force_active = discrete_.force_active;
+  integrands_discrete_.controller = discrete_.controller;
+  integrands_discrete_.continuous = discrete_.continuous;
+  if (!discrete_.continuous) integrands_discrete_.held_rates = discrete_.held_rates;
+  integrands_valid_ = true;
+  for (int j = 0; j < kNumQuadratures; ++j) {
+    if (!std::isfinite(quad[j])) return 1;  // a trial state the solution should not visit
+  }
+  return 0;
+}
+
+void CaptureOde::EvaluateForPeaks(std::span<const double> y) {
+  const int m = Size() - kNumQuadratures;
+  if (integrands_valid_ && std::equal(y.begin(), y.begin() + m, integrands_y_.data()) &&
+      SameDiscreteStateAsIntegrands()) {
+    w_.data.contact = quadrature_ws_.data.contact;
+    w_.tau = quadrature_ws_.tau;
+    ++peak_reuses_;
+    return;
+  }
+  EvaluateIntegrands(y, w_);
 }
 
 int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) {
   // Forward mode in passes of kJetWidth directions over the columns that can be non-zero
   // (the quadratures' columns are zero: nothing depends on them).
+  // J is Size() x Size(), or without the quadratures' rows and columns (CVODE).
   const int n = Size();
+  const int rows = static_cast<int>(J.rows());
   const int columns = n - kNumQuadratures;
   JetScratch& js = *jets_;
   for (int i = 0; i < n; ++i) js.y[i] = Jet(y[i]);
@@ -150,7 +203,7 @@ int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eig
     EvaluateReduced<Jet>(std::span<const Jet>(js.y.data(), js.y.size()),
                          std::span<Jet>(js.ydot.data(), js.ydot.size()), js.ws);
     for (int c = 0; c < width; ++c) js.y[first + c].v[c] = 0.0;
-    for (int r = 0; r < n; ++r) {
+    for (int r = 0; r < rows; ++r) {
       const Jet& d = js.ydot[r];
       for (int c = 0; c < width; ++c) J(r, first + c) = d.v[c];
     }

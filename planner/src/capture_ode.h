@@ -9,7 +9,12 @@
 //   (Jacobian: the exact df/dy of the dynamics and of the control law).
 //
 // The quadratures (dissipated energy, actuator work, per arm the normal and friction
-// impulse) feed nothing back: their columns of df/dy are zero.
+// impulse) feed nothing back: their columns of df/dy are zero. They are the last
+// kNumQuadratures components of y (OdeSystem::NumQuadratures), so CVODE integrates them
+// apart from its Newton system (27 unknowns there for the paper robot, not 33), and asks for
+// their derivative through QuadratureRhs: the contact forces and servo torques only, at
+// CVODE's corrected state of each step, which is also where the step observer's
+// EvaluateForPeaks looks next; EvaluateForPeaks reuses that evaluation.
 #pragma once
 
 #include <ceres/jet.h>
@@ -129,9 +134,16 @@ class CaptureOde final : public integrators::OdeSystem {
   void Evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& xdot);
 
   int Rhs(double t, std::span<const double> y, std::span<double> ydot) override;
-  // What the peaks need at y, without the accelerations: the contact forces (data()) and
-  // the servo torques (tau()), the same values Rhs computes there.
+  int NumQuadratures() const override { return kNumQuadratures; }
+  // The quadratures' derivative at y into the tail of ydot, without the accelerations (the
+  // same values Rhs computes there); the rest of ydot is left as it is.
+  int QuadratureRhs(double t, std::span<const double> y, std::span<double> ydot) override;
+  // What the peaks need at y, without the accelerations: the contact forces
+  // (data().contact) and the servo torques (tau()), the same values Rhs computes there. When
+  // QuadratureRhs last ran at this y (its quadratures aside) under the same discrete state,
+  // they are copied from that evaluation instead of computed again (peak_reuses() counts it).
   void EvaluateForPeaks(std::span<const double> y);
+  long peak_reuses() const { return peak_reuses_; }
   // The exact df/dy (IntegratorOptions::system_jacobian = false: CVODE's difference
   // quotients instead).
   bool HasJacobian() const override { return true; }
@@ -162,6 +174,10 @@ class CaptureOde final : public integrators::OdeSystem {
  private:
   template <typename S>
   int EvaluateReduced(std::span<const S> y, std::span<S> ydot, OdeWorkspace<S>& ws) const;
+  // The contact forces and the servo torques at y into ws (EvaluateForPeaks, QuadratureRhs).
+  void EvaluateIntegrands(std::span<const double> y, OdeWorkspace<double>& ws) const;
+  // Whether the discrete state now is the one QuadratureRhs last evaluated under.
+  bool SameDiscreteStateAsIntegrands() const;
 
   bool reduced_;
   const Scenario& scenario_;
@@ -173,6 +189,13 @@ class CaptureOde final : public integrators::OdeSystem {
   double angular_momentum_ = 0.0;
   OdeWorkspace<double> w_;
   Eigen::VectorXd packed_;  // Rhs: the packed derivative
+  // QuadratureRhs's evaluation, and where it was made: y without the quadratures, the
+  // discrete state and the held command.
+  OdeWorkspace<double> quadrature_ws_;
+  bool integrands_valid_ = false;
+  Eigen::VectorXd integrands_y_;
+  DiscreteState integrands_discrete_;
+  long peak_reuses_ = 0;
   dynamics::RobotData<double> events_robot_;
   // The Jacobian's Jet evaluation (large: on the heap).
   struct JetScratch;

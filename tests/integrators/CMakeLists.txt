@@ -1,5 +1,6 @@
 recap_add_test(integrators_test
-  SOURCES accuracy_test.cc events_test.cc failures_test.cc restarts_test.cc options_test.cc
+  SOURCES accuracy_test.cc events_test.cc failures_test.cc quadratures_test.cc restarts_test.cc
+    options_test.cc
   LIBS recap::integrators)
 # Own executable: the counting allocator replaces malloc for the whole process.
 recap_add_test(integrators_allocation_test

@@ -34,8 +34,9 @@ struct Fixture {
 TEST(CaptureOdeAllocation, RhsJacobianAndEventsAllocateNothing) {
   Fixture f;
   const int n = f.ode.Size();
+  const int m = n - f.ode.NumQuadratures();  // CVODE's Jacobian leaves out the quadratures
   Eigen::VectorXd ydot(n), g(kNumEvents);
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, m);
   const test_support::AllocationCount count;
   for (int i = 0; i < 4; ++i) {
     f.discrete.force_active = {i % 2 == 1, i >= 2};
@@ -43,24 +44,32 @@ TEST(CaptureOdeAllocation, RhsJacobianAndEventsAllocateNothing) {
     f.discrete.controller.tracking_arm = 1;
     ASSERT_EQ(f.ode.Rhs(0.0, AsSpan(f.y), AsSpan(ydot)), 0);
     ASSERT_EQ(f.ode.Jacobian(0.0, AsSpan(f.y), J), 0);
+    ASSERT_EQ(f.ode.QuadratureRhs(0.0, AsSpan(f.y), AsSpan(ydot)), 0);
+    f.ode.EvaluateForPeaks(AsSpan(f.y));  // reuses the quadratures' evaluation
     f.ode.Events(0.0, AsSpan(f.y), AsSpan(g));
   }
   EXPECT_EQ(count.Since(), 0);
+  EXPECT_EQ(f.ode.peak_reuses(), 4);
   int* volatile probe = new int(3);  // the counter itself works
   EXPECT_GT(count.Since(), 0);
   delete probe;
 }
 
-// Between events a CVODE Advance of the capture ODE (exact Jacobian, steps observed)
-// allocates nothing once the integrator is set up.
+// Between events a CVODE Advance of the capture ODE (exact Jacobian, quadratures, steps
+// observed through the dense output) allocates nothing once the integrator is set up.
 struct CountingObserver final : CaptureOde::StepObserver {
+  explicit CountingObserver(int size) : y(Eigen::VectorXd::Zero(size)) {}
   long steps = 0;
-  void ObserveSteps(double, double, const integrators::DenseOutput&) override { ++steps; }
+  Eigen::VectorXd y;
+  void ObserveSteps(double, double t1, const integrators::DenseOutput& x) override {
+    ++steps;
+    x.Evaluate(t1, AsSpan(y));
+  }
 };
 
 TEST(CaptureOdeAllocation, CvodeStepsBetweenEventsAllocateNothing) {
   Fixture f;
-  CountingObserver observer;
+  CountingObserver observer(f.ode.Size());
   f.ode.SetStepObserver(&observer);
   integrators::IntegratorOptions o;
   auto integrator = integrators::MakeIntegrator(o);
@@ -74,6 +83,7 @@ TEST(CaptureOdeAllocation, CvodeStepsBetweenEventsAllocateNothing) {
   EXPECT_EQ(count.Since(), 0);
   EXPECT_GT(observer.steps, 10);
   EXPECT_GT(integrator->Stats().jacobian_evaluations, 0);
+  EXPECT_GT(integrator->Stats().quadrature_evaluations, 0);
 }
 
 // A whole run (planner::Simulate, metrics only) allocates nothing per step, output point

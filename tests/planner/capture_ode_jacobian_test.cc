@@ -1,6 +1,7 @@
 // The capture ODE's exact Jacobian (forward-mode Jets through the dynamics and the control
 // law) against central differences of its right-hand side, at random states in and out of
-// contact, in every controller phase, in both formulations.
+// contact, in every controller phase, in both formulations; and its quadratures' own
+// right-hand side (CVODE integrates them apart from the Newton system).
 #include <gtest/gtest.h>
 
 #include <random>
@@ -93,10 +94,17 @@ TEST_P(CaptureOdeJacobian, MatchesCentralDifferencesInEveryPhaseInAndOutOfContac
       Eigen::VectorXd y;
       ode.Compress(x, y);
       const int n = ode.Size();
+      // CVODE integrates the quadratures apart: its Jacobian is of the other m unknowns.
+      const int m = n - ode.NumQuadratures();
+      ASSERT_EQ(ode.NumQuadratures(), CaptureOde::kNumQuadratures);
       Eigen::VectorXd f0(n);
       ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(f0)), 0);
-      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
+      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, m);
       ASSERT_EQ(ode.Jacobian(0.0, AsSpan(y), J), 0);
+      // The full one agrees with it where they overlap.
+      Eigen::MatrixXd J_full = Eigen::MatrixXd::Zero(n, n);
+      ASSERT_EQ(ode.Jacobian(0.0, AsSpan(y), J_full), 0);
+      EXPECT_EQ((J_full.topLeftCorner(m, m) - J).cwiseAbs().maxCoeff(), 0.0);
       Eigen::MatrixXd fd(n, n);
       Eigen::VectorXd fp(n), fm(n);
       for (int i = 0; i < n; ++i) {
@@ -109,7 +117,7 @@ TEST_P(CaptureOdeJacobian, MatchesCentralDifferencesInEveryPhaseInAndOutOfContac
         fd.col(i) = (fp - fm) / (2.0 * h);
       }
       const double scale = 1.0 + fd.cwiseAbs().maxCoeff();
-      EXPECT_LT((J - fd).cwiseAbs().maxCoeff(), 1e-6 * scale)
+      EXPECT_LT((J_full - fd).cwiseAbs().maxCoeff(), 1e-6 * scale)
           << "phase " << ToString(c.phase) << " arm " << c.tracking_arm << " contact "
           << c.contact[0] << c.contact[1] << " continuous " << c.continuous;
       // The contact stiffness shows in d(v_t')/d(p_t) exactly when a force law is on.
@@ -122,8 +130,10 @@ TEST_P(CaptureOdeJacobian, MatchesCentralDifferencesInEveryPhaseInAndOutOfContac
       } else {
         EXPECT_EQ(stiffness_block, 0.0);
       }
-      // Nothing depends on the quadratures.
-      EXPECT_EQ(J.rightCols(CaptureOde::kNumQuadratures).cwiseAbs().maxCoeff(), 0.0);
+      // Nothing depends on the quadratures (what lets CVODE integrate them apart): their
+      // columns are zero, exactly, in the differences too.
+      EXPECT_EQ(J_full.rightCols(n - m).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_EQ(fd.rightCols(n - m).cwiseAbs().maxCoeff(), 0.0);
       ++checked;
     }
   }
@@ -131,6 +141,66 @@ TEST_P(CaptureOdeJacobian, MatchesCentralDifferencesInEveryPhaseInAndOutOfContac
 }
 
 INSTANTIATE_TEST_SUITE_P(Formulations, CaptureOdeJacobian,
+                         ::testing::Values(Formulation::kMomentum, Formulation::kFull));
+
+// QuadratureRhs (what CVODE calls for the impulses, the dissipated energy and the actuator
+// work) computes the same integrands as Rhs without the accelerations, and the step
+// observer's EvaluateForPeaks at that point reuses them, under the same discrete state only.
+class CaptureOdeQuadratures : public ::testing::TestWithParam<Formulation> {};
+
+TEST_P(CaptureOdeQuadratures, QuadratureRhsIsTheTailOfRhsAndThePeaksReuseIt) {
+  std::mt19937_64 rng(18);
+  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
+    Scenario s = PaperSimulationScenario();
+    const Eigen::VectorXd x = RandomFullState(s, contact, rng);
+    const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
+                                       ApproachDirection(s));
+    DiscreteState discrete(s.model.robot.NumJoints());
+    discrete.force_active = contact;
+    discrete.controller.in_contact = contact;
+    discrete.controller.phase = contact[0] ? Phase::kImpact : Phase::kApproach;
+    CaptureOde ode(s, controller, GetParam(), discrete), fresh(s, controller, GetParam(), discrete);
+    for (CaptureOde* o : {&ode, &fresh}) o->SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
+    Eigen::VectorXd y;
+    ode.Compress(x, y);
+    const int n = ode.Size(), q = ode.NumQuadratures();
+    Eigen::VectorXd full(n), quad = Eigen::VectorXd::Constant(n, -99.0);
+    ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(full)), 0);
+    // The quadratures' own value does not matter: CVODE hands stale ones.
+    Eigen::VectorXd stale = y;
+    stale.tail(q).setConstant(123.0);
+    ASSERT_EQ(ode.QuadratureRhs(0.0, AsSpan(stale), AsSpan(quad)), 0);
+    for (int j = 0; j < q; ++j) {
+      EXPECT_NEAR(quad(n - q + j), full(n - q + j), 1e-12 * (1.0 + std::abs(full(n - q + j))))
+          << "quadrature " << j;
+    }
+    EXPECT_EQ(quad.head(n - q), Eigen::VectorXd::Constant(n - q, -99.0));  // left as it was
+    if (contact[0]) {
+      EXPECT_GT(quad(n - q + CaptureOde::kImpulse0), 0.0);  // a normal force
+    }
+
+    // The peaks at the same point: reused, and equal to a fresh evaluation.
+    ode.EvaluateForPeaks(AsSpan(y));
+    fresh.EvaluateForPeaks(AsSpan(y));
+    EXPECT_EQ(ode.peak_reuses(), 1);
+    EXPECT_EQ(fresh.peak_reuses(), 0);
+    for (int k = 0; k < dynamics::kNumArms; ++k) {
+      EXPECT_EQ(ode.data().contact[k].force, fresh.data().contact[k].force);
+    }
+    EXPECT_EQ(ode.tau(), fresh.tau());
+    // Another point, or another discrete state at the same point: computed afresh.
+    Eigen::VectorXd moved = y;
+    moved(0) += 1e-9;
+    ode.EvaluateForPeaks(AsSpan(moved));
+    EXPECT_EQ(ode.peak_reuses(), 1);
+    discrete.controller.phase = Phase::kTrack;
+    discrete.controller.tracking_arm = 0;
+    ode.EvaluateForPeaks(AsSpan(y));
+    EXPECT_EQ(ode.peak_reuses(), 1);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Formulations, CaptureOdeQuadratures,
                          ::testing::Values(Formulation::kMomentum, Formulation::kFull));
 
 // The exact Jacobian changes only how CVODE's Newton iteration converges: the run gives the

@@ -30,6 +30,13 @@ struct IntegratorOptions {
   // CVODE: use the system's own Jacobian when it has one (OdeSystem::HasJacobian); false
   // forces the difference quotients (for comparison).
   bool system_jacobian = true;
+  // CVODE with quadratures (OdeSystem::NumQuadratures): include them in the local error test
+  // and the initial step (CVodeSetQuadErrCon). Off by default: they are then integrated on
+  // the steps the rest of the state needs, to the same accuracy in practice (recap's energy
+  // and impulses: docs/performance.md), while on, their own error test and step estimate cost
+  // steps and changed a stiff run's events (K_n = 1e7 N/m: a first contact released 3e-15 s
+  // after its onset). ARKODE ERK and RK4 integrate the quadratures with the state anyway.
+  bool quadrature_error_control = false;
   // Returns "" when valid, else a message naming the option, its value and the allowed range.
   std::string Validate() const;
 };
@@ -39,9 +46,10 @@ struct IntegratorStats {
   long steps = 0;
   long rhs_evaluations = 0;       // including those for difference-quotient Jacobians
   long jacobian_evaluations = 0;  // difference-quotient or OdeSystem::Jacobian calls
-  long error_test_failures = 0;
+  long error_test_failures = 0;   // CVODE: of the state or of the quadratures
   long newton_failures = 0;       // nonlinear convergence failures
   long event_evaluations = 0;     // calls of OdeSystem::Events
+  long quadrature_evaluations = 0;  // CVODE: calls of OdeSystem::QuadratureRhs
   long restarts = 0;
 };
 

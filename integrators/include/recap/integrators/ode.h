@@ -24,6 +24,17 @@
 // - Never throw from Rhs or Events: they are called from C code.
 // - After an event that changes the discrete state, call Restart so that the
 //   integrator forgets history built on the old right-hand side.
+// - Quadratures (optional, NumQuadratures() = q > 0): the last q components of the state
+//   are integrals q_j' = f_j(t, x) of the others: no derivative depends on them and they
+//   feed nothing back (impulses, dissipated energy, work). Callers still see one state of
+//   Size() components (State(), the observer's DenseOutput), but CVODE integrates them apart
+//   from its Newton system (CVODES' quadratures, on the same steps; in the error test too
+//   with IntegratorOptions::quadrature_error_control), so its linear algebra works on
+//   Size() - q unknowns; ARKODE ERK and RK4 integrate the whole vector.
+//   With CVODE, Rhs, Events and Jacobian then receive x with the quadratures stale (their
+//   value at the last Initialize/Restart: never read them), Jacobian's J is
+//   (Size() - q) x (Size() - q), and CVODE asks for the quadratures' derivative apart from
+//   the rest, through QuadratureRhs.
 // - ObserveSteps (optional) sees the solution between the points Advance returns: after
 //   every accepted step, the part of it that belongs to the reported solution (never past
 //   a located event or t_out), with the integrator's own interpolant. It is how a caller
@@ -63,9 +74,22 @@ class OdeSystem {
   // Initialize and Restart.
   virtual bool WantsSteps() const { return false; }
   virtual void ObserveSteps(double /*t0*/, double /*t1*/, const DenseOutput& /*x*/) {}
-  // Optional exact Jacobian df/dx (CVODE only), column-major Size() x Size(), zeroed before
-  // the call. HasJacobian() false (the default): CVODE uses difference quotients. Jacobian
-  // returns 0 on success, > 0 for a recoverable failure, < 0 for an unrecoverable one.
+  // Quadratures: the last NumQuadratures() components (see the pitfalls above); 0 <=
+  // NumQuadratures() < Size(), read at Initialize.
+  virtual int NumQuadratures() const { return 0; }
+  // The quadratures' derivative at (t, x) into the last NumQuadratures() components of xdot
+  // (Size() components; the others are not read and may be left as they are). Called by
+  // CVODE only, once per step attempt at its corrected state, apart from Rhs. The default
+  // evaluates the whole Rhs; a system that can compute the integrands alone more cheaply
+  // should. Returns like Rhs. Must not throw.
+  virtual int QuadratureRhs(double t, std::span<const double> x, std::span<double> xdot) {
+    return Rhs(t, x, xdot);
+  }
+  // Optional exact Jacobian df/dx (CVODE only), column-major, zeroed before the call:
+  // Size() x Size(), or (Size() - q) x (Size() - q) without the q quadratures (whose
+  // columns are zero and whose rows CVODE does not need). HasJacobian() false (the
+  // default): CVODE uses difference quotients. Jacobian returns 0 on success, > 0 for a
+  // recoverable failure, < 0 for an unrecoverable one.
   virtual bool HasJacobian() const { return false; }
   virtual int Jacobian(double /*t*/, std::span<const double> /*x*/, Eigen::Ref<Eigen::MatrixXd> /*J*/) {
     return -1;
