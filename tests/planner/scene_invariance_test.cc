@@ -35,9 +35,7 @@ struct Moved {
 };
 
 // `tol`: the rotated run differs by rounding, amplified by the dynamics; integration error
-// bounds how far that can grow (continuous control: far below 1e-4 s; sampled control
-// restarts BDF at order 1 every period, so its error is larger, still inside the accuracy
-// condition of 1e-3 s on t_c).
+// bounds how far that can grow (far below 1e-4 s on t_c here).
 void ExpectSameRunUpToTheMotion(const Scenario& base, const RunResult& reference,
                                 const Moved& m, double tol = 1.0) {
   const Scenario s = RigidlyMoved(base, m.angle, m.shift);
@@ -105,13 +103,18 @@ TEST(SceneInvariance, RotationKeepsAnOffAxisAimPointAndAMovingTarget) {
   ExpectSameRunUpToTheMotion(base, reference, Moved{63 * kDeg, Eigen::Vector2d(0.7, 0.2)});
 }
 
-// Sampled control at 100 Hz, with the measurement grid: the same invariance.
+// Sampled control at 100 Hz, with the measurement grid: the same invariance. This run's t_c
+// is far more sensitive to integration error than the continuous one's (at the default
+// rtol 1e-8 it is 0.024 s off the converged 43.6710 s, at 1e-10 2.4e-4 s: docs/
+// model-notes.md), so the two runs are compared at rtol 1e-10, where their difference is
+// rounding amplified, not two integration errors.
 TEST(SceneInvariance, RotationKeepsTheSampledControlRun) {
   Scenario base = PaperSimulationScenario();
   base.sensing.rate_hz = 100.0;
+  base.integrator.rtol = 1e-10;
+  base.integrator.atol = 1e-12;
   const RunResult reference = Simulate(base);
-  ExpectSameRunUpToTheMotion(base, reference, Moved{-45 * kDeg, Eigen::Vector2d(0.0, 1.0)},
-                             /*tol=*/10.0);
+  ExpectSameRunUpToTheMotion(base, reference, Moved{-45 * kDeg, Eigen::Vector2d(0.0, 1.0)});
 }
 
 }  // namespace
