@@ -4,6 +4,7 @@
 add_library(recap_integrators
   src/arkode_erk_integrator.cc
   src/common.cc
+  src/compiled_sundials_ops.cc
   src/cvode_integrator.cc
   src/eigen_linear_solver.cc
   src/integrator.cc

@@ -1,5 +1,6 @@
 #include "cvode_integrator.h"
 
+#include "compiled_sundials_ops.h"
 #include "eigen_linear_solver.h"
 
 #include <cvodes/cvodes.h>
@@ -46,6 +47,7 @@ void CvodeIntegrator::Configure(OdeSystem& system) {
   // CVodeCreate already attaches a Newton nonlinear solver; it needs a linear solver.
   matrix_.reset(SUNDenseMatrix(n, n, Context()));
   if (!matrix_) throw std::runtime_error("SUNDenseMatrix failed");
+  internal::InstallCompiledDenseMatrixOps(matrix_.get());
   linear_solver_.reset(internal::MakeEigenDenseSolver(n, Context()));
   if (!linear_solver_) throw std::runtime_error("creating the dense linear solver failed");
   Check(CVodeSetLinearSolver(mem, linear_solver_.get(), matrix_.get()), "SetLinearSolver");

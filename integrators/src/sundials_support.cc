@@ -1,5 +1,7 @@
 #include "sundials_support.h"
 
+#include "compiled_sundials_ops.h"
+
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <Eigen/Core>
@@ -29,6 +31,7 @@ ContextPtr MakeContext() {
 VectorPtr MakeSerialVector(int size, SUNContext context) {
   N_Vector vector = N_VNew_Serial(static_cast<sunindextype>(size), context);
   if (vector == nullptr) throw std::runtime_error("N_VNew_Serial failed");
+  InstallCompiledVectorOps(vector);
   return VectorPtr(vector);
 }
 
@@ -36,6 +39,7 @@ VectorPtr MakeSerialVector(std::span<double> data, SUNContext context) {
   N_Vector vector =
       N_VMake_Serial(static_cast<sunindextype>(data.size()), data.data(), context);
   if (vector == nullptr) throw std::runtime_error("N_VMake_Serial failed");
+  InstallCompiledVectorOps(vector);
   return VectorPtr(vector);
 }
 

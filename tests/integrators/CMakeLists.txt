@@ -6,3 +6,9 @@ recap_add_test(integrators_test
 recap_add_test(integrators_allocation_test
   SOURCES allocation_test.cc
   LIBS recap::integrators recap_test_allocation_counter)
+# The compiled SUNDIALS operations (integrators/src/compiled_sundials_ops.h) against the
+# library's own serial and dense implementations.
+recap_add_test(compiled_sundials_ops_test
+  SOURCES compiled_sundials_ops_test.cc
+  LIBS recap::integrators SUNDIALS::nvecserial SUNDIALS::sunmatrixdense)
+target_include_directories(compiled_sundials_ops_test PRIVATE ${PROJECT_SOURCE_DIR}/integrators/src)
