@@ -177,9 +177,7 @@ int CaptureOde::QuadratureRhs(double /*t*/, std::span<const double> y, std::span
 }
 
 void CaptureOde::EvaluateForPeaks(std::span<const double> y) {
-  const int m = Size() - kNumQuadratures;
-  if (integrands_valid_ && std::equal(y.begin(), y.begin() + m, integrands_y_.data()) &&
-      SameDiscreteStateAsIntegrands()) {
+  if (IntegrandsAt(y) && SameDiscreteStateAsIntegrands()) {
     w_.data.contact = quadrature_ws_.data.contact;
     w_.tau = quadrature_ws_.tau;
     ++peak_reuses_;
@@ -214,7 +212,20 @@ int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eig
   return 0;
 }
 
+bool CaptureOde::IntegrandsAt(std::span<const double> y) const {
+  const int m = Size() - kNumQuadratures;
+  return integrands_valid_ && std::equal(y.begin(), y.begin() + m, integrands_y_.data());
+}
+
 void CaptureOde::Events(double t, std::span<const double> y, std::span<double> g) {
+  // CVODE looks for roots at the end of each step, the point QuadratureRhs has just been
+  // evaluated at: the kinematics there are the same numbers (they depend on y alone).
+  if (IntegrandsAt(y)) {
+    const dynamics::SystemData<double>& d = quadrature_ws_.data;
+    EventsFrom(quadrature_ws_.x, d.robot.base_position, {d.contact[0].kin, d.contact[1].kin}, g);
+    ++event_reuses_;
+    return;
+  }
   Expand<double>(y, w_.x, w_.data.robot);
   FullEvents(t, w_.x, g);
 }
@@ -226,14 +237,26 @@ void CaptureOde::FullEvents(double /*t*/, const Eigen::VectorXd& x, std::span<do
   const Eigen::Vector2d p_t = xv.segment<2>(layout_.target_position);
   const Eigen::Vector2d v_t = xv.segment<2>(layout_.target_velocity);
   const double w_t = xv(layout_.target_rate);
-  const bool both = discrete_.force_active[0] && discrete_.force_active[1];
-  const double v_tol2 = scenario_.capture.v_tol * scenario_.capture.v_tol;
+  std::array<dynamics::ContactKinematics<double>, kNumArms> contact;
   for (int k = 0; k < kNumArms; ++k) {
     const int last = model_.robot.NumLinks(k) - 1;
-    const auto c = dynamics::ComputeContactKinematics<double>(
+    contact[k] = dynamics::ComputeContactKinematics<double>(
         model_.target.radius, model_.robot.arms[k].tip_radius, p_t, v_t, w_t,
         events_robot_.tip_position[k], events_robot_.tip_velocity[k],
         events_robot_.link_rate[k][last]);
+  }
+  EventsFrom(x, events_robot_.base_position, contact, g);
+}
+
+void CaptureOde::EventsFrom(const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
+                            const std::array<dynamics::ContactKinematics<double>, kNumArms>& contact,
+                            std::span<double> g) const {
+  const Eigen::Vector2d p_t = x.segment<2>(layout_.target_position);
+  const Eigen::Vector2d v_t = x.segment<2>(layout_.target_velocity);
+  const bool both = discrete_.force_active[0] && discrete_.force_active[1];
+  const double v_tol2 = scenario_.capture.v_tol * scenario_.capture.v_tol;
+  for (int k = 0; k < kNumArms; ++k) {
+    const dynamics::ContactKinematics<double>& c = contact[k];
     g[kForceContact0 + k] = c.penetration;
     g[kControllerContact0 + k] = discrete_.controller.in_contact[k]
                                      ? c.penetration
@@ -242,7 +265,7 @@ void CaptureOde::FullEvents(double /*t*/, const Eigen::VectorXd& x, std::span<do
     g[kSlipSpeed0 + k] = both ? v_tol2 - c.slip_velocity * c.slip_velocity : 1.0;
   }
   const double r = scenario_.capture.escape_radius;
-  g[kEscape] = r * r - (p_t - events_robot_.base_position).squaredNorm();
+  g[kEscape] = r * r - (p_t - base_position).squaredNorm();
   const double v_min = controller_.params().v_min;
   g[kTargetSpeed] = discrete_.continuous && discrete_.controller.phase == Phase::kTrack
                         ? v_t.squaredNorm() - v_min * v_min

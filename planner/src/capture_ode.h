@@ -149,8 +149,11 @@ class CaptureOde final : public integrators::OdeSystem {
   bool HasJacobian() const override { return true; }
   int Jacobian(double t, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) override;
 
+  // At a y QuadratureRhs has just been evaluated at (CVODE's check at each step's end), the
+  // events are read off that evaluation (event_reuses() counts it).
   void Events(double t, std::span<const double> y, std::span<double> g) override;
   void FullEvents(double t, const Eigen::VectorXd& x, std::span<double> g);
+  long event_reuses() const { return event_reuses_; }
 
   // Accepted steps go to the run's peak tracker (the true maxima of MODEL.md 6's peaks).
   struct StepObserver {
@@ -178,6 +181,12 @@ class CaptureOde final : public integrators::OdeSystem {
   void EvaluateIntegrands(std::span<const double> y, OdeWorkspace<double>& ws) const;
   // Whether the discrete state now is the one QuadratureRhs last evaluated under.
   bool SameDiscreteStateAsIntegrands() const;
+  // Whether QuadratureRhs was last evaluated at y (its quadratures aside).
+  bool IntegrandsAt(std::span<const double> y) const;
+  // The event functions from the full state x and its kinematics.
+  void EventsFrom(const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
+                  const std::array<dynamics::ContactKinematics<double>, dynamics::kNumArms>& contact,
+                  std::span<double> g) const;
 
   bool reduced_;
   const Scenario& scenario_;
@@ -196,6 +205,7 @@ class CaptureOde final : public integrators::OdeSystem {
   Eigen::VectorXd integrands_y_;
   DiscreteState integrands_discrete_;
   long peak_reuses_ = 0;
+  long event_reuses_ = 0;
   dynamics::RobotData<double> events_robot_;
   // The Jacobian's Jet evaluation (large: on the heap).
   struct JetScratch;

@@ -4,6 +4,9 @@
 // right-hand side (CVODE integrates them apart from the Newton system).
 #include <gtest/gtest.h>
 
+#include <array>
+#include <bit>
+#include <cstdint>
 #include <random>
 
 #include "capture_ode.h"
@@ -197,6 +200,57 @@ TEST_P(CaptureOdeQuadratures, QuadratureRhsIsTheTailOfRhsAndThePeaksReuseIt) {
     discrete.controller.tracking_arm = 0;
     ode.EvaluateForPeaks(AsSpan(y));
     EXPECT_EQ(ode.peak_reuses(), 1);
+  }
+}
+
+// CVODE checks the event functions at each step's end, where it has just evaluated the
+// quadratures: there they are read off that evaluation, and must be the numbers a fresh
+// evaluation gives to the last bit, under whatever discrete state holds when they are asked.
+TEST_P(CaptureOdeQuadratures, EventsAtTheQuadraturePointAreReadOffItToTheLastBit) {
+  std::mt19937_64 rng(19);
+  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
+    Scenario s = PaperSimulationScenario();
+    const Eigen::VectorXd x = RandomFullState(s, contact, rng);
+    const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
+                                       ApproachDirection(s));
+    DiscreteState discrete(s.model.robot.NumJoints());
+    discrete.force_active = contact;
+    discrete.controller.in_contact = contact;
+    discrete.controller.phase = contact[0] ? Phase::kImpact : Phase::kApproach;
+    CaptureOde ode(s, controller, GetParam(), discrete), fresh(s, controller, GetParam(), discrete);
+    for (CaptureOde* o : {&ode, &fresh}) o->SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
+    Eigen::VectorXd y;
+    ode.Compress(x, y);
+    const int n = ode.Size(), q = ode.NumQuadratures();
+    Eigen::VectorXd quad(n), stale = y;
+    stale.tail(q).setConstant(123.0);
+    ASSERT_EQ(ode.QuadratureRhs(0.0, AsSpan(stale), AsSpan(quad)), 0);
+
+    std::array<double, kNumEvents> reused{}, expected{};
+    // Under the discrete state of the quadratures' evaluation, then under others (both arms
+    // touching arms the capture thresholds; tracking arms the target-speed event).
+    for (int change = 0; change < 3; ++change) {
+      if (change == 1) discrete.force_active = discrete.controller.in_contact = {true, true};
+      if (change == 2) {
+        discrete.controller.phase = Phase::kTrack;
+        discrete.controller.tracking_arm = 1;
+      }
+      ode.Events(0.0, AsSpan(y), reused);
+      fresh.Events(0.0, AsSpan(y), expected);
+      EXPECT_EQ(ode.event_reuses(), change + 1);
+      EXPECT_EQ(fresh.event_reuses(), 0);
+      for (int i = 0; i < kNumEvents; ++i) {
+        EXPECT_EQ(std::bit_cast<std::uint64_t>(reused[i]),
+                  std::bit_cast<std::uint64_t>(expected[i]))
+            << "event " << i << " after change " << change << ": " << reused[i] << " vs "
+            << expected[i];
+      }
+    }
+    // Another point: computed afresh.
+    Eigen::VectorXd moved = y;
+    moved(0) += 1e-9;
+    ode.Events(0.0, AsSpan(moved), reused);
+    EXPECT_EQ(ode.event_reuses(), 3);
   }
 }
 
