@@ -6,9 +6,9 @@ add_library(recap_integrators
   src/common.cc
   src/compiled_sundials_ops.cc
   src/cvode_integrator.cc
-  src/eigen_linear_solver.cc
   src/integrator.cc
   src/rk4_integrator.cc
+  src/small_dense_solver.cc
   src/sundials_integrator.cc
   src/sundials_support.cc)
 add_library(recap::integrators ALIAS recap_integrators)

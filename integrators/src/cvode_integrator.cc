@@ -1,7 +1,7 @@
 #include "cvode_integrator.h"
 
 #include "compiled_sundials_ops.h"
-#include "eigen_linear_solver.h"
+#include "small_dense_solver.h"
 
 #include <cvodes/cvodes.h>
 #include <cvodes/cvodes_ls.h>
@@ -48,7 +48,7 @@ void CvodeIntegrator::Configure(OdeSystem& system) {
   matrix_.reset(SUNDenseMatrix(n, n, Context()));
   if (!matrix_) throw std::runtime_error("SUNDenseMatrix failed");
   internal::InstallCompiledDenseMatrixOps(matrix_.get());
-  linear_solver_.reset(internal::MakeEigenDenseSolver(n, Context()));
+  linear_solver_.reset(internal::MakeSmallDenseSolver(n, Context()));
   if (!linear_solver_) throw std::runtime_error("creating the dense linear solver failed");
   Check(CVodeSetLinearSolver(mem, linear_solver_.get(), matrix_.get()), "SetLinearSolver");
   if (Options().system_jacobian && system.HasJacobian()) {

@@ -1,18 +1,70 @@
-#include "eigen_linear_solver.h"
+#include "small_dense_solver.h"
 
 #include <sunmatrix/sunmatrix_dense.h>
 
-#include <Eigen/Core>
-#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
 #include <new>
+#include <utility>
+#include <vector>
 
 namespace recap::integrators::internal {
+
+int FactorInPlace(int n, double* a, std::span<int> pivots) {
+  auto at = [a, n](int i, int j) -> double& { return a[static_cast<std::size_t>(j) * n + i]; };
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double largest = std::abs(at(k, k));
+    for (int i = k + 1; i < n; ++i) {
+      if (std::abs(at(i, k)) > largest) {
+        largest = std::abs(at(i, k));
+        p = i;
+      }
+    }
+    pivots[k] = p;
+    if (largest == 0.0) return k + 1;
+    if (p != k) {
+      for (int j = 0; j < n; ++j) std::swap(at(k, j), at(p, j));
+    }
+    double* __restrict column_k = &at(0, k);
+    const double inverse = 1.0 / column_k[k];
+    for (int i = k + 1; i < n; ++i) column_k[i] *= inverse;
+    // The trailing block minus the outer product of L's column and U's row, a column at a
+    // time (contiguous: the compiler vectorises the inner loop).
+    for (int j = k + 1; j < n; ++j) {
+      double* __restrict column_j = &at(0, j);  // never column k
+      const double u = column_j[k];
+      if (u == 0.0) continue;
+      for (int i = k + 1; i < n; ++i) column_j[i] -= column_k[i] * u;
+    }
+  }
+  return 0;
+}
+
+void SolveInPlace(int n, const double* __restrict lu, std::span<const int> pivots,
+                  double* __restrict b) {
+  for (int k = 0; k < n; ++k) {
+    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
+  }
+  for (int k = 0; k < n; ++k) {  // L y = P b, L unit lower
+    const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
+    const double y = b[k];
+    if (y == 0.0) continue;
+    for (int i = k + 1; i < n; ++i) b[i] -= column[i] * y;
+  }
+  for (int k = n - 1; k >= 0; --k) {  // U x = y
+    const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
+    b[k] /= column[k];
+    const double x = b[k];
+    for (int i = 0; i < k; ++i) b[i] -= column[i] * x;
+  }
+}
+
 namespace {
 
 struct Content {
-  explicit Content(int n) : lu(n), permuted(n) {}
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
-  Eigen::VectorXd permuted;  // P b, kept so that solving allocates nothing
+  explicit Content(int n) : pivots(static_cast<std::size_t>(n)) {}
+  std::vector<int> pivots;
   int last_flag = 0;
 };
 
@@ -25,33 +77,23 @@ int Initialize(SUNLinearSolver s) {
   return SUNLS_SUCCESS;
 }
 
+// CVODE forms I - gamma J afresh in A before every set-up, so A may hold the factors: a zero
+// pivot is reported as SUNDIALS' dense solver reports it (a positive flag: CVODE retries
+// with a smaller step).
 int Setup(SUNLinearSolver s, SUNMatrix a) {
-  const auto n = static_cast<Eigen::Index>(SUNDenseMatrix_Rows(a));
-  const Eigen::Map<const Eigen::MatrixXd> matrix(SUNDenseMatrix_Data(a), n, n);
   Content* c = Get(s);
-  c->lu.compute(matrix);
-  // A zero pivot makes the LU useless: report it like SUNDIALS' dense solver does, so the
-  // integrator retries with a smaller step.
-  const auto& lu = c->lu.matrixLU();
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (lu(i, i) == 0.0) {
-      c->last_flag = static_cast<int>(i + 1);
-      return c->last_flag;
-    }
-  }
-  c->last_flag = SUNLS_SUCCESS;
-  return SUNLS_SUCCESS;
+  const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
+  c->last_flag = FactorInPlace(n, SUNDenseMatrix_Data(a), c->pivots);
+  return c->last_flag;
 }
 
 int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b, realtype /*tol*/) {
-  const auto n = static_cast<Eigen::Index>(SUNDenseMatrix_Rows(a));
-  Eigen::Map<Eigen::VectorXd> xv(N_VGetArrayPointer(x), n);
-  const Eigen::Map<const Eigen::VectorXd> bv(N_VGetArrayPointer(b), n);
   Content* c = Get(s);
-  c->permuted.noalias() = c->lu.permutationP() * bv;
-  xv = c->permuted;
-  c->lu.matrixLU().triangularView<Eigen::UnitLower>().solveInPlace(xv);
-  c->lu.matrixLU().triangularView<Eigen::Upper>().solveInPlace(xv);
+  const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
+  double* xd = N_VGetArrayPointer(x);
+  const double* bd = N_VGetArrayPointer(b);
+  if (xd != bd) std::copy(bd, bd + n, xd);
+  SolveInPlace(n, SUNDenseMatrix_Data(a), c->pivots, xd);
   c->last_flag = SUNLS_SUCCESS;
   return SUNLS_SUCCESS;
 }
@@ -68,7 +110,7 @@ int Free(SUNLinearSolver s) {
 
 }  // namespace
 
-SUNLinearSolver MakeEigenDenseSolver(int size, SUNContext context) {
+SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context) {
   SUNLinearSolver s = SUNLinSolNewEmpty(context);
   if (s == nullptr) return nullptr;
   s->ops->gettype = GetType;

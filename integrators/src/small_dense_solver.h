@@ -1,18 +1,30 @@
-// A SUNDIALS dense linear solver backed by Eigen's partial-pivoting LU.
+// A SUNDIALS direct linear solver for the small dense systems of CVODE's Newton iteration:
+// LU with partial pivoting, in place in the SUNDenseMatrix (column-major), as SUNDIALS' own
+// dense solver does it, but compiled here.
 //
-// CVODE's Newton iteration solves (I - gamma J) dx = r with the matrix it keeps in a
-// SUNDenseMatrix (column-major, like Eigen). SUNDIALS' own dense LU is scalar loops over
-// column pointers; Eigen's blocked, vectorised LU factors and solves the 30-odd unknowns
-// of a capture run several times faster (docs/performance.md). Storage is allocated once
-// for the system size, so setup and solve allocate nothing.
+// Why not SUNDIALS' dense solver: Debian 12 builds libsundials without optimisation. Why not
+// Eigen's PartialPivLU: for a matrix whose size is known only at run time it blocks in
+// panels of 8 and packs them for its matrix-product kernel, which on the 27 unknowns of a
+// capture run cost about 53 k instructions per factorisation and 5.6 k per solve; the
+// unblocked loops below take about a fifth of that (docs/performance.md). Setup and solve
+// allocate nothing.
 #pragma once
 
 #include <sundials/sundials_context.h>
 #include <sundials/sundials_linearsolver.h>
 
+#include <span>
+
 namespace recap::integrators::internal {
 
 // Returns nullptr on failure. Free with SUNLinSolFree.
-SUNLinearSolver MakeEigenDenseSolver(int size, SUNContext context);
+SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context);
+
+// The factorisation itself, on an n x n column-major array: P A = L U in place (L unit
+// lower, U upper), pivots[k] the row swapped with row k at step k. Returns 0, or k + 1 if
+// the k-th pivot is exactly zero (the factorisation stops there, as SUNDIALS' does).
+int FactorInPlace(int n, double* a, std::span<int> pivots);
+// Solves A x = b with FactorInPlace's factors; b is overwritten with x.
+void SolveInPlace(int n, const double* lu, std::span<const int> pivots, double* b);
 
 }  // namespace recap::integrators::internal

@@ -12,3 +12,7 @@ recap_add_test(compiled_sundials_ops_test
   SOURCES compiled_sundials_ops_test.cc
   LIBS recap::integrators SUNDIALS::nvecserial SUNDIALS::sunmatrixdense)
 target_include_directories(compiled_sundials_ops_test PRIVATE ${PROJECT_SOURCE_DIR}/integrators/src)
+recap_add_test(small_dense_solver_test
+  SOURCES small_dense_solver_test.cc
+  LIBS recap::integrators SUNDIALS::nvecserial SUNDIALS::sunmatrixdense)
+target_include_directories(small_dense_solver_test PRIVATE ${PROJECT_SOURCE_DIR}/integrators/src)

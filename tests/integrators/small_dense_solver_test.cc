@@ -1,0 +1,122 @@
+// The Newton iteration's linear solver (integrators/src/small_dense_solver.h): LU with
+// partial pivoting against Eigen's, and through the SUNLinearSolver interface CVODE calls.
+#include "small_dense_solver.h"
+
+#include <gtest/gtest.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <random>
+#include <vector>
+
+namespace recap::integrators::internal {
+namespace {
+
+// A matrix like CVODE's I - gamma J: the identity minus a scaled random Jacobian whose
+// entries span several decades.
+Eigen::MatrixXd IterationMatrix(int n, double gamma, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> entry(-1.0, 1.0);
+  std::uniform_int_distribution<int> exponent(-3, 4);
+  Eigen::MatrixXd J(n, n);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) J(i, j) = std::ldexp(entry(rng), exponent(rng));
+  }
+  return Eigen::MatrixXd::Identity(n, n) - gamma * J;
+}
+
+class SmallDenseSolver : public ::testing::TestWithParam<int> {};
+
+// The solution of A x = b to the accuracy the condition number allows, with the same
+// pivots Eigen's PartialPivLU chooses (both take the largest entry of the column).
+TEST_P(SmallDenseSolver, SolvesAsAccuratelyAsEigensPartialPivotingLu) {
+  const int n = GetParam();
+  std::mt19937_64 rng(27);
+  for (double gamma : {1e-6, 1e-3, 0.1, 10.0}) {
+    const Eigen::MatrixXd A = IterationMatrix(n, gamma, rng);
+    const Eigen::VectorXd b = Eigen::VectorXd::Random(n);
+    Eigen::MatrixXd lu = A;
+    std::vector<int> pivots(n);
+    ASSERT_EQ(FactorInPlace(n, lu.data(), pivots), 0);
+    Eigen::VectorXd x = b;
+    SolveInPlace(n, lu.data(), pivots, x.data());
+
+    const Eigen::PartialPivLU<Eigen::MatrixXd> reference(A);
+    const Eigen::VectorXd x_ref = reference.solve(b);
+    const double condition = reference.rcond() > 0.0 ? 1.0 / reference.rcond() : 1e300;
+    SCOPED_TRACE(::testing::Message() << "gamma " << gamma << ", condition " << condition);
+    EXPECT_LE((A * x - b).norm(), 1e-13 * condition * (A.norm() * x.norm() + b.norm()));
+    EXPECT_LE((x - x_ref).norm(), 1e-13 * condition * x_ref.norm());
+    // P A = L U with the factors it left in place.
+    const Eigen::MatrixXd L = lu.triangularView<Eigen::UnitLower>();
+    const Eigen::MatrixXd U = lu.triangularView<Eigen::Upper>();
+    Eigen::MatrixXd PA = A;
+    for (int k = 0; k < n; ++k) PA.row(k).swap(PA.row(pivots[k]));
+    EXPECT_LE((L * U - PA).norm(), 1e-14 * n * A.norm());
+    EXPECT_EQ(PA, reference.permutationP() * A);  // the same row order as Eigen's
+  }
+}
+
+// A zero on the diagonal needs a row swap; an exactly singular matrix is reported with the
+// position of its zero pivot, as SUNDIALS' dense solver reports it.
+TEST_P(SmallDenseSolver, PivotsPastZerosAndReportsAZeroPivot) {
+  const int n = std::max(GetParam(), 2);  // a row swap needs two rows
+  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n);
+  A.row(0).swap(A.row(1));  // a permutation: zero at (0, 0)
+  A(n - 1, 0) = 0.5;
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, 1.0, 2.0);
+  Eigen::MatrixXd lu = A;
+  std::vector<int> pivots(n);
+  ASSERT_EQ(FactorInPlace(n, lu.data(), pivots), 0);
+  Eigen::VectorXd x = b;
+  SolveInPlace(n, lu.data(), pivots, x.data());
+  EXPECT_LE((A * x - b).norm(), 1e-15 * b.norm());
+
+  Eigen::MatrixXd singular = Eigen::MatrixXd::Identity(n, n);
+  singular.col(1) = singular.col(0);  // two equal columns: the second pivot is zero
+  lu = singular;
+  EXPECT_EQ(FactorInPlace(n, lu.data(), pivots), 2);
+}
+
+// What CVODE calls: setup factors the SUNDenseMatrix in place, solve works with x and b
+// distinct or the same vector.
+TEST_P(SmallDenseSolver, SolvesThroughTheSundialsInterface) {
+  const int n = GetParam();
+  SUNContext context = nullptr;
+  ASSERT_EQ(SUNContext_Create(nullptr, &context), 0);
+  SUNLinearSolver solver = MakeSmallDenseSolver(n, context);
+  ASSERT_NE(solver, nullptr);
+  SUNMatrix matrix = SUNDenseMatrix(n, n, context);
+  N_Vector x = N_VNew_Serial(n, context), b = N_VNew_Serial(n, context);
+  std::mt19937_64 rng(6);
+  const Eigen::MatrixXd A = IterationMatrix(n, 0.05, rng);
+  Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n) = A;
+  const Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
+  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) = rhs;
+
+  EXPECT_EQ(SUNLinSolGetType(solver), SUNLINEARSOLVER_DIRECT);
+  EXPECT_EQ(SUNLinSolInitialize(solver), SUNLS_SUCCESS);
+  ASSERT_EQ(SUNLinSolSetup(solver, matrix), SUNLS_SUCCESS);
+  ASSERT_EQ(SUNLinSolSolve(solver, matrix, x, b, 0.0), SUNLS_SUCCESS);
+  const Eigen::VectorXd expected = A.partialPivLu().solve(rhs);
+  EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(x), n) - expected).norm(),
+            1e-12 * expected.norm());
+  ASSERT_EQ(SUNLinSolSolve(solver, matrix, b, b, 0.0), SUNLS_SUCCESS);  // in place
+  EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) - expected).norm(),
+            1e-12 * expected.norm());
+
+  N_VDestroy(x);
+  N_VDestroy(b);
+  SUNMatDestroy(matrix);
+  SUNLinSolFree(solver);
+  SUNContext_Free(&context);
+}
+
+// 27: the capture ODE's Newton system; 33: with the quadratures in it (ARKODE's reference
+// runs); 1, 2 and 9: edges and a small system.
+INSTANTIATE_TEST_SUITE_P(Sizes, SmallDenseSolver, ::testing::Values(1, 2, 9, 27, 33));
+
+}  // namespace
+}  // namespace recap::integrators::internal
