@@ -27,6 +27,8 @@ CaptureOde::CaptureOde(const Scenario& s, const CaptureController& controller,
       quadrature_ws_(s.model.robot, layout_.size + kNumQuadratures),
       integrands_y_(Eigen::VectorXd::Zero(Size() - kNumQuadratures)),
       integrands_discrete_(s.model.robot.NumJoints()),
+      observation_y_(Eigen::VectorXd::Zero(Size() - kNumQuadratures)),
+      observation_discrete_(s.model.robot.NumJoints()),
       events_robot_(s.model.robot),
       jets_(std::make_unique<JetScratch>(s.model.robot, FullSize(), Size())) {}
 
@@ -102,6 +104,7 @@ void CaptureOde::Evaluate(const VecX<S>& x, OdeWorkspace<S>& ws, bool mass_matri
 }
 
 void CaptureOde::Evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& xdot) {
+  observation_valid_ = false;
   Evaluate<double>(x, w_, /*mass_matrix_ready=*/false);
   xdot = w_.xdot;
 }
@@ -115,6 +118,7 @@ int CaptureOde::EvaluateReduced(std::span<const S> y, std::span<S> ydot, OdeWork
 }
 
 int CaptureOde::Rhs(double /*t*/, std::span<const double> y, std::span<double> ydot) {
+  observation_valid_ = false;
   EvaluateReduced<double>(y, ydot, w_);
   for (double v : ydot) {
     if (!std::isfinite(v)) return 1;  // a trial state the solution should not visit
@@ -140,9 +144,10 @@ void CaptureOde::EvaluateIntegrands(std::span<const double> y, OdeWorkspace<doub
                              xv.segment(layout_.qd + 3, n), ws.rates, ws.tau);
 }
 
-bool CaptureOde::SameDiscreteStateAsIntegrands() const {
-  const DiscreteState& now = discrete_;
-  const DiscreteState& then = integrands_discrete_;
+namespace {
+
+// Whether the right-hand side under `now` is the one under `then` (a snapshot Keep made).
+bool SameDiscreteState(const DiscreteState& now, const DiscreteState& then) {
   const ControllerState& a = now.controller;
   const ControllerState& b = then.controller;
   return now.force_active == then.force_active && now.continuous == then.continuous &&
@@ -150,6 +155,26 @@ bool CaptureOde::SameDiscreteStateAsIntegrands() const {
          a.in_contact == b.in_contact && a.predict_path == b.predict_path &&
          a.first_contact_seen == b.first_contact_seen &&
          (now.continuous || now.held_rates == then.held_rates);
+}
+
+// Copies what SameDiscreteState compares (assigning held_rates allocates nothing: its size
+// is set at construction).
+void Keep(const DiscreteState& now, DiscreteState& snapshot) {
+  snapshot.force_active = now.force_active;
+  snapshot.controller = now.controller;
+  snapshot.continuous = now.continuous;
+  if (!now.continuous) snapshot.held_rates = now.held_rates;
+}
+
+// Whether y (the quadratures aside: the first kept.size() components) is kept.
+bool SamePoint(std::span<const double> y, const Eigen::VectorXd& kept) {
+  return std::equal(kept.data(), kept.data() + kept.size(), y.begin());
+}
+
+}  // namespace
+
+bool CaptureOde::SameDiscreteStateAsIntegrands() const {
+  return SameDiscreteState(discrete_, integrands_discrete_);
 }
 
 int CaptureOde::QuadratureRhs(double /*t*/, std::span<const double> y, std::span<double> ydot) {
@@ -165,10 +190,7 @@ int CaptureOde::QuadratureRhs(double /*t*/, std::span<const double> y, std::span
     quad[kImpulse0 + 1 + 2 * k] = ws.data.contact[k].friction_force;
   }
   std::copy(y.begin(), y.begin() + m, integrands_y_.data());
-  integrands_discrete_.force_active = discrete_.force_active;
-  integrands_discrete_.controller = discrete_.controller;
-  integrands_discrete_.continuous = discrete_.continuous;
-  if (!discrete_.continuous) integrands_discrete_.held_rates = discrete_.held_rates;
+  Keep(discrete_, integrands_discrete_);
   integrands_valid_ = true;
   for (int j = 0; j < kNumQuadratures; ++j) {
     if (!std::isfinite(quad[j])) return 1;  // a trial state the solution should not visit
@@ -181,9 +203,26 @@ void CaptureOde::EvaluateForPeaks(std::span<const double> y) {
     w_.data.contact = quadrature_ws_.data.contact;
     w_.tau = quadrature_ws_.tau;
     ++peak_reuses_;
+    observation_valid_ = false;  // the rest of w_ is another point's
     return;
   }
+  EvaluateIntegrandsForObservation(y);
+}
+
+void CaptureOde::EvaluateObservation(std::span<const double> y) {
+  if (observation_valid_ && SamePoint(y, observation_y_) &&
+      SameDiscreteState(discrete_, observation_discrete_)) {
+    ++observation_reuses_;
+    return;
+  }
+  EvaluateIntegrandsForObservation(y);
+}
+
+void CaptureOde::EvaluateIntegrandsForObservation(std::span<const double> y) {
   EvaluateIntegrands(y, w_);
+  std::copy(y.begin(), y.begin() + observation_y_.size(), observation_y_.data());
+  Keep(discrete_, observation_discrete_);
+  observation_valid_ = true;
 }
 
 int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) {
@@ -213,8 +252,7 @@ int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eig
 }
 
 bool CaptureOde::IntegrandsAt(std::span<const double> y) const {
-  const int m = Size() - kNumQuadratures;
-  return integrands_valid_ && std::equal(y.begin(), y.begin() + m, integrands_y_.data());
+  return integrands_valid_ && SamePoint(y, integrands_y_);
 }
 
 void CaptureOde::Events(double t, std::span<const double> y, std::span<double> g) {
@@ -226,6 +264,7 @@ void CaptureOde::Events(double t, std::span<const double> y, std::span<double> g
     ++event_reuses_;
     return;
   }
+  observation_valid_ = false;
   Expand<double>(y, w_.x, w_.data.robot);
   FullEvents(t, w_.x, g);
 }

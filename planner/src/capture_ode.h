@@ -117,7 +117,10 @@ class CaptureOde final : public integrators::OdeSystem {
   // holds H at x's positions.
   template <typename S>
   void Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>& rd) const;
-  void Expand(std::span<const double> y, Eigen::VectorXd& x) { Expand<double>(y, x, w_.data.robot); }
+  void Expand(std::span<const double> y, Eigen::VectorXd& x) {
+    observation_valid_ = false;  // writes w_.data.robot
+    Expand<double>(y, x, w_.data.robot);
+  }
   template <typename S>
   void Compress(const VecX<S>& x, std::span<S> y) const;
   void Compress(const Eigen::VectorXd& x, Eigen::VectorXd& y) const {
@@ -144,6 +147,13 @@ class CaptureOde final : public integrators::OdeSystem {
   // they are copied from that evaluation instead of computed again (peak_reuses() counts it).
   void EvaluateForPeaks(std::span<const double> y);
   long peak_reuses() const { return peak_reuses_; }
+  // What an observation of the state at y needs, without the accelerations: the kinematics,
+  // H, the contact forces and the servo torques in data() and tau() (the numbers Rhs
+  // computes there). When the last evaluation into data() was this one (EvaluateForPeaks
+  // at an output point: the step observer looks there first), nothing is computed again
+  // (observation_reuses() counts it).
+  void EvaluateObservation(std::span<const double> y);
+  long observation_reuses() const { return observation_reuses_; }
   // The exact df/dy (IntegratorOptions::system_jacobian = false: CVODE's difference
   // quotients instead).
   bool HasJacobian() const override { return true; }
@@ -183,6 +193,8 @@ class CaptureOde final : public integrators::OdeSystem {
   bool SameDiscreteStateAsIntegrands() const;
   // Whether QuadratureRhs was last evaluated at y (its quadratures aside).
   bool IntegrandsAt(std::span<const double> y) const;
+  // EvaluateIntegrands into w_, kept as the observation at y.
+  void EvaluateIntegrandsForObservation(std::span<const double> y);
   // The event functions from the full state x and its kinematics.
   void EventsFrom(const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
                   const std::array<dynamics::ContactKinematics<double>, dynamics::kNumArms>& contact,
@@ -206,6 +218,12 @@ class CaptureOde final : public integrators::OdeSystem {
   DiscreteState integrands_discrete_;
   long peak_reuses_ = 0;
   long event_reuses_ = 0;
+  // Where w_ holds EvaluateIntegrands' numbers (EvaluateObservation): anything else writing
+  // w_ clears observation_valid_.
+  bool observation_valid_ = false;
+  Eigen::VectorXd observation_y_;
+  DiscreteState observation_discrete_;
+  long observation_reuses_ = 0;
   dynamics::RobotData<double> events_robot_;
   // The Jacobian's Jet evaluation (large: on the heap).
   struct JetScratch;

@@ -103,7 +103,7 @@ class Run final : public CaptureOde::StepObserver {
   std::unique_ptr<integrators::Integrator> integrator_;
   std::mt19937_64 rng_;
   RunResult result_;
-  Vec x_, xdot_, y_;
+  Vec x_, y_;
   dynamics::RobotData<double> expand_robot_{s_.model.robot};  // State()'s kinematics and H
   bool state_current_ = false, observed_ = false;
   bool done_ = false;

@@ -43,8 +43,8 @@ void Run::ObserveState() {
   State();
   if (observed_) return;
   observed_ = true;
-  xdot_.resize(x_.size());
-  ode_.Evaluate(x_, xdot_);
+  // The state's accelerations are not needed here, only what depends on the state itself.
+  ode_.EvaluateObservation(integrator_->State());
   // Every observed point counts for the peaks: right after a discrete change (a contact
   // onset, a new held command) the force or torque may jump to its largest value.
   PeakValues v;

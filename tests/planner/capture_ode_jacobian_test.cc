@@ -254,6 +254,63 @@ TEST_P(CaptureOdeQuadratures, EventsAtTheQuadraturePointAreReadOffItToTheLastBit
   }
 }
 
+// An observation (samples, the singularity check, the controller's phases) needs what the
+// state determines, not its accelerations: the same kinematics, H, forces and torques as a
+// whole evaluation. After the step observer's peaks at the same point (an output point)
+// nothing is computed again; after anything else wrote the workspace it is.
+TEST_P(CaptureOdeQuadratures, ObservationIsTheWholeEvaluationsAndFollowsThePeaksAtTheSamePoint) {
+  std::mt19937_64 rng(20);
+  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, true}}) {
+    Scenario s = PaperSimulationScenario();
+    const Eigen::VectorXd x0 = RandomFullState(s, contact, rng);
+    const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
+                                       ApproachDirection(s));
+    DiscreteState discrete(s.model.robot.NumJoints());
+    discrete.force_active = contact;
+    discrete.controller.in_contact = contact;
+    discrete.controller.phase = contact[0] ? Phase::kImpact : Phase::kApproach;
+    CaptureOde ode(s, controller, GetParam(), discrete), whole(s, controller, GetParam(), discrete);
+    for (CaptureOde* o : {&ode, &whole}) o->SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
+    Eigen::VectorXd y, x, xdot;
+    ode.Compress(x0, y);
+    ode.Expand(AsSpan(y), x);  // the full state y stands for (its base velocity from momentum)
+    whole.Evaluate(x, xdot);
+
+    ode.EvaluateObservation(AsSpan(y));
+    EXPECT_EQ(ode.observation_reuses(), 0);
+    const auto& a = ode.data();
+    const auto& b = whole.data();
+    EXPECT_EQ(a.robot.mass_matrix, b.robot.mass_matrix);
+    for (int k = 0; k < dynamics::kNumArms; ++k) {
+      EXPECT_EQ(a.robot.tip_position[k], b.robot.tip_position[k]);
+      EXPECT_EQ(a.robot.tip_velocity[k], b.robot.tip_velocity[k]);
+      EXPECT_EQ(a.contact[k].force, b.contact[k].force);
+      EXPECT_EQ(a.contact[k].kin.penetration, b.contact[k].kin.penetration);
+    }
+    EXPECT_EQ(a.target_velocity, b.target_velocity);
+    EXPECT_EQ(ode.tau(), whole.tau());
+
+    // The peaks at an output point, then the observation there: computed once.
+    Eigen::VectorXd ydot(ode.Size());
+    ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(ydot)), 0);  // w_ now holds a trial point's
+    ode.EvaluateForPeaks(AsSpan(y));
+    ode.EvaluateObservation(AsSpan(y));
+    EXPECT_EQ(ode.observation_reuses(), 1);
+    EXPECT_EQ(ode.data().robot.mass_matrix, b.robot.mass_matrix);
+    EXPECT_EQ(ode.tau(), whole.tau());
+    // A right-hand side in between, or another discrete state: computed again.
+    ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(ydot)), 0);
+    ode.EvaluateObservation(AsSpan(y));
+    EXPECT_EQ(ode.observation_reuses(), 1);
+    discrete.controller.phase = Phase::kTrack;
+    discrete.controller.tracking_arm = 0;
+    ode.EvaluateObservation(AsSpan(y));
+    EXPECT_EQ(ode.observation_reuses(), 1);
+    ode.EvaluateObservation(AsSpan(y));
+    EXPECT_EQ(ode.observation_reuses(), 2);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Formulations, CaptureOdeQuadratures,
                          ::testing::Values(Formulation::kMomentum, Formulation::kFull));
 
