@@ -10,9 +10,25 @@ class SundialsIntegrator::DenseOutputOfStep final : public DenseOutput {
  public:
   explicit DenseOutputOfStep(SundialsIntegrator& integrator) : integrator_(integrator) {}
   void Evaluate(double t, std::span<double> x) const override {
+    EvaluateWithoutQuadratures(t, x);
     StateBuffer& scratch = integrator_.scratch_;
-    integrator_.Interpolate(t, scratch);
-    std::copy(scratch.x.begin(), scratch.x.end(), x.data());
+    if (!scratch.quadratures) return;
+    integrator_.GetQuadratures(t, scratch.quadratures.get());
+    const int solved = integrator_.bridge_.solver_size;
+    std::copy(scratch.x.begin() + solved, scratch.x.end(), x.data() + solved);
+  }
+  void EvaluateWithoutQuadratures(double t, std::span<double> x) const override {
+    const int solved = integrator_.bridge_.solver_size;
+    // At the end of the step the solver has just returned, its solution is in buffer_: the
+    // interpolant there gives the same numbers (y_n), for more work.
+    if (t == integrator_.solver_holds_step_end_) {
+      const std::vector<double>& at_end = integrator_.buffer_.x;
+      std::copy(at_end.begin(), at_end.begin() + solved, x.data());
+      return;
+    }
+    StateBuffer& scratch = integrator_.scratch_;
+    integrator_.api_.get_dky(integrator_.memory_, t, 0, scratch.solver.get());
+    std::copy(scratch.x.begin(), scratch.x.begin() + solved, x.data());
   }
 
  private:
@@ -161,6 +177,7 @@ void SundialsIntegrator::ReadSegmentStats() {
 }
 
 void SundialsIntegrator::Interpolate(double t, StateBuffer& buffer) {
+  if (&buffer == &buffer_) solver_holds_step_end_ = kNoStepEnd;
   api_.get_dky(memory_, t, 0, buffer.solver.get());
   if (buffer.quadratures) GetQuadratures(t, buffer.quadratures.get());
 }
@@ -211,6 +228,7 @@ AdvanceResult SundialsIntegrator::Advance(double t_out, double t_stop) {
 
 AdvanceResult SundialsIntegrator::AdvanceNormal(double t_out, int& failure_flag) {
   double t_reached = t_;
+  solver_holds_step_end_ = kNoStepEnd;
   const int flag = api_.evolve(memory_, t_out, buffer_.solver.get(), &t_reached, api_.normal);
   t_ = t_reached;
   if (buffer_.quadratures) GetQuadratures(t_, buffer_.quadratures.get());
@@ -238,6 +256,7 @@ AdvanceResult SundialsIntegrator::RootResult(const std::vector<int>& roots) cons
 }
 
 void SundialsIntegrator::ResetStepping(double t) {
+  solver_holds_step_end_ = kNoStepEnd;
   pending_ = false;
   observed_until_ = t;
 }
@@ -275,6 +294,8 @@ AdvanceResult SundialsIntegrator::AdvanceObserved(double t_out, int& failure_fla
     double t_reached = tn;
     const int flag =
         api_.evolve(memory_, t_out, buffer_.solver.get(), &t_reached, api_.one_step);
+    // A plain step's return leaves y(t_n) in buffer_ (a root's or the stop time's may not).
+    solver_holds_step_end_ = flag == 0 ? t_reached : kNoStepEnd;
     if (flag < 0) {
       failure_flag = flag;
       return Failure("");

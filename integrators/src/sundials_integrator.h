@@ -27,6 +27,7 @@
 //     observe the rest of the last step; take one more step (a root found becomes pending)
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -153,6 +154,10 @@ class SundialsIntegrator : public Integrator {
   bool pending_ = false;
   double pending_time_ = 0.0;
   double observed_until_ = 0.0;
+  // t_n when buffer_'s solver part is the solution at the end of the last internal step, as
+  // the solver returned it; NaN when it is anything else.
+  static constexpr double kNoStepEnd = std::numeric_limits<double>::quiet_NaN();
+  double solver_holds_step_end_ = kNoStepEnd;
   double t_ = 0.0;
   IntegratorStats closed_segments_;  // totals of the segments before the last (re)start
   IntegratorStats segment_;          // the current segment, read after each solver call

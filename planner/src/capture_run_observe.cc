@@ -103,8 +103,8 @@ void Run::Record(bool at_event) {
 }
 
 Run::PeakValues Run::PeaksAt(double t, const integrators::DenseOutput& x) {
-  peak_y_.resize(ode_.Size());
-  x.Evaluate(t, std::span<double>(peak_y_.data(), peak_y_.size()));
+  if (peak_y_.size() != ode_.Size()) peak_y_.setZero(ode_.Size());  // quadratures: unread
+  x.EvaluateWithoutQuadratures(t, std::span<double>(peak_y_.data(), peak_y_.size()));
   ode_.EvaluateForPeaks(AsSpan(peak_y_));
   PeakValues v;
   const auto& d = ode_.data();

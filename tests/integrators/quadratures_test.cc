@@ -3,6 +3,8 @@
 // ERK and RK4 with the rest; every integrator returns one state vector with them, through
 // State() and the observer's dense output, across events and restarts.
 #include <array>
+#include <bit>
+#include <cstdint>
 
 #include "integrator_test_support.h"
 
@@ -206,6 +208,42 @@ TYPED_TEST(IntegratorTest, DenseOutputInterpolatesTheQuadratures) {
   // Interpolation within the step is of the method's order: looser than the step ends.
   EXPECT_LT(system.worst, 1e-6);
   ExpectState<TypeParam>(*integrator, DecayWithIntegrals::Exact(3.0, 1.0, 0.0, 0.0), 1e-8);
+}
+
+// Without the quadratures, the dense output gives the integrated part's numbers to the last
+// bit, inside the step and at its end (where CVODE's solution is taken as the solver returned
+// it instead of interpolated).
+class DecayObservedWithoutQuadratures : public DecayWithIntegrals {
+ public:
+  bool WantsSteps() const override { return true; }
+  void ObserveSteps(double t0, double t1, const DenseOutput& x) override {
+    const int solved = Size() - NumQuadratures();
+    for (int i = 1; i <= 3; ++i) {
+      const double t = t0 + (t1 - t0) * i / 3.0;
+      double full[3], part[3] = {-7.0, -7.0, -7.0};
+      x.Evaluate(i == 3 ? t1 : t, std::span<double>(full, 3));
+      x.EvaluateWithoutQuadratures(i == 3 ? t1 : t, std::span<double>(part, 3));
+      for (int j = 0; j < solved; ++j) {
+        if (std::bit_cast<std::uint64_t>(full[j]) != std::bit_cast<std::uint64_t>(part[j])) {
+          ++mismatches;
+        }
+      }
+      ++points;
+    }
+  }
+  long mismatches = 0, points = 0;
+};
+
+TYPED_TEST(IntegratorTest, DenseOutputWithoutQuadraturesIsTheIntegratedPartToTheLastBit) {
+  DecayObservedWithoutQuadratures system;
+  auto integrator = MakeIntegrator(TypeParam::Tight());
+  const double x0[3] = {1.0, 0.0, 0.0};
+  integrator->Initialize(system, 0.0, x0);
+  for (int k = 1; k <= 6; ++k) {
+    ASSERT_EQ(integrator->Advance(0.5 * k, 3.0).status, AdvanceStatus::kOk);
+  }
+  EXPECT_GT(system.points, 30);
+  EXPECT_EQ(system.mismatches, 0);
 }
 
 // All of the state as quadratures leaves nothing to integrate: refused, naming the range.

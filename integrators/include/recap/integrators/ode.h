@@ -54,6 +54,10 @@ class DenseOutput {
   virtual ~DenseOutput() = default;
   // x(t) for t within [t0, t1] of the ObserveSteps call it was passed to.
   virtual void Evaluate(double t, std::span<double> x) const = 0;
+  // The same without the quadratures (OdeSystem::NumQuadratures): the first Size() -
+  // NumQuadratures() components of x(t), the same numbers as Evaluate's; the others may be
+  // left as they were. Cheaper where the integrator keeps the quadratures apart (CVODE).
+  virtual void EvaluateWithoutQuadratures(double t, std::span<double> x) const { Evaluate(t, x); }
 };
 
 // Which crossings of g_i through zero count: upward (-to+), downward (+to-) or both.
