@@ -53,6 +53,10 @@ void CvodeIntegrator::Configure(OdeSystem& system) {
   Check(CVodeSetLinearSolver(mem, linear_solver_.get(), matrix_.get()), "SetLinearSolver");
   if (Options().system_jacobian && system.HasJacobian()) {
     Check(CVodeSetJacFn(mem, internal::JacobianCallback), "SetJacFn");
+    if (Options().max_steps_between_jacobians > 0) {
+      Check(CVodeSetJacEvalFrequency(mem, Options().max_steps_between_jacobians),
+            "SetJacEvalFrequency");
+    }
   }
   Check(CVodeSetMaxOrd(mem, Options().max_order), "SetMaxOrd");
   if (Quadratures() != nullptr) {

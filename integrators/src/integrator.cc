@@ -74,6 +74,10 @@ std::string IntegratorOptions::Validate() const {
   if (!(event_tolerance > 0.0 && IsFinite(event_tolerance))) {
     v.Add("event_tolerance", event_tolerance, "event_tolerance > 0");
   }
+  if (!(max_steps_between_jacobians >= 0)) {
+    v.Add("max_steps_between_jacobians", max_steps_between_jacobians,
+          "max_steps_between_jacobians >= 0 (0: CVODE's default, 51)");
+  }
   return v.Text();
 }
 

@@ -126,9 +126,11 @@ OdeCost MeasureOdeCost(const Scenario& s, int calls) {
   }
   Vec y, ydot(ode.Size());
   ode.Compress(x0, y);
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(ode.Size(), ode.Size());
+  // What CVODE's Newton iteration sees: the quadratures are integrated apart.
+  const int unknowns = ode.Size() - ode.NumQuadratures();
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(unknowns, unknowns);
   OdeCost cost;
-  cost.size = ode.Size();
+  cost.size = unknowns;
   const int n = std::max(1, calls);
   const auto cpu = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
   double start = cpu();

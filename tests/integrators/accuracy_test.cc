@@ -1,5 +1,7 @@
 // Accuracy: convergence at each integrator's order on a problem with a closed form, a stiff
 // problem that only BDF solves in few steps, and CVODE's use of a system's own Jacobian.
+#include <array>
+
 #include "integrator_test_support.h"
 
 namespace recap::integrators::test {
@@ -107,6 +109,34 @@ TEST(CvodeJacobianTest, AnalyticJacobianReplacesDifferenceQuotients) {
             << " jacobians; analytic: " << analytic->Stats().steps << " steps, "
             << analytic->Stats().rhs_evaluations << " rhs, "
             << analytic->Stats().jacobian_evaluations << " jacobians\n";
+}
+
+// Keeping the Jacobian longer (IntegratorOptions::max_steps_between_jacobians) reaches CVODE:
+// fewer Jacobians, and the solution still within the tolerances of Robertson's reference
+// values at t = 40 (y1 = 0.7158271, y2 = 9.185535e-6, y3 = 0.2841637; Hairer and Wanner).
+TEST(CvodeJacobianTest, OlderJacobiansAreFewerForAsAccurateASolution) {
+  const std::array<double, 3> reference = {0.7158271, 9.185535e-6, 0.2841637};
+  Robertson fresh_system(true), kept_system(true);
+  IntegratorOptions kept_options = CvodeTraits::Stiff();
+  kept_options.max_steps_between_jacobians = 400;
+  auto fresh = MakeIntegrator(CvodeTraits::Stiff());
+  auto kept = MakeIntegrator(kept_options);
+  const double y0[3] = {1.0, 0.0, 0.0};
+  fresh->Initialize(fresh_system, 0.0, y0);
+  kept->Initialize(kept_system, 0.0, y0);
+  ASSERT_EQ(fresh->Advance(40.0, 40.0).status, AdvanceStatus::kOk);
+  ASSERT_EQ(kept->Advance(40.0, 40.0).status, AdvanceStatus::kOk);
+  for (int i = 0; i < 3; ++i) {
+    // What Stiff()'s tolerances give (fresh Jacobians: 3e-5 relative on y3, 2e-4 on y2).
+    const double tolerance = (i == 1 ? 1e-3 : 1e-4) * std::abs(reference[i]);
+    EXPECT_NEAR(fresh->State()[i], reference[i], tolerance) << "component " << i;
+    EXPECT_NEAR(kept->State()[i], reference[i], tolerance) << "component " << i;
+  }
+  EXPECT_LT(kept->Stats().jacobian_evaluations, fresh->Stats().jacobian_evaluations);
+  std::cout << "[jacobian] Robertson to t = 40: " << fresh->Stats().jacobian_evaluations
+            << " Jacobians in " << fresh->Stats().steps << " steps at CVODE's default, "
+            << kept->Stats().jacobian_evaluations << " in " << kept->Stats().steps
+            << " when kept up to 400 steps\n";
 }
 
 }  // namespace

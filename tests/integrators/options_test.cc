@@ -78,6 +78,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadOption{"rk4_step", [](IntegratorOptions& o) { o.rk4_step = 0.0; }},
         BadOption{"rk4_step", [](IntegratorOptions& o) { o.rk4_step = kNaN; }},
         BadOption{"event_tolerance", [](IntegratorOptions& o) { o.event_tolerance = -1e-12; }},
+        BadOption{"max_steps_between_jacobians",
+                  [](IntegratorOptions& o) { o.max_steps_between_jacobians = -1; }},
         BadOption{"kind", [](IntegratorOptions& o) { o.kind = static_cast<IntegratorKind>(7); }}),
     [](const ::testing::TestParamInfo<BadOption>& info) {
       return std::string(info.param.key) + "_" + std::to_string(info.index);

@@ -317,6 +317,22 @@ INSTANTIATE_TEST_SUITE_P(Formulations, CaptureOdeQuadratures,
 // The exact Jacobian changes only how CVODE's Newton iteration converges: the run gives the
 // same outcome and t_c to well within the accuracy condition, with 33 fewer right-hand sides
 // per Jacobian.
+// A capture run keeps CVODE's exact Jacobian up to 200 steps (EffectiveIntegratorOptions):
+// fewer Jacobians than CVODE's 51-step default, and the same capture to well within the
+// accuracy condition.
+TEST(CaptureOdeJacobian, KeptLongerTheRunCapturesAtTheSameTimeWithFewerJacobians) {
+  const Scenario kept = PaperSimulationScenario();
+  Scenario cvode_default = kept;
+  cvode_default.integrator.max_steps_between_jacobians = 51;
+  const RunResult a = Simulate(kept, SimulationOptions{});
+  const RunResult b = Simulate(cvode_default, SimulationOptions{});
+  ASSERT_EQ(a.outcome, Outcome::kCaptured);
+  ASSERT_EQ(b.outcome, Outcome::kCaptured);
+  EXPECT_NEAR(a.capture_time, b.capture_time, 1e-4);
+  EXPECT_EQ(a.impacts, b.impacts);
+  EXPECT_LT(a.stats.jacobian_evaluations, 0.6 * b.stats.jacobian_evaluations);
+}
+
 TEST(CaptureOdeJacobian, PaperSimulationAgreesWithDifferenceQuotients) {
   Scenario s = PaperSimulationScenario();
   SimulationOptions o;

@@ -30,6 +30,11 @@ struct IntegratorOptions {
   // CVODE: use the system's own Jacobian when it has one (OdeSystem::HasJacobian); false
   // forces the difference quotients (for comparison).
   bool system_jacobian = true;
+  // CVODE with the system's Jacobian: re-evaluate it at most every this many steps (a failed
+  // Newton iteration and a restart still get a fresh one); 0: CVODE's default, 51. Where a
+  // Jacobian costs many right-hand sides and varies slowly, more saves work; on problems
+  // whose Jacobian changes fast (Robertson's) it costs steps.
+  int max_steps_between_jacobians = 0;
   // CVODE with quadratures (OdeSystem::NumQuadratures): include them in the local error test
   // and the initial step (CVodeSetQuadErrCon). Off by default: they are then integrated on
   // the steps the rest of the state needs, to the same accuracy in practice (recap's energy

@@ -117,7 +117,8 @@ StartGeometry InitialGeometry(const Scenario& s);
 
 // The integrator options a run uses: the scenario's, with rtol and atol both multiplied by
 // min(1, (kToleranceReferenceStiffness / K_n)^0.75) when contact_scaled_tolerances is on and
-// the law is the spring-damper (a Hunt-Crossley K_n is in other units and is not scaled).
+// the law is the spring-damper (a Hunt-Crossley K_n is in other units and is not scaled),
+// and CVODE's exact Jacobian kept up to 200 steps unless max_steps_between_jacobians is set.
 integrators::IntegratorOptions EffectiveIntegratorOptions(const Scenario& s);
 
 // MODEL.md 7.1 and 7.2, the same values as scenarios/paper-*.toml.
