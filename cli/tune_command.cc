@@ -243,6 +243,8 @@ void RunTune(const TuneOptions& opts) {
       t.robust.study = std::make_shared<studies::Study>(
           tuning::SpreadStudy(doc, ParseSpread(opts.spread), opts.robust, opts.robust_seed));
     }
+  } catch (const UsageError&) {
+    throw;  // already names the option (ParseSpread)
   } catch (const common::ParseError& e) {
     throw UsageError(e.what());
   } catch (const std::invalid_argument& e) {
@@ -279,11 +281,11 @@ void RunTune(const TuneOptions& opts) {
           : std::filesystem::path(opts.out);
   common::ResultDirectory dir(out, opts.force);
 
-  // Ctrl-C (g_interrupted, batch.h): the running simulations and the optimiser stop, the
-  // best so far is written.
+  // Ctrl-C or a batch system's SIGTERM (g_interrupted, batch.h): the running simulations and
+  // the optimiser stop, the best so far is written.
   g_interrupted = false;
   std::optional<InterruptGuard> interrupt;
-  interrupt.emplace(/*also_sigterm=*/false);
+  interrupt.emplace(/*also_sigterm=*/true);
   const bool progress = !opts.quiet && isatty(STDERR_FILENO);
   CheckProgressInterval(opts.progress_interval);
   Progress evaluations("tune", "evaluations", !opts.quiet, opts.progress_interval);

@@ -241,6 +241,10 @@ std::vector<BadInput> Cases() {
        "--study FILE.study.toml"},
       {"TuneSpreadWithoutSamples", {}, {"tune", "{paper}", "--spread", "mass=0.1", "--out", "t"},
        "--spread needs --robust N"},
+      // The option is named once, with the item it cannot read.
+      {"TuneSpreadUnknownName", {},
+       {"tune", "{paper}", "--robust", "3", "--spread", "mass=0.1,bogus=2", "--out", "t"},
+       "recap: error: --spread 'bogus=2': expected NAME=VALUE with NAME mass"},
   };
 }
 

@@ -124,5 +124,31 @@ TEST(InterruptedWrite, KilledTuneLeavesThePreviousResultOrNone) {
                               {"tune.json", "history.csv", "tuned.toml"});
 }
 
+// A stop asked for by Ctrl-C (SIGINT) or a batch system (SIGTERM) ends a tuning run cleanly:
+// the best point so far in whole files, marked interrupted, exit status 0 (docs/tuning.md).
+class StoppedTune : public ::testing::TestWithParam<int> {};
+
+TEST_P(StoppedTune, WritesTheBestPointSoFarMarkedInterrupted) {
+  const int signal_number = GetParam();
+  const fs::path dir = FreshDirectory("stopped_tune_" + std::to_string(signal_number));
+  const pid_t pid = StartRecap({"tune", RECAP_SOURCE_DIR "/scenarios/paper-simulation.toml",
+                                "--params", "theta_h", "--max-evals", "100000", "--threads",
+                                "1", "--out", "tune"},
+                               dir, dir / "stderr.txt");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // a few evaluations
+  kill(pid, signal_number);
+  EXPECT_EQ(WaitStatus(pid), 0) << ReadFile(dir / "stderr.txt");
+  ExpectWholeFiles(dir / "tune", {"tune.json", "history.csv", "tuned.toml"});
+  const auto tune = nlohmann::json::parse(ReadFile(dir / "tune" / "tune.json"));
+  EXPECT_EQ(tune["status"], "interrupted");
+  EXPECT_GE(tune["evaluations"].get<int>(), 1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Signals, StoppedTune, ::testing::Values(SIGINT, SIGTERM),
+                         [](const ::testing::TestParamInfo<int>& info) {
+                           return info.param == SIGINT ? std::string("Sigint")
+                                                       : std::string("Sigterm");
+                         });
+
 }  // namespace
 }  // namespace recap::reliability
