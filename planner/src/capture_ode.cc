@@ -130,7 +130,8 @@ void CaptureOde::EvaluateIntegrands(std::span<const double> y, OdeWorkspace<doub
   Expand<double>(y, ws.x, ws.data.robot);
   const auto xv = ws.x.head(layout_.size);
   auto& data = ws.data;
-  dynamics::EvaluateContacts(model_, discrete_.force_active, xv, data);
+  // Expand put the kinematics at these positions into data in the momentum formulation.
+  dynamics::EvaluateContacts(model_, discrete_.force_active, xv, data, /*positions_ready=*/reduced_);
   // The controller needs H: Expand computed it in the momentum formulation.
   if (!reduced_) dynamics::ComputeMassMatrix(model_.robot, data.robot);
   if (discrete_.continuous) {

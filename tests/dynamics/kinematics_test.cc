@@ -130,6 +130,39 @@ TEST_P(JacobianTest, BiasAccelerationIsJdotTimesQdot) {
   }
 }
 
+// The momentum formulation finds the base velocity from H(q), then needs the velocities at
+// the same q: UpdateVelocities gives ForwardKinematics' numbers to the last bit, whatever
+// velocities the positions were computed with.
+TEST_P(JacobianTest, UpdatedVelocitiesAreForwardKinematicsToTheLastBit) {
+  std::mt19937_64 rng(29 + GetParam().n0);
+  const Robot r = RandomRobot(GetParam().n0, GetParam().n1, rng);
+  const int n = r.Dof();
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd q = RandomVector(n, 2.0, rng);
+    const Eigen::VectorXd qd_first = RandomVector(n, 1.0, rng);
+    const Eigen::VectorXd qd = RandomVector(n, 1.0, rng);
+    RobotData<double> fresh(r), updated(r);
+    ForwardKinematics(r, q, qd, fresh);
+    ForwardKinematics(r, q, qd_first, updated);
+    UpdateVelocities(r, qd, updated);
+    EXPECT_EQ(updated.qd, fresh.qd);
+    EXPECT_EQ(updated.base_velocity, fresh.base_velocity);
+    EXPECT_EQ(updated.base_rate, fresh.base_rate);
+    for (int k = 0; k < kNumArms; ++k) {
+      EXPECT_EQ(updated.tip_velocity[k], fresh.tip_velocity[k]);
+      for (int j = 0; j <= r.NumLinks(k); ++j) {
+        EXPECT_EQ(updated.joint_velocity[k][j], fresh.joint_velocity[k][j]) << k << " " << j;
+        EXPECT_EQ(updated.joint_bias[k][j], fresh.joint_bias[k][j]) << k << " " << j;
+      }
+      for (int j = 0; j < r.NumLinks(k); ++j) {
+        EXPECT_EQ(updated.link_rate[k][j], fresh.link_rate[k][j]) << k << " " << j;
+        EXPECT_EQ(updated.com_velocity[k][j], fresh.com_velocity[k][j]) << k << " " << j;
+        EXPECT_EQ(updated.com_position[k][j], fresh.com_position[k][j]) << k << " " << j;
+      }
+    }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(ArmsOf3And5Links, JacobianTest,
                          ::testing::Values(KinematicsCase{3, 3}, KinematicsCase{5, 5},
                                            KinematicsCase{2, 7}));

@@ -84,10 +84,47 @@ struct RobotData {
   std::array<LinkArray, kNumArms> link_angle, link_rate;
   std::array<LinkArray2, kNumArms> com_position, com_velocity;
   std::array<Vec2<S>, kNumArms> tip_position, tip_velocity;
+  // The unit vectors along the links (cos psi, sin psi) and the base-to-mount vectors, kept
+  // for UpdateVelocities.
+  std::array<LinkArray2, kNumArms> link_direction;
+  std::array<Vec2<S>, kNumArms> mount_lever;
   // Filled by ComputeMassMatrix (dynamics.h): H(q) and c(q, qd).
   MatN<S> mass_matrix;
   VecN<S> bias;
 };
+
+// The velocities (and bias accelerations) of ForwardKinematics for the positions already in
+// d (ForwardKinematics at the same q, any qd): the same numbers, without the trigonometry.
+template <typename S, typename DerivedQd>
+void UpdateVelocities(const Robot& robot, const Eigen::MatrixBase<DerivedQd>& qd, RobotData<S>& d) {
+  d.qd = qd;
+  d.base_velocity = Vec2<S>(d.qd(0), d.qd(1));
+  d.base_rate = d.qd(2);
+  for (int k = 0; k < kNumArms; ++k) {
+    const Arm& arm = robot.arms[k];
+    const int offset = robot.JointOffset(k);
+    const Vec2<S>& lever = d.mount_lever[k];
+    Vec2<S> v = d.base_velocity + d.base_rate * Perp(lever);
+    Vec2<S> a = -(d.base_rate * d.base_rate) * lever;
+    S omega = d.base_rate;
+    const int n = robot.NumLinks(k);
+    for (int j = 0; j < n; ++j) {
+      const Link& link = arm.links[j];
+      omega += d.qd(offset + j);
+      d.joint_velocity[k][j] = v;
+      d.joint_bias[k][j] = a;
+      d.link_rate[k][j] = omega;
+      const Vec2<S>& e = d.link_direction[k][j];
+      const Vec2<S> e_perp = Perp(e);
+      d.com_velocity[k][j] = v + (omega * S(link.com)) * e_perp;
+      v += (omega * S(link.length)) * e_perp;
+      a -= (omega * omega * S(link.length)) * e;
+    }
+    d.joint_velocity[k][n] = v;
+    d.joint_bias[k][n] = a;
+    d.tip_velocity[k] = v;
+  }
+}
 
 template <typename S, typename DerivedQ, typename DerivedQd>
 void ForwardKinematics(const Robot& robot, const Eigen::MatrixBase<DerivedQ>& q,
@@ -95,46 +132,32 @@ void ForwardKinematics(const Robot& robot, const Eigen::MatrixBase<DerivedQ>& q,
   using std::cos;
   using std::sin;
   d.q = q;
-  d.qd = qd;
   d.base_position = Vec2<S>(d.q(0), d.q(1));
   d.base_angle = d.q(2);
-  d.base_velocity = Vec2<S>(d.qd(0), d.qd(1));
-  d.base_rate = d.qd(2);
   const S c0 = cos(d.base_angle), s0 = sin(d.base_angle);
   for (int k = 0; k < kNumArms; ++k) {
     const Arm& arm = robot.arms[k];
     const int offset = robot.JointOffset(k);
     const Vec2<S> mount(S(arm.mount.x()), S(arm.mount.y()));
     const Vec2<S> lever(c0 * mount.x() - s0 * mount.y(), s0 * mount.x() + c0 * mount.y());
+    d.mount_lever[k] = lever;
     Vec2<S> p = d.base_position + lever;
-    Vec2<S> v = d.base_velocity + d.base_rate * Perp(lever);
-    Vec2<S> a = -(d.base_rate * d.base_rate) * lever;
     S psi = d.base_angle + S(M_PI / 2);
-    S omega = d.base_rate;
     const int n = robot.NumLinks(k);
     for (int j = 0; j < n; ++j) {
       const Link& link = arm.links[j];
       psi += d.q(offset + j);
-      omega += d.qd(offset + j);
       d.joint_position[k][j] = p;
-      d.joint_velocity[k][j] = v;
-      d.joint_bias[k][j] = a;
       d.link_angle[k][j] = psi;
-      d.link_rate[k][j] = omega;
       const Vec2<S> e = UnitVector(psi);
-      const Vec2<S> e_perp = Perp(e);
+      d.link_direction[k][j] = e;
       d.com_position[k][j] = p + S(link.com) * e;
-      d.com_velocity[k][j] = v + (omega * S(link.com)) * e_perp;
       p += S(link.length) * e;
-      v += (omega * S(link.length)) * e_perp;
-      a -= (omega * omega * S(link.length)) * e;
     }
     d.joint_position[k][n] = p;
-    d.joint_velocity[k][n] = v;
-    d.joint_bias[k][n] = a;
     d.tip_position[k] = p;
-    d.tip_velocity[k] = v;
   }
+  UpdateVelocities(robot, qd, d);
 }
 
 // Velocity of the point `point` (inertial coordinates) moving with `body`.

@@ -58,12 +58,19 @@ struct SystemData {
 
 // Step 1a: kinematics of the chaser, unpacking of the target and the contact forces (no H,
 // no c): what the contact forces, the controller's inputs and the peaks need.
+// `positions_ready`: data.robot already holds ForwardKinematics at these positions (any
+// velocities); only the velocities are computed.
 template <typename S, typename DerivedX>
 void EvaluateContacts(const Model& model, const std::array<bool, kNumArms>& contact_active,
-                      const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data) {
+                      const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data,
+                      bool positions_ready = false) {
   const Robot& robot = model.robot;
   const StateLayout& L = data.layout;
-  ForwardKinematics(robot, x.segment(L.q, L.dof), x.segment(L.qd, L.dof), data.robot);
+  if (positions_ready) {
+    UpdateVelocities(robot, x.segment(L.qd, L.dof), data.robot);
+  } else {
+    ForwardKinematics(robot, x.segment(L.q, L.dof), x.segment(L.qd, L.dof), data.robot);
+  }
   data.target_position = x.template segment<2>(L.target_position);
   data.target_angle = x(L.target_angle);
   data.target_velocity = x.template segment<2>(L.target_velocity);
@@ -80,13 +87,14 @@ void EvaluateContacts(const Model& model, const std::array<bool, kNumArms>& cont
 
 // Step 1: EvaluateContacts, then H and c.
 // After this, the controller can read data (tips, Jacobians, H) to compute tau.
-// `mass_matrix_ready`: data.robot.mass_matrix already holds H at these positions (the caller
-// computed it, e.g. to find the base velocity); only c is then computed.
+// `mass_matrix_ready`: data.robot already holds ForwardKinematics and H at these positions
+// (the caller computed them, e.g. to find the base velocity); only the velocities and c are
+// then computed.
 template <typename S, typename DerivedX>
 void EvaluateSystem(const Model& model, const std::array<bool, kNumArms>& contact_active,
                     const Eigen::MatrixBase<DerivedX>& x, SystemData<S>& data,
                     bool mass_matrix_ready = false) {
-  EvaluateContacts(model, contact_active, x, data);
+  EvaluateContacts(model, contact_active, x, data, /*positions_ready=*/mass_matrix_ready);
   if (mass_matrix_ready) {
     ComputeVelocityTerm(model.robot, data.robot);
   } else {
