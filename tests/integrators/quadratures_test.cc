@@ -5,6 +5,7 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <memory>
 
 #include "integrator_test_support.h"
 
@@ -196,14 +197,21 @@ class ObservedDecay : public DecayWithIntegrals {
   long points = 0;
 };
 
-TYPED_TEST(IntegratorTest, DenseOutputInterpolatesTheQuadratures) {
-  ObservedDecay system;
-  auto integrator = MakeIntegrator(TypeParam::Tight());
+// The decay from x = (1, 0, 0) to t = 3 in six Advance calls, its steps observed.
+std::unique_ptr<Integrator> IntegrateObserved(DecayWithIntegrals& system,
+                                              const IntegratorOptions& options) {
+  auto integrator = MakeIntegrator(options);
   const double x0[3] = {1.0, 0.0, 0.0};
   integrator->Initialize(system, 0.0, x0);
   for (int k = 1; k <= 6; ++k) {
-    ASSERT_EQ(integrator->Advance(0.5 * k, 3.0).status, AdvanceStatus::kOk);
+    EXPECT_EQ(integrator->Advance(0.5 * k, 3.0).status, AdvanceStatus::kOk);
   }
+  return integrator;
+}
+
+TYPED_TEST(IntegratorTest, DenseOutputInterpolatesTheQuadratures) {
+  ObservedDecay system;
+  auto integrator = IntegrateObserved(system, TypeParam::Tight());
   EXPECT_GT(system.points, 30);
   // Interpolation within the step is of the method's order: looser than the step ends.
   EXPECT_LT(system.worst, 1e-6);
@@ -236,12 +244,7 @@ class DecayObservedWithoutQuadratures : public DecayWithIntegrals {
 
 TYPED_TEST(IntegratorTest, DenseOutputWithoutQuadraturesIsTheIntegratedPartToTheLastBit) {
   DecayObservedWithoutQuadratures system;
-  auto integrator = MakeIntegrator(TypeParam::Tight());
-  const double x0[3] = {1.0, 0.0, 0.0};
-  integrator->Initialize(system, 0.0, x0);
-  for (int k = 1; k <= 6; ++k) {
-    ASSERT_EQ(integrator->Advance(0.5 * k, 3.0).status, AdvanceStatus::kOk);
-  }
+  IntegrateObserved(system, TypeParam::Tight());
   EXPECT_GT(system.points, 30);
   EXPECT_EQ(system.mismatches, 0);
 }

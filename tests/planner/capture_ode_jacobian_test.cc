@@ -151,21 +151,37 @@ INSTANTIATE_TEST_SUITE_P(Formulations, CaptureOdeJacobian,
 // observer's EvaluateForPeaks at that point reuses them, under the same discrete state only.
 class CaptureOdeQuadratures : public ::testing::TestWithParam<Formulation> {};
 
-TEST_P(CaptureOdeQuadratures, QuadratureRhsIsTheTailOfRhsAndThePeaksReuseIt) {
-  std::mt19937_64 rng(18);
-  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
-    Scenario s = PaperSimulationScenario();
-    const Eigen::VectorXd x = RandomFullState(s, contact, rng);
-    const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
-                                       ApproachDirection(s));
-    DiscreteState discrete(s.model.robot.NumJoints());
+// Two capture ODEs of the paper's scene sharing one discrete state, `ode` to reuse its
+// evaluations and `fresh` to compute afresh, at a random state with the given arms in contact
+// (IMPACT, or APPROACH without contact).
+struct TwoOdes {
+  TwoOdes(Formulation formulation, ArmFlags contact, std::mt19937_64& rng)
+      : s(PaperSimulationScenario()),
+        x(RandomFullState(s, contact, rng)),
+        controller(s.model.robot, s.model.target.radius, s.control, ApproachDirection(s)),
+        discrete(s.model.robot.NumJoints()),
+        ode(s, controller, formulation, discrete),
+        fresh(s, controller, formulation, discrete) {
     discrete.force_active = contact;
     discrete.controller.in_contact = contact;
     discrete.controller.phase = contact[0] ? Phase::kImpact : Phase::kApproach;
-    CaptureOde ode(s, controller, GetParam(), discrete), fresh(s, controller, GetParam(), discrete);
     for (CaptureOde* o : {&ode, &fresh}) o->SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
-    Eigen::VectorXd y;
     ode.Compress(x, y);
+  }
+  Scenario s;
+  Eigen::VectorXd x, y;  // the full state and the integrated one
+  CaptureController controller;
+  DiscreteState discrete;
+  CaptureOde ode, fresh;
+};
+
+TEST_P(CaptureOdeQuadratures, QuadratureRhsIsTheTailOfRhsAndThePeaksReuseIt) {
+  std::mt19937_64 rng(18);
+  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
+    TwoOdes two(GetParam(), contact, rng);
+    DiscreteState& discrete = two.discrete;
+    CaptureOde &ode = two.ode, &fresh = two.fresh;
+    const Eigen::VectorXd& y = two.y;
     const int n = ode.Size(), q = ode.NumQuadratures();
     Eigen::VectorXd full(n), quad = Eigen::VectorXd::Constant(n, -99.0);
     ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(full)), 0);
@@ -209,18 +225,10 @@ TEST_P(CaptureOdeQuadratures, QuadratureRhsIsTheTailOfRhsAndThePeaksReuseIt) {
 TEST_P(CaptureOdeQuadratures, EventsAtTheQuadraturePointAreReadOffItToTheLastBit) {
   std::mt19937_64 rng(19);
   for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
-    Scenario s = PaperSimulationScenario();
-    const Eigen::VectorXd x = RandomFullState(s, contact, rng);
-    const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
-                                       ApproachDirection(s));
-    DiscreteState discrete(s.model.robot.NumJoints());
-    discrete.force_active = contact;
-    discrete.controller.in_contact = contact;
-    discrete.controller.phase = contact[0] ? Phase::kImpact : Phase::kApproach;
-    CaptureOde ode(s, controller, GetParam(), discrete), fresh(s, controller, GetParam(), discrete);
-    for (CaptureOde* o : {&ode, &fresh}) o->SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
-    Eigen::VectorXd y;
-    ode.Compress(x, y);
+    TwoOdes two(GetParam(), contact, rng);
+    DiscreteState& discrete = two.discrete;
+    CaptureOde &ode = two.ode, &fresh = two.fresh;
+    const Eigen::VectorXd& y = two.y;
     const int n = ode.Size(), q = ode.NumQuadratures();
     Eigen::VectorXd quad(n), stale = y;
     stale.tail(q).setConstant(123.0);
@@ -261,18 +269,11 @@ TEST_P(CaptureOdeQuadratures, EventsAtTheQuadraturePointAreReadOffItToTheLastBit
 TEST_P(CaptureOdeQuadratures, ObservationIsTheWholeEvaluationsAndFollowsThePeaksAtTheSamePoint) {
   std::mt19937_64 rng(20);
   for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, true}}) {
-    Scenario s = PaperSimulationScenario();
-    const Eigen::VectorXd x0 = RandomFullState(s, contact, rng);
-    const CaptureController controller(s.model.robot, s.model.target.radius, s.control,
-                                       ApproachDirection(s));
-    DiscreteState discrete(s.model.robot.NumJoints());
-    discrete.force_active = contact;
-    discrete.controller.in_contact = contact;
-    discrete.controller.phase = contact[0] ? Phase::kImpact : Phase::kApproach;
-    CaptureOde ode(s, controller, GetParam(), discrete), whole(s, controller, GetParam(), discrete);
-    for (CaptureOde* o : {&ode, &whole}) o->SetConservedMomentum(Eigen::Vector2d(0.3, -0.2), 0.1);
-    Eigen::VectorXd y, x, xdot;
-    ode.Compress(x0, y);
+    TwoOdes two(GetParam(), contact, rng);
+    DiscreteState& discrete = two.discrete;
+    CaptureOde &ode = two.ode, &whole = two.fresh;
+    const Eigen::VectorXd& y = two.y;
+    Eigen::VectorXd x, xdot;
     ode.Expand(AsSpan(y), x);  // the full state y stands for (its base velocity from momentum)
     whole.Evaluate(x, xdot);
 
