@@ -8,10 +8,12 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/file.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -27,7 +29,7 @@ using ::testing::HasSubstr;
 
 const std::string kScenario = std::string(RECAP_SOURCE_DIR) + "/scenarios/paper-simulation.toml";
 
-// A study of `samples` short runs (t_max = 30 s, about half a second each).
+// A study of `samples` short runs (t_max = 30 s of simulated time).
 fs::path WriteStudy(const fs::path& dir, int samples) {
   const fs::path path = dir / "lock.study.toml";
   WriteFile(path, "[study]\nscenario = \"" + kScenario +
@@ -67,6 +69,24 @@ bool WaitFor(Predicate ready) {
   return false;
 }
 
+// Stops `pid` (SIGSTOP) for the life of the object and lets it go on (SIGCONT) after: a
+// stopped holder keeps its locks, so the other runs meet it holding them however fast its
+// samples are and however loaded the machine is.
+class Paused {
+ public:
+  explicit Paused(pid_t pid) : pid_(pid) {
+    kill(pid_, SIGSTOP);
+    int status = 0;
+    waitpid(pid_, &status, WUNTRACED);  // returns once it has stopped
+  }
+  ~Paused() { kill(pid_, SIGCONT); }
+  Paused(const Paused&) = delete;
+  Paused& operator=(const Paused&) = delete;
+
+ private:
+  pid_t pid_;
+};
+
 // The lock file beside `folder` names a holder (the lock is taken and described).
 bool HolderRecorded(const fs::path& folder) {
   std::string name = ".";
@@ -93,12 +113,14 @@ Holder StartHolder(const fs::path& dir, int samples, const std::string& err_file
 
 TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
   const fs::path dir = FreshDirectory("lock_refused");
-  const int samples = 20;  // a second or more: time to start the second one meanwhile
+  const int samples = 20;
   const auto [study, first, holds_lock] = StartHolder(dir, samples, "first.err");
   ASSERT_TRUE(holds_lock);
 
-  const Outcome second =
-      RunRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"}, dir);
+  const Outcome second = [&] {
+    const Paused holder(first);
+    return RunRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"}, dir);
+  }();
   EXPECT_EQ(second.status, 2) << second.err;
   EXPECT_THAT(second.err, HasSubstr("study folder out is in use by host " + Hostname()));
   EXPECT_THAT(second.err, HasSubstr("pid " + std::to_string(first) + ", since "));
@@ -132,10 +154,17 @@ TEST(FolderLock, WaitLockQueuesBehindTheHolderAndThenResumes) {
   const int samples = 16;
   const auto [study, first, holds_lock] = StartHolder(dir, samples, "first.err");
   ASSERT_TRUE(holds_lock);
-  const Outcome second =
-      RunRecap({"montecarlo", study.string(), "--out", "out", "--wait-lock"}, dir);
-  EXPECT_EQ(second.status, 0) << second.err;
-  EXPECT_THAT(second.err, HasSubstr("waiting for study folder out, in use by host"));
+  pid_t second = 0;
+  {
+    const Paused holder(first);
+    second = StartRecap({"montecarlo", study.string(), "--out", "out", "--wait-lock"}, dir,
+                        dir / "second.err");
+    EXPECT_TRUE(WaitFor([&] {
+      return ReadFile(dir / "second.err").find("waiting for study folder out, in use by host") !=
+             std::string::npos;
+    }));
+  }
+  EXPECT_EQ(WaitStatus(second), 0) << ReadFile(dir / "second.err");
   EXPECT_EQ(WaitStatus(first), 0);
   // The second started only after the first had finished every sample: nothing left to run.
   EXPECT_EQ(Samples(dir / "out" / "runs.csv").size(), static_cast<size_t>(samples));
@@ -184,6 +213,8 @@ TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
   ASSERT_TRUE(WaitFor([&] {
     return ReadFile(dir / "out" / ".runs.samples-0-8.csv.lock").find("pid ") != std::string::npos;
   }));
+  std::optional<Paused> holder;
+  holder.emplace(first);
   const Outcome again = RunRecap(
       {"montecarlo", study.string(), "--out", "out", "--shard", "1/2", "--threads", "1"}, dir);
   EXPECT_EQ(again.status, 2);
@@ -201,6 +232,7 @@ TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
   const Outcome other = RunRecap(
       {"montecarlo", study.string(), "--out", "out", "--shard", "2/2", "--threads", "1"}, dir);
   EXPECT_EQ(other.status, 0) << other.err;
+  holder.reset();
   ASSERT_EQ(WaitStatus(first), 0) << ReadFile(dir / "first.err");
   EXPECT_EQ(Samples(dir / "out" / "runs.samples-0-8.csv"),
             (std::set<long>{0, 1, 2, 3, 4, 5, 6, 7}));

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -133,9 +134,17 @@ TEST_P(StoppedTune, WritesTheBestPointSoFarMarkedInterrupted) {
   const fs::path dir = FreshDirectory("stopped_tune_" + std::to_string(signal_number));
   const pid_t pid = StartRecap({"tune", RECAP_SOURCE_DIR "/scenarios/paper-simulation.toml",
                                 "--params", "theta_h", "--max-evals", "100000", "--threads",
-                                "1", "--out", "tune"},
+                                "1", "--out", "tune", "--progress-interval", "0.001"},
                                dir, dir / "stderr.txt");
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // a few evaluations
+  // The signal comes after the first finished evaluation, whatever the machine's speed (a
+  // sanitizer build on a loaded machine needs more than a second for one): its progress line
+  // "recap tune: N/100000 evaluations" with N >= 1.
+  const std::regex finished(R"(recap tune: [1-9][0-9]*/)");
+  const auto start = Clock::now();
+  while (!std::regex_search(ReadFile(dir / "stderr.txt"), finished) &&
+         Clock::now() - start < std::chrono::seconds(120)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   kill(pid, signal_number);
   EXPECT_EQ(WaitStatus(pid), 0) << ReadFile(dir / "stderr.txt");
   ExpectWholeFiles(dir / "tune", {"tune.json", "history.csv", "tuned.toml"});
