@@ -24,6 +24,20 @@ CaptureController::CaptureController(const dynamics::Robot& robot, double target
       params_(params),
       approach_direction_(approach_direction.normalized()) {}
 
+void CaptureController::JointRates(const ControllerState& state, const ControllerInput& in,
+                                   ControllerWorkspace& ws,
+                                   Eigen::Ref<Eigen::VectorXd> rates) const {
+  JointRatesOf(state, in, ws, rates);
+}
+
+void CaptureController::ServoTorques(const Eigen::Ref<const Eigen::VectorXd>& phi_ref,
+                                     const Eigen::Ref<const Eigen::VectorXd>& phi,
+                                     const Eigen::Ref<const Eigen::VectorXd>& phi_dot,
+                                     const Eigen::Ref<const Eigen::VectorXd>& phi_dot_d,
+                                     Eigen::Ref<Eigen::VectorXd> tau) const {
+  ServoTorquesOf(phi_ref, phi, phi_dot, phi_dot_d, tau);
+}
+
 void CaptureController::OnContactStart(int arm, ControllerState& state) const {
   state.in_contact[arm] = true;
   const bool both = state.in_contact[0] && state.in_contact[1];

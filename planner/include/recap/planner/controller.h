@@ -78,10 +78,10 @@ class CaptureController {
                  BasicControllerWorkspace<S>& ws) const;
   // phi_dot_d (NumJoints): zero in IMPACT, else the damped least-squares inverse of the
   // generalised Jacobian applied to TaskRates (with momentum compensation if enabled).
+  // (The double versions are compiled once, in controller.cc: defined here, they made every
+  // file that includes this header instantiate the whole law, about 4 s of compile each.)
   void JointRates(const ControllerState& state, const ControllerInput& in, ControllerWorkspace& ws,
-                  Eigen::Ref<Eigen::VectorXd> rates) const {
-    JointRatesOf(state, in, ws, rates);
-  }
+                  Eigen::Ref<Eigen::VectorXd> rates) const;
   template <typename S, typename DerivedRates>
   void JointRatesOf(const ControllerState& state, const BasicControllerInput<S>& in,
                     BasicControllerWorkspace<S>& ws, Eigen::MatrixBase<DerivedRates>& rates) const;
@@ -90,9 +90,7 @@ class CaptureController {
                     const Eigen::Ref<const Eigen::VectorXd>& phi,
                     const Eigen::Ref<const Eigen::VectorXd>& phi_dot,
                     const Eigen::Ref<const Eigen::VectorXd>& phi_dot_d,
-                    Eigen::Ref<Eigen::VectorXd> tau) const {
-    ServoTorquesOf(phi_ref, phi, phi_dot, phi_dot_d, tau);
-  }
+                    Eigen::Ref<Eigen::VectorXd> tau) const;
   template <typename D1, typename D2, typename D3, typename D4, typename DTau>
   void ServoTorquesOf(const Eigen::MatrixBase<D1>& phi_ref, const Eigen::MatrixBase<D2>& phi,
                       const Eigen::MatrixBase<D3>& phi_dot, const Eigen::MatrixBase<D4>& phi_dot_d,
