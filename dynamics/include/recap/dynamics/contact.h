@@ -18,6 +18,7 @@
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 
 #include "recap/dynamics/kinematics.h"
 
@@ -44,12 +45,16 @@ struct ContactForce {
   bool active = false;
 };
 
-// Geometry and relative velocity; defined whenever the centres do not coincide.
-template <typename S>
-ContactKinematics<S> ComputeContactKinematics(const S& target_radius, const S& tip_radius,
+// Geometry and relative velocity; defined whenever the centres do not coincide. The radii
+// and the tip's motion may be of a plainer scalar E than the target's S (the estimator's tips
+// are logged doubles, its target Jets: Jet-double arithmetic skips the zero derivatives).
+template <typename S, typename E = S>
+ContactKinematics<S> ComputeContactKinematics(const E& target_radius, const E& tip_radius,
                                               const Vec2<S>& p_t, const Vec2<S>& v_t,
-                                              const S& omega_t, const Vec2<S>& p_e,
-                                              const Vec2<S>& v_e, const S& omega_e) {
+                                              const S& omega_t,
+                                              const Vec2<std::type_identity_t<E>>& p_e,
+                                              const Vec2<std::type_identity_t<E>>& v_e,
+                                              const std::type_identity_t<E>& omega_e) {
   using std::sqrt;
   ContactKinematics<S> c;
   const Vec2<S> d = p_t - p_e;
@@ -86,15 +91,16 @@ S SmoothSign(const S& v, const S& eps) {
   return v / sqrt(v * v + eps * eps);
 }
 
-template <typename S>
-ContactForce<S> ComputeContactForce(const ContactParams<S>& params, const S& target_radius,
-                                    const S& tip_radius, const Vec2<S>& p_t, const Vec2<S>& v_t,
-                                    const S& omega_t, const Vec2<S>& p_e, const Vec2<S>& v_e,
-                                    const S& omega_e, bool active) {
+template <typename S, typename E = S>
+ContactForce<S> ComputeContactForce(const ContactParams<S>& params, const E& target_radius,
+                                    const E& tip_radius, const Vec2<S>& p_t, const Vec2<S>& v_t,
+                                    const S& omega_t, const Vec2<std::type_identity_t<E>>& p_e,
+                                    const Vec2<std::type_identity_t<E>>& v_e,
+                                    const std::type_identity_t<E>& omega_e, bool active) {
   using std::pow;
   ContactForce<S> f;
-  f.kin = ComputeContactKinematics(target_radius, tip_radius, p_t, v_t, omega_t, p_e, v_e,
-                                   omega_e);
+  f.kin = ComputeContactKinematics<S, E>(target_radius, tip_radius, p_t, v_t, omega_t, p_e, v_e,
+                                         omega_e);
   f.active = active;
   if (!active) return f;
   const S& delta = f.kin.penetration;

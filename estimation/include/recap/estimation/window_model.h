@@ -105,6 +105,13 @@ double ValueOf(const ceres::Jet<T, N>& x) {
 template <typename T>
 using State6 = Eigen::Matrix<T, 6, 1>;
 
+// Whether the target centred at (x, y) overlaps arm k's tip (the contact is active).
+inline bool Overlaps(double x, double y, const TipState& tip, int k, const WindowConstants& c) {
+  const double gap_value = c.target_radius + c.tip_radius[k] -
+                           std::hypot(x - tip.position.x(), y - tip.position.y());
+  return gap_value > 0.0;
+}
+
 // d/dt [x, y, theta, vx, vy, omega] of the target under the tips' contact forces.
 template <typename T>
 State6<T> TargetDerivative(const State6<T>& y, const std::array<TipState, kArms>& tips,
@@ -116,13 +123,10 @@ State6<T> TargetDerivative(const State6<T>& y, const std::array<TipState, kArms>
   T torque(0);
   for (int k = 0; k < kArms; ++k) {
     const TipState& tip = tips[k];
-    const double gap_value =
-        c.target_radius + c.tip_radius[k] -
-        std::hypot(ValueOf(y(0)) - tip.position.x(), ValueOf(y(1)) - tip.position.y());
-    if (!(gap_value > 0.0)) continue;
-    const auto f = dynamics::ComputeContactForce<T>(
-        contact, T(c.target_radius), T(c.tip_radius[k]), p_t, v_t, y(5),
-        tip.position.cast<T>(), tip.velocity.cast<T>(), T(tip.rate), true);
+    if (!Overlaps(ValueOf(y(0)), ValueOf(y(1)), tip, k, c)) continue;
+    const auto f = dynamics::ComputeContactForce<T, double>(
+        contact, c.target_radius, c.tip_radius[k], p_t, v_t, y(5), tip.position, tip.velocity,
+        tip.rate, true);
     force += f.force;
     torque += f.target_torque;
   }
@@ -192,12 +196,35 @@ struct WindowResidual {
     for (int i = 0; i < 6; ++i) y(i) = state[i];
     const WindowData& w = *window;
     int stage = 0;
+    // Whether RK4's stages from y over h meet no tip: in free flight they sit at p, p + h/2 v
+    // (twice) and p + h v, each as TargetDerivative would see it.
+    auto free_step = [&](const State6<T>& y, double h, const std::array<TipState, kArms>& t0,
+                         const std::array<TipState, kArms>& tm,
+                         const std::array<TipState, kArms>& t1) {
+      const double x = ValueOf(y(0)), yy = ValueOf(y(1)), vx = ValueOf(y(3)), vy = ValueOf(y(4));
+      const double xm = x + (h / 2) * vx, ym = yy + (h / 2) * vy;
+      const double x1 = x + h * vx, y1 = yy + h * vy;
+      for (int k = 0; k < kArms; ++k) {
+        if (Overlaps(x, yy, t0[k], k, constants) || Overlaps(xm, ym, tm[k], k, constants) ||
+            Overlaps(x1, y1, t1[k], k, constants)) {
+          return false;
+        }
+      }
+      return true;
+    };
     auto advance = [&](double dt, int steps) {
       const double h = dt / steps;
       for (int s = 0; s < steps; ++s, stage += 2) {
         const auto& t0 = w.tips[stage];
         const auto& tm = w.tips[stage + 1];
         const auto& t1 = w.tips[stage + 2];
+        if (free_step(y, h, t0, tm, t1)) {
+          // No contact at any of RK4's stages: the target flies at constant velocity, which
+          // RK4 integrates exactly. Most of a window is free flight, and this is a tenth of
+          // the four stages' arithmetic in Jets.
+          y.template head<3>() += T(h) * y.template tail<3>();
+          continue;
+        }
         const State6<T> k1 = TargetDerivative(y, t0, contact, inv_mass, inv_inertia, constants);
         const State6<T> k2 = TargetDerivative<T>(y + T(h / 2) * k1, tm, contact, inv_mass,
                                                  inv_inertia, constants);
