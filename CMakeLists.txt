@@ -21,6 +21,11 @@ add_compile_options(-Wall -Wextra)
 if(RECAP_WERROR)
   add_compile_options(-Werror)
 endif()
+# Eigen leaves EIGEN_STRONG_INLINE as plain `inline` on GCC and trusts its heuristics; in the
+# large Jet functions (the estimator's residual, the capture ODE's exact Jacobian) GCC gives up
+# and calls every small fixed-size loop (a Jet copy, a Jet sum) out of line. Eigen lets the
+# macro be defined by the user; always_inline restores what MSVC's __forceinline does.
+add_compile_definitions("EIGEN_STRONG_INLINE=inline __attribute__((always_inline))")
 if(RECAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
