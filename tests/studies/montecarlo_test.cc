@@ -269,7 +269,7 @@ TEST(MonteCarlo, MpiRunEqualsTheThreadedRun) {
 
 TEST(MonteCarlo, SigkillMidwayThenResumeGivesEverySampleOnceAndUnchanged) {
   const fs::path dir = TestDir();
-  const int samples = 12;
+  const int samples = 24;  // about 0.5 s on 2 threads in Release; some 20 are left at the kill
   const fs::path study = WriteStudy(dir, samples);
   const Outcome reference = Recap({"montecarlo", study.string(), "--out",
                                    (dir / "reference").string()}, dir);
@@ -279,13 +279,13 @@ TEST(MonteCarlo, SigkillMidwayThenResumeGivesEverySampleOnceAndUnchanged) {
   const pid_t pid = Spawn({RECAP_EXECUTABLE, "montecarlo", study.string(), "--threads", "2",
                            "--out", out.string()},
                           dir);
-  // Kill it once a few rows are written (and before it ends, which takes several seconds).
+  // Kill it once a few rows are written, well before it ends.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   size_t rows_seen = 0;
   while (std::chrono::steady_clock::now() < deadline) {
     rows_seen = Rows(out).size();
     if (rows_seen >= 3) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   kill(pid, SIGKILL);
   EXPECT_EQ(Wait(pid), 128 + SIGKILL);
