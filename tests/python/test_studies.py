@@ -3,6 +3,7 @@
 import math
 import os
 import signal
+import time
 import threading
 import unittest
 
@@ -78,11 +79,30 @@ class CtrlCStopsCleanly(TempDirTestCase):
         timer.start()
         self.addCleanup(timer.cancel)
 
+    def interrupt_when_rows(self, runs_csv, rows):
+        # Ctrl-C once the study has written `rows` rows, whatever the machine's speed (a
+        # fixed delay came close to the whole study's time once runs got faster).
+        def watch():
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                try:
+                    with open(runs_csv) as f:
+                        if f.read().count("\n") > rows:  # the header and `rows` rows
+                            break
+                except FileNotFoundError:
+                    pass
+                time.sleep(0.002)
+            os.kill(os.getpid(), signal.SIGINT)
+
+        watcher = threading.Thread(target=watch, daemon=True)
+        watcher.start()
+        self.addCleanup(watcher.join)
+
     def test_ctrl_c_stops_a_study_keeps_whole_rows_and_the_study_resumes(self):
-        samples = 24
+        samples = 60  # about 1.5 s on 2 threads: the interrupt comes after 2 of them
         study = write_study(self.tmp, samples)
         out = os.path.join(self.tmp, "interrupted")
-        self.interrupt_after(0.5)
+        self.interrupt_when_rows(os.path.join(out, "runs.csv"), 2)
         with self.assertRaises(KeyboardInterrupt):
             recap.montecarlo(study, threads=2, out=out)
         with open(os.path.join(out, "runs.csv")) as f:
