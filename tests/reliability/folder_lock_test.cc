@@ -97,7 +97,8 @@ bool HolderRecorded(const fs::path& folder) {
 }
 
 // `recap montecarlo` over a study of `samples` runs written in dir, into dir/out with one
-// thread, started in the background (stderr to dir/err_file), once it holds out's lock.
+// thread, started in the background (stderr to dir/err_file), once it holds out's lock and
+// has written the folder's fingerprint.
 struct Holder {
   fs::path study;
   pid_t pid;
@@ -108,7 +109,9 @@ Holder StartHolder(const fs::path& dir, int samples, const std::string& err_file
   const fs::path study = WriteStudy(dir, samples);
   const pid_t pid = StartRecap({"montecarlo", study.string(), "--out", "out", "--threads", "1"},
                                dir, dir / err_file);
-  return {study, pid, WaitFor([&] { return HolderRecorded(dir / "out"); })};
+  return {study, pid, WaitFor([&] {
+            return HolderRecorded(dir / "out") && fs::exists(dir / "out" / "fingerprint.txt");
+          })};
 }
 
 TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
@@ -135,7 +138,7 @@ TEST(FolderLock, SecondStudyRunIntoAFolderInUseIsRefusedAndRunsCsvStaysWhole) {
 
 TEST(FolderLock, SigkilledHolderDoesNotBlockTheNextRun) {
   const fs::path dir = FreshDirectory("lock_sigkill");
-  const int samples = 4;
+  const int samples = 12;  // about 0.5 s: killed long before its end
   const auto [study, holder, holds_lock] = StartHolder(dir, samples, "holder.err");
   ASSERT_TRUE(holds_lock);
   kill(holder, SIGKILL);
@@ -212,6 +215,12 @@ TEST(FolderLock, ShardsRunSideBySideButNeverTwiceNorBesideAWholeRunOrAMerge) {
                  dir, dir / "first.err");
   ASSERT_TRUE(WaitFor([&] {
     return ReadFile(dir / "out" / ".runs.samples-0-8.csv.lock").find("pid ") != std::string::npos;
+  }));
+  // And its set-up done (the folder's fingerprint, a first row), so that what the others
+  // meet is a shard at work, not one still making its folder.
+  ASSERT_TRUE(WaitFor([&] {
+    return fs::exists(dir / "out" / "fingerprint.txt") &&
+           Samples(dir / "out" / "runs.samples-0-8.csv").size() >= 1;
   }));
   std::optional<Paused> holder;
   holder.emplace(first);
