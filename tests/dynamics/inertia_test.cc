@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <random>
+#include <utility>
 
 #include "recap/dynamics/dynamics.h"
 #include "test_models.h"
@@ -47,11 +48,18 @@ Evaluated EvaluatedAtRandom(const Robot& r, std::mt19937_64& rng) {
   return e;
 }
 
-class InertiaTest : public ::testing::TestWithParam<int> {};
+// Arms of (first, second) links: equal and unequal, down to a single link.
+class InertiaTest : public ::testing::TestWithParam<std::pair<int, int>> {
+ protected:
+  int Seed() const { return 10 * GetParam().first + GetParam().second; }
+  Robot MakeRobot(std::mt19937_64& rng) const {
+    return RandomRobot(GetParam().first, GetParam().second, rng);
+  }
+};
 
 TEST_P(InertiaTest, MassMatrixIsSymmetricPositiveDefinite) {
-  std::mt19937_64 rng(100 + GetParam());
-  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+  std::mt19937_64 rng(100 + Seed());
+  const Robot r = MakeRobot(rng);
   for (int trial = 0; trial < 10; ++trial) {
     const Eigen::MatrixXd H = EvaluatedAtRandom(r, rng).d.mass_matrix;
     EXPECT_LT((H - H.transpose()).norm(), 1e-12 * H.norm());
@@ -65,8 +73,8 @@ TEST_P(InertiaTest, MassMatrixIsSymmetricPositiveDefinite) {
 }
 
 TEST_P(InertiaTest, MassMatrixIsTheHessianOfKineticEnergy) {
-  std::mt19937_64 rng(200 + GetParam());
-  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+  std::mt19937_64 rng(200 + Seed());
+  const Robot r = MakeRobot(rng);
   const int n = r.Dof();
   for (int trial = 0; trial < 5; ++trial) {
     const auto [q, qd, d] = EvaluatedAtRandom(r, rng);
@@ -88,8 +96,8 @@ TEST_P(InertiaTest, MassMatrixIsTheHessianOfKineticEnergy) {
 }
 
 TEST_P(InertiaTest, VelocityTermMatchesLagrangianByFiniteDifferences) {
-  std::mt19937_64 rng(300 + GetParam());
-  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+  std::mt19937_64 rng(300 + Seed());
+  const Robot r = MakeRobot(rng);
   const int n = r.Dof();
   for (int trial = 0; trial < 5; ++trial) {
     const auto [q, qd, d] = EvaluatedAtRandom(r, rng);
@@ -110,16 +118,25 @@ TEST_P(InertiaTest, VelocityTermMatchesLagrangianByFiniteDifferences) {
   }
 }
 
-TEST_P(InertiaTest, VelocityTermAloneEqualsTheOneComputedWithH) {
-  std::mt19937_64 rng(400 + GetParam());
-  const Robot r = RandomRobot(GetParam(), GetParam(), rng);
+// The capture ODE asks for H alone (with_bias = false): the same matrix, and no stale c.
+TEST_P(InertiaTest, MassMatrixWithoutTheVelocityTermIsTheSameMatrix) {
+  std::mt19937_64 rng(400 + Seed());
+  const Robot r = MakeRobot(rng);
   RobotData<double> d = EvaluatedAtRandom(r, rng).d;
-  const Eigen::VectorXd c = d.bias;
-  ComputeVelocityTerm(r, d);
-  EXPECT_LT((d.bias - c).norm(), 1e-12 * (1 + c.norm()));
+  const Eigen::MatrixXd H = d.mass_matrix;
+  ASSERT_GT(d.bias.norm(), 0.0);
+  ComputeMassMatrix(r, d, /*with_bias=*/false);
+  EXPECT_EQ(d.mass_matrix, H);
+  EXPECT_EQ(d.bias.norm(), 0.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(ThreeAndFiveLinkArms, InertiaTest, ::testing::Values(3, 5));
+INSTANTIATE_TEST_SUITE_P(Arms, InertiaTest,
+                         ::testing::Values(std::pair{3, 3}, std::pair{5, 5}, std::pair{1, 4},
+                                           std::pair{7, 2}),
+                         [](const ::testing::TestParamInfo<std::pair<int, int>>& info) {
+                           return "Links" + std::to_string(info.param.first) + "And" +
+                                  std::to_string(info.param.second);
+                         });
 
 }  // namespace
 }  // namespace recap::dynamics

@@ -17,54 +17,78 @@
 
 namespace recap::dynamics {
 
-// H(q) and, unless with_bias is false, c(q, qd). H needs only the positions.
+// c(q, qd) alone, when H is already known at these positions.
+template <typename S>
+void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d);
+
+// H(q) and, unless with_bias is false, c(q, qd) (else c = 0). H needs only the positions.
+//
+// From composite bodies rather than link by link. Arm k's rotational coordinates u are
+// theta0 (pivot p_u: the base's centre, moving every link of the arm) and joint i (pivot:
+// joint i, moving links i...). With the composites of the links u moves,
+//   M_u = sum m_l,   D_u = sum m_l (r_l - p_u),   J_u = sum I_l + m_l |r_l - p_u|^2
+// (mass, first moment and inertia about p_u), and u shallower than w (u moves what w moves):
+//   H(u, w) += J_w + (p_w - p_u) . D_w,   H(x|y, w) += (z x D_w)_x|y,   H(x, x) += M_theta0,
+// since the velocity of r_l due to u is z x (r_l - p_u) and (z x a) . (z x b) = a . b.
 template <typename S>
 void ComputeMassMatrix(const Robot& robot, RobotData<S>& d, bool with_bias = true) {
   auto& H = d.mass_matrix;
-  auto& c = d.bias;
   H.setZero();
-  c.setZero();
   const S m0(robot.base.mass);
   H(0, 0) = m0;
   H(1, 1) = m0;
   H(2, 2) = S(robot.base.inertia);
-  // Columns of a link's Jacobians: 0, 1, 2, then offset..offset+j.
-  std::array<int, kBaseDof + kMaxLinksPerArm> cols;
-  std::array<Vec2<S>, kBaseDof + kMaxLinksPerArm> jv;
+  constexpr int kMaxRotations = kMaxLinksPerArm + 1;
+  std::array<int, kMaxRotations> col;
+  std::array<Vec2<S>, kMaxRotations> pivot, first_moment;
+  std::array<S, kMaxRotations> inertia_about;
   for (int k = 0; k < kNumArms; ++k) {
     const int offset = robot.JointOffset(k);
-    for (int j = 0; j < robot.NumLinks(k); ++j) {
-      const Link& link = robot.arms[k].links[j];
-      const S m(link.mass), inertia(link.inertia);
-      const Vec2<S>& r = d.com_position[k][j];
-      const int n = kBaseDof + j + 1;
-      cols[0] = 0;
-      cols[1] = 1;
-      cols[2] = 2;
-      jv[0] = Vec2<S>(S(1), S(0));
-      jv[1] = Vec2<S>(S(0), S(1));
-      jv[2] = Perp(Vec2<S>(r - d.base_position));
-      for (int i = 0; i <= j; ++i) {
-        cols[kBaseDof + i] = offset + i;
-        jv[kBaseDof + i] = Perp(Vec2<S>(r - d.joint_position[k][i]));
+    const int n = robot.NumLinks(k);
+    col[0] = 2;
+    pivot[0] = d.base_position;
+    for (int i = 0; i < n; ++i) {
+      col[i + 1] = offset + i;
+      pivot[i + 1] = d.joint_position[k][i];
+    }
+    S arm_mass(0);
+    for (int u = 0; u <= n; ++u) {
+      Vec2<S> moment = Vec2<S>::Zero();
+      S inertia(0);
+      for (int l = u == 0 ? 0 : u - 1; l < n; ++l) {
+        const Link& link = robot.arms[k].links[l];
+        const S m(link.mass);
+        const Vec2<S> r = d.com_position[k][l] - pivot[u];
+        if (u == 0) arm_mass += m;
+        moment += m * r;
+        inertia += S(link.inertia) + m * r.squaredNorm();
       }
-      const Vec2<S> a_bias =
-          with_bias ? PointBiasAcceleration(d, BodyId{k, j}, r) : Vec2<S>(Vec2<S>::Zero());
-      for (int a = 0; a < n; ++a) {
-        const bool rot_a = a >= 2;  // the angular Jacobian is 1 on theta0 and the joints
-        for (int b = a; b < n; ++b) {
-          S h = m * jv[a].dot(jv[b]);
-          if (rot_a) h += inertia;
-          H(cols[a], cols[b]) += h;
-          if (a != b) H(cols[b], cols[a]) += h;
-        }
-        c(cols[a]) += m * jv[a].dot(a_bias);
+      first_moment[u] = moment;
+      inertia_about[u] = inertia;
+    }
+    H(0, 0) += arm_mass;
+    H(1, 1) += arm_mass;
+    for (int w = 0; w <= n; ++w) {
+      const Vec2<S> translation = Perp(first_moment[w]);
+      H(0, col[w]) += translation.x();
+      H(1, col[w]) += translation.y();
+      H(col[w], 0) += translation.x();
+      H(col[w], 1) += translation.y();
+      for (int u = 0; u <= w; ++u) {
+        const S h = inertia_about[w] + Vec2<S>(pivot[w] - pivot[u]).dot(first_moment[w]);
+        H(col[u], col[w]) += h;
+        if (col[u] != col[w]) H(col[w], col[u]) += h;
       }
     }
   }
+  if (with_bias) {
+    ComputeVelocityTerm(robot, d);
+  } else {
+    d.bias.setZero();
+  }
 }
 
-// c(q, qd) alone, when H is already known at these positions.
+// c(q, qd) alone (needs ForwardKinematics with velocities).
 template <typename S>
 void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d) {
   auto& c = d.bias;
