@@ -196,9 +196,9 @@ struct WindowResidual {
     for (int i = 0; i < 6; ++i) y(i) = state[i];
     const WindowData& w = *window;
     int stage = 0;
-    // Whether RK4's stages from y over h meet no tip: in free flight they sit at p, p + h/2 v
-    // (twice) and p + h v, each as TargetDerivative would see it.
-    auto free_step = [&](const State6<T>& y, double h, const std::array<TipState, kArms>& t0,
+    // Whether RK4's stages from the current y over h meet no tip: in free flight they sit at
+    // p, p + h/2 v (twice) and p + h v, each as TargetDerivative would see it.
+    auto free_step = [&](double h, const std::array<TipState, kArms>& t0,
                          const std::array<TipState, kArms>& tm,
                          const std::array<TipState, kArms>& t1) {
       const double x = ValueOf(y(0)), yy = ValueOf(y(1)), vx = ValueOf(y(3)), vy = ValueOf(y(4));
@@ -218,7 +218,7 @@ struct WindowResidual {
         const auto& t0 = w.tips[stage];
         const auto& tm = w.tips[stage + 1];
         const auto& t1 = w.tips[stage + 2];
-        if (free_step(y, h, t0, tm, t1)) {
+        if (free_step(h, t0, tm, t1)) {
           // No contact at any of RK4's stages: the target flies at constant velocity, which
           // RK4 integrates exactly. Most of a window is free flight, and this is a tenth of
           // the four stages' arithmetic in Jets.
