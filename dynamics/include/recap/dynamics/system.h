@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <array>
 
 #include "recap/dynamics/contact.h"
@@ -53,8 +54,50 @@ struct SystemData {
   VecN<S> qdd;
   Vec2<S> target_acceleration;
   S target_angular_acceleration;
-  Eigen::LLT<MatN<S>> llt;
+  MatN<S> cholesky;  // H = L L^T: L in the lower triangle (SolveSymmetricPositiveDefinite)
 };
+
+// Solves A x = b for a symmetric positive definite A (its lower triangle is read) by
+// Cholesky in plain loops, with L (lower triangle) left in `factor`; `x` holds b on entry.
+// Eigen's LLT on these dynamic-size matrices calls a general matrix-vector kernel for each
+// column, which for the paper's 9 x 9 H cost about five times the arithmetic. A matrix that
+// is not positive definite gives a non-finite x (the right-hand side's callers reject it).
+template <typename S>
+void SolveSymmetricPositiveDefinite(const MatN<S>& a, MatN<S>& factor, VecN<S>& x) {
+  using std::sqrt;
+  // int indices bounded by the storage's kMaxDof: with Eigen::Index and Jets, GCC 12 warns of
+  // an overflow in the inner loops that cannot happen (-Waggressive-loop-optimizations).
+  const int n = std::min(static_cast<int>(a.rows()), kMaxDof);
+  factor = a;
+  // Column-major through plain pointers: element (i, j) at f[i + j n].
+  S* f = factor.data();
+  S* v = x.data();
+  // Right-looking: each column scaled by its pivot, then subtracted from the trailing lower
+  // triangle a column at a time (contiguous, so the inner loops vectorise).
+  for (int j = 0; j < n; ++j) {
+    S* column_j = f + j * n;
+    const S d = sqrt(column_j[j]);
+    column_j[j] = d;
+    for (int i = j + 1; i < n; ++i) column_j[i] /= d;
+    for (int c = j + 1; c < n; ++c) {
+      S* __restrict column_c = f + c * n;  // never column j
+      const S l = column_j[c];
+      for (int i = c; i < n; ++i) column_c[i] -= column_j[i] * l;
+    }
+  }
+  for (int k = 0; k < n; ++k) {  // L y = b, a column at a time
+    const S* column = f + k * n;
+    v[k] /= column[k];
+    const S y = v[k];
+    for (int i = k + 1; i < n; ++i) v[i] -= column[i] * y;
+  }
+  for (int i = n - 1; i >= 0; --i) {  // L^T x = y: row i of L^T is column i of L
+    const S* column = f + i * n;
+    S s = v[i];
+    for (int k = i + 1; k < n; ++k) s -= column[k] * v[k];
+    v[i] = s / column[i];
+  }
+}
 
 // Step 1a: kinematics of the chaser, unpacking of the target and the contact forces (no H,
 // no c): what the contact forces, the controller's inputs and the peaks need.
@@ -135,8 +178,8 @@ void ComputeStateDerivative(const Model& model, const Eigen::MatrixBase<DerivedT
     force_sum += F;
     torque_sum += c.target_torque;
   }
-  data.llt.compute(rd.mass_matrix);
-  data.qdd = data.llt.solve(Q - rd.bias);
+  data.qdd = Q - rd.bias;
+  SolveSymmetricPositiveDefinite(rd.mass_matrix, data.cholesky, data.qdd);
   data.target_acceleration = force_sum / S(model.target.mass);
   data.target_angular_acceleration = torque_sum / S(model.target.inertia);
 
