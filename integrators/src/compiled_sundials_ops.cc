@@ -13,10 +13,15 @@ namespace {
 // they round differently (c (x + y) is not c x + c y), and matching them keeps every result
 // bit-identical to the library's.
 
+// CVODE calls these about 40 times a step on vectors of 27: with AVX2 (where the machine has
+// it; never FMA, which would round a x + y differently) they take fewer instructions, with
+// the same bits (element by element, no reduction).
+#define RECAP_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+
 sunindextype Length(N_Vector v) { return NV_LENGTH_S(v); }
 double* Values(N_Vector v) { return NV_DATA_S(v); }
 
-void LinearSum(double a, N_Vector x, double b, N_Vector y, N_Vector z) {
+RECAP_VECTOR_CLONES void LinearSum(double a, N_Vector x, double b, N_Vector y, N_Vector z) {
   const sunindextype n = Length(x);
   const double* xd = Values(x);
   const double* yd = Values(y);
@@ -71,7 +76,7 @@ void Div(N_Vector x, N_Vector y, N_Vector z) {
 }
 
 // SUNDIALS copies for c = 1 and negates for c = -1: the same bits as c x.
-void Scale(double c, N_Vector x, N_Vector z) {
+RECAP_VECTOR_CLONES void Scale(double c, N_Vector x, N_Vector z) {
   const sunindextype n = Length(x);
   const double* xd = Values(x);
   double* zd = Values(z);

@@ -10,7 +10,7 @@
 
 namespace recap::integrators::internal {
 
-int FactorInPlace(int n, double* a, std::span<int> pivots) {
+__attribute__((target_clones("avx2", "default"))) int FactorInPlace(int n, double* a, std::span<int> pivots) {
   auto at = [a, n](int i, int j) -> double& { return a[static_cast<std::size_t>(j) * n + i]; };
   for (int k = 0; k < n; ++k) {
     int p = k;
@@ -41,7 +41,7 @@ int FactorInPlace(int n, double* a, std::span<int> pivots) {
   return 0;
 }
 
-void SolveInPlace(int n, const double* __restrict lu, std::span<const int> pivots,
+__attribute__((target_clones("avx2", "default"))) void SolveInPlace(int n, const double* __restrict lu, std::span<const int> pivots,
                   double* __restrict b) {
   for (int k = 0; k < n; ++k) {
     if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
