@@ -258,6 +258,7 @@ AdvanceResult SundialsIntegrator::RootResult(const std::vector<int>& roots) cons
 void SundialsIntegrator::ResetStepping(double t) {
   solver_holds_step_end_ = kNoStepEnd;
   pending_ = false;
+  step_searched_only_to_last_return_ = false;
   observed_until_ = t;
 }
 
@@ -272,6 +273,7 @@ AdvanceResult SundialsIntegrator::AdvanceObserved(double t_out, int& failure_fla
   for (long steps = 0;;) {
     if (pending_ && pending_time_ <= t_out) {
       pending_ = false;
+      step_searched_only_to_last_return_ = true;
       Observe(pending_time_);
       Interpolate(pending_time_, buffer_);
       t_ = pending_time_;
@@ -279,6 +281,25 @@ AdvanceResult SundialsIntegrator::AdvanceObserved(double t_out, int& failure_fla
     }
     double tn = 0.0;
     api_.get_current_time(memory_, &tn);  // t_n, the end of the last internal step
+    if (tn >= t_out && step_searched_only_to_last_return_) {
+      // Another root may lie between the reported one and t_out: in normal mode the solver
+      // searches up to t_out by interpolation (no step), and returns there or at that root.
+      double t_reached = t_out;
+      const int flag = api_.evolve(memory_, t_out, buffer_.solver.get(), &t_reached, api_.normal);
+      solver_holds_step_end_ = kNoStepEnd;
+      if (flag < 0) {
+        failure_flag = flag;
+        return Failure("");
+      }
+      if (flag == api_.root_return) {
+        api_.get_root_info(memory_, roots_found_.data());
+        pending_ = true;
+        pending_time_ = t_reached;  // <= t_out: reported at the top of the loop
+        continue;
+      }
+      // No root up to t_out; the solver has searched the step up to t_out now, and the flag
+      // stays: (t_out, t_n] is still unsearched.
+    }
     if (tn >= t_out) {
       Observe(t_out);
       Interpolate(t_out, buffer_);
@@ -300,6 +321,8 @@ AdvanceResult SundialsIntegrator::AdvanceObserved(double t_out, int& failure_fla
       failure_flag = flag;
       return Failure("");
     }
+    // Whatever it returned, the solver searched everything up to t_reached.
+    step_searched_only_to_last_return_ = false;
     if (flag == api_.root_return) {
       api_.get_root_info(memory_, roots_found_.data());
       pending_ = true;

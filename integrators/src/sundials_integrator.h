@@ -19,11 +19,16 @@
 // min(step end, t_out, located root) is handed to OdeSystem::ObserveSteps with the solver's
 // interpolant. In one-step mode SUNDIALS locates roots over the whole step, also beyond
 // t_out; such a root is kept pending and reported by the Advance call whose t_out reaches
-// it, exactly as the normal mode would report it on its next call.
+// it, exactly as the normal mode would report it on its next call. SUNDIALS looks for the
+// next root after a reported one only on its next call, so once a root of the last step has
+// been reported, the rest of that step is searched by a normal-mode call up to t_out (which
+// interpolates and takes no step) before t_out is returned.
 //
 //   loop:
 //     if a root is pending at or before t_out: observe up to it, y = y(root), report it
-//     if the last step reaches t_out:          observe up to t_out, y = y(t_out), return
+//     if the last step reaches t_out:
+//       if a root of this step was reported: search (that root, t_out]; one found is pending
+//       else:                                observe up to t_out, y = y(t_out), return
 //     observe the rest of the last step; take one more step (a root found becomes pending)
 #pragma once
 
@@ -153,6 +158,9 @@ class SundialsIntegrator : public Integrator {
   // Stepping with the observer (see the top of this file).
   bool pending_ = false;
   double pending_time_ = 0.0;
+  // A root of the last internal step was reported, and the solver has not yet searched the
+  // step beyond the point it last returned.
+  bool step_searched_only_to_last_return_ = false;
   double observed_until_ = 0.0;
   // t_n when buffer_'s solver part is the solution at the end of the last internal step, as
   // the solver returned it; NaN when it is anything else.

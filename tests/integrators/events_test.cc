@@ -1,5 +1,9 @@
 // Event location on the ball-wall contact with closed-form onset and release, event
 // directions, and exact output and stop times.
+#include <algorithm>
+#include <utility>
+#include <vector>
+
 #include "integrator_test_support.h"
 
 namespace recap::integrators::test {
@@ -66,6 +70,72 @@ TYPED_TEST(IntegratorTest, EventDirectionSelectsWhichCrossingsAreReported) {
   EXPECT_EQ(events[2], (std::vector<int>{0, 2}));
   EXPECT_EQ(signs[2], (std::vector<int>{-1, -1}));
   EXPECT_DOUBLE_EQ(integrator->Time(), 4.5);
+}
+
+// x' = 1 crosses 0.30, 0.31 and 0.33 within what an adaptive method takes as one step, with
+// output times every 0.02 s between them: a run (like planner/'s) asks for the next output
+// time again after each event, and must get every event and output time in time order. With
+// a step observer the SUNDIALS integrators used to interpolate to the output time 0.32 right
+// after the event at 0.30 and return the event at 0.31 only after it.
+class CloseCrossings : public OdeSystem {
+ public:
+  explicit CloseCrossings(bool observe) : observe_(observe) {}
+  int Size() const override { return 1; }
+  int Rhs(double, std::span<const double>, std::span<double> xdot) override {
+    xdot[0] = 1.0;
+    return 0;
+  }
+  int NumEvents() const override { return 3; }
+  void Events(double, std::span<const double> x, std::span<double> g) override {
+    g[0] = x[0] - 0.30;
+    g[1] = x[0] - 0.31;
+    g[2] = x[0] - 0.33;
+  }
+  bool WantsSteps() const override { return observe_; }
+  void ObserveSteps(double t0, double t1, const DenseOutput&) override {
+    observed.emplace_back(t0, t1);
+  }
+  std::vector<std::pair<double, double>> observed;
+
+ private:
+  bool observe_;
+};
+
+TYPED_TEST(IntegratorTest, EventsAndOutputTimesComeInTimeOrderWithOrWithoutAStepObserver) {
+  for (const bool observe : {false, true}) {
+    SCOPED_TRACE(observe ? "with a step observer" : "without");
+    CloseCrossings system(observe);
+    auto integrator = MakeIntegrator(TypeParam::Tight());
+    const double x0[1] = {0.0};
+    integrator->Initialize(system, 0.0, x0);
+    std::vector<double> times, event_times;
+    for (int k = 1; k <= 25;) {
+      const double t_out = 0.02 * k;
+      const AdvanceResult r = integrator->Advance(t_out, 0.5);
+      ASSERT_NE(r.status, AdvanceStatus::kFailure) << r.message;
+      times.push_back(integrator->Time());
+      if (r.status == AdvanceStatus::kEvent) {
+        event_times.push_back(integrator->Time());
+        EXPECT_NEAR(integrator->State()[0], integrator->Time(), 1e-12);
+      } else {
+        EXPECT_EQ(integrator->Time(), t_out);
+        ++k;
+      }
+    }
+    EXPECT_TRUE(std::is_sorted(times.begin(), times.end()))
+        << ::testing::PrintToString(times);
+    ASSERT_EQ(event_times.size(), 3u) << ::testing::PrintToString(event_times);
+    EXPECT_NEAR(event_times[0], 0.30, TypeParam::kEventTimeTolerance);
+    EXPECT_NEAR(event_times[1], 0.31, TypeParam::kEventTimeTolerance);
+    EXPECT_NEAR(event_times[2], 0.33, TypeParam::kEventTimeTolerance);
+    // The observer saw every moment once, in order, up to the end.
+    for (size_t i = 1; i < system.observed.size(); ++i)
+      EXPECT_EQ(system.observed[i].first, system.observed[i - 1].second);
+    if (observe) {
+      ASSERT_FALSE(system.observed.empty());
+      EXPECT_EQ(system.observed.back().second, 0.5);
+    }
+  }
 }
 
 TYPED_TEST(IntegratorTest, ReturnsExactlyAtOutputTimesAndNeverEvaluatesPastStopTime) {
