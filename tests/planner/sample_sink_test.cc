@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "recap/common/units.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
 
@@ -53,6 +54,31 @@ TEST(SampleSink, SeesExactlyTheSamplesARecordingRunKeepsAndChangesNoMetric) {
     EXPECT_EQ(r->momentum_drift_linear, recorded.momentum_drift_linear);
     EXPECT_EQ(r->stats.steps, recorded.stats.steps);
     EXPECT_EQ(r->impact_log.size(), recorded.impact_log.size());
+  }
+}
+
+// With a 45 kg target, paper-simulation crosses two capture thresholds at 34.2324 and
+// 34.2392 s, within one CVODE step that also holds the output time 34.24 s. The time series
+// stays in time order and both crossings are samples, with the stiff and the explicit
+// integrator (the second crossing used to come after the 34.24 s row with CVODE, and not at
+// all with ARKODE: IntegratorTest.EventsAndOutputTimesComeInTimeOrder...).
+TEST(SampleSink, TimeSeriesIsInTimeOrderWhereEventsCrowdAnOutputTime) {
+  for (const auto kind : {integrators::IntegratorKind::kCvodeBdf,
+                          integrators::IntegratorKind::kArkodeErk}) {
+    SCOPED_TRACE(kind == integrators::IntegratorKind::kCvodeBdf ? "cvode" : "arkode-erk");
+    Scenario s = PaperSimulationScenario();
+    s.model.target.mass = 45.0;
+    s.run.t_max = 34.5;
+    s.integrator.kind = kind;
+    const RunResult r = Simulate(s);
+    ASSERT_GT(r.samples.size(), 1700u);
+    int events_in_window = 0;
+    for (size_t k = 1; k < r.samples.size(); ++k) {
+      ASSERT_LE(r.samples[k - 1].t, r.samples[k].t) << "sample " << k;
+      if (r.samples[k].at_event && r.samples[k].t > 34.23 && r.samples[k].t < 34.24)
+        ++events_in_window;
+    }
+    EXPECT_EQ(events_in_window, 2);
   }
 }
 
