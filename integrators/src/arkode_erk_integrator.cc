@@ -7,10 +7,10 @@
 namespace recap::integrators {
 namespace {
 
-void Free(void** memory) { ERKStepFree(memory); }
+void FreeErkStep(void** memory) { ERKStepFree(memory); }
 
 constexpr internal::SolverApi kErkStepApi{
-    "ARKODE ERKStep", "ERKStep", ERKStepGetReturnFlagName, Free, ERKStepSetErrHandlerFn,
+    "ARKODE ERKStep", "ERKStep", ERKStepGetReturnFlagName, FreeErkStep, ERKStepSetErrHandlerFn,
     ERKStepSetUserData, ERKStepSStolerances, ERKStepSetMaxNumSteps, ERKStepSetMaxStep,
     ERKStepSetInitStep, ERKStepRootInit, ERKStepSetRootDirection, ERKStepSetNoInactiveRootWarn,
     ERKStepGetRootInfo, ERKStepGetCurrentTime, ERKStepSetStopTime, ERKStepEvolve, ERKStepGetDky,

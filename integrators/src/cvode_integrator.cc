@@ -12,10 +12,10 @@
 namespace recap::integrators {
 namespace {
 
-void Free(void** memory) { CVodeFree(memory); }
+void FreeCvode(void** memory) { CVodeFree(memory); }
 
 constexpr internal::SolverApi kCvodeApi{
-    "CVODE", "CVode", CVodeGetReturnFlagName, Free, CVodeSetErrHandlerFn, CVodeSetUserData,
+    "CVODE", "CVode", CVodeGetReturnFlagName, FreeCvode, CVodeSetErrHandlerFn, CVodeSetUserData,
     CVodeSStolerances, CVodeSetMaxNumSteps, CVodeSetMaxStep, CVodeSetInitStep, CVodeRootInit,
     CVodeSetRootDirection, CVodeSetNoInactiveRootWarn, CVodeGetRootInfo, CVodeGetCurrentTime,
     CVodeSetStopTime, CVode, CVodeGetDky, CVodeGetNumSteps, CVodeGetNumRhsEvals,

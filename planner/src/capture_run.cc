@@ -133,7 +133,7 @@ RunResult Run::Execute() {
   const integrators::IntegratorOptions iopt = EffectiveIntegratorOptions(s_);
   integrator_ = integrators::MakeIntegrator(iopt);
   Vec x0 = Vec::Zero(ode_.FullSize());
-  x0.head(L.size) = InitialState(s_);
+  x0.head(L.size) = InitialStateVector(s_);
   discrete_.continuous = s_.sensing.rate_hz <= 0.0;
   // References for the momentum drift (MODEL.md 6), and the totals the momentum formulation
   // keeps.

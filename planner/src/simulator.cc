@@ -56,7 +56,7 @@ Eigen::Vector2d ApproachDirection(const Scenario& s) {
   return (tips[1] - tips[0]).normalized();
 }
 
-Eigen::VectorXd InitialState(const Scenario& s) {
+Eigen::VectorXd InitialStateVector(const Scenario& s) {
   const dynamics::Robot& robot = s.model.robot;
   const dynamics::StateLayout L(robot);
   Vec x = Vec::Zero(L.size);
@@ -117,7 +117,7 @@ OdeCost MeasureOdeCost(const Scenario& s, int calls) {
   CaptureOde ode(s, controller, Formulation::kMomentum, discrete);
   const dynamics::StateLayout L(s.model.robot);
   Vec x0 = Vec::Zero(ode.FullSize());
-  x0.head(L.size) = InitialState(s);
+  x0.head(L.size) = InitialStateVector(s);
   {
     dynamics::SystemData<double> initial(s.model.robot);
     dynamics::EvaluateSystem(s.model, discrete.force_active, x0.head(L.size), initial);

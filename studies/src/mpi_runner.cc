@@ -12,6 +12,8 @@
 #include <mpi.h>
 #endif
 
+#include "runner_internal.h"
+
 namespace recap::studies {
 
 bool LaunchedByMpi() {
@@ -22,6 +24,8 @@ bool LaunchedByMpi() {
 }
 
 #ifdef RECAP_STUDIES_WITH_MPI
+
+using internal::SteadySeconds;
 
 namespace {
 
@@ -65,11 +69,6 @@ int ReceiveResult(std::string& text) {
 
 void SendWork(int worker, int64_t sample) {
   Check(MPI_Send(&sample, 1, MPI_INT64_T, worker, kTagWork, MPI_COMM_WORLD), "MPI_Send");
-}
-
-double SteadySeconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
 }
 
 RunStats RunWorker(const Study& study) {

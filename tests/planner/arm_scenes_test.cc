@@ -23,11 +23,12 @@
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
 #include "recap/planner/simulator.h"
+#include "scenario_test_support.h"
 
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = common::kDegToRad;
+using testing_support::kDeg;
 
 std::vector<dynamics::Link> Rods(const std::vector<double>& lengths,
                                  const std::vector<double>& masses) {
@@ -249,7 +250,7 @@ TEST_P(ArmScenesTest, TrackingTipFollowsTheLawThroughTheKinematics) {
   const StartGeometry g = InitialGeometry(s);
   const Eigen::Vector2d a = (g.tips[1] - g.tips[0]).normalized();  // the approach frame's x
   const bool redundant = robot.NumLinks(0) >= 3 && robot.NumLinks(1) >= 3;
-  Eigen::VectorXd q = InitialState(s).head(robot.Dof());
+  Eigen::VectorXd q = InitialStateVector(s).head(robot.Dof());
   dynamics::RobotData<double> data(robot);
   dynamics::ForwardKinematics(robot, q, Eigen::VectorXd::Zero(robot.Dof()), data);
   dynamics::ComputeMassMatrix(robot, data);

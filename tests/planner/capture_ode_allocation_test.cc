@@ -25,7 +25,7 @@ struct Fixture {
   Fixture() {
     const dynamics::StateLayout L(s.model.robot);
     Eigen::VectorXd x = Eigen::VectorXd::Zero(ode.FullSize());
-    x.head(L.size) = InitialState(s);
+    x.head(L.size) = InitialStateVector(s);
     ode.SetConservedMomentum(Eigen::Vector2d::Zero(), 0.0);
     ode.Compress(x, y);
   }

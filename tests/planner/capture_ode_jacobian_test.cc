@@ -32,7 +32,7 @@ struct Case {
 Eigen::VectorXd RandomFullState(Scenario& s, const ArmFlags& contact, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const dynamics::StateLayout L(s.model.robot);
-  Eigen::VectorXd x = InitialState(s);
+  Eigen::VectorXd x = InitialStateVector(s);
   for (int i = 0; i < L.dof; ++i) x(L.q + i) += 0.05 * u(rng);
   for (int i = 0; i < L.dof; ++i) x(L.qd + i) = 0.02 * u(rng);
   for (int i = 0; i < L.joints; ++i) x(L.phi_ref + i) = x(L.q + 3 + i) + 0.01 * u(rng);

@@ -10,11 +10,12 @@
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
+#include "scenario_test_support.h"
 
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = common::kDegToRad;
+using testing_support::kDeg;
 
 Eigen::Matrix2d Rotation(double angle) { return Eigen::Rotation2Dd(angle).toRotationMatrix(); }
 

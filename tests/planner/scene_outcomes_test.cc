@@ -7,11 +7,12 @@
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
+#include "scenario_test_support.h"
 
 namespace recap::planner {
 namespace {
 
-constexpr double kDeg = common::kDegToRad;
+using testing_support::kDeg;
 
 // mu = 0: the normal force points through the disc's centre (MODEL.md 4: n = d/|d|, P on
 // the surface), so no contact exerts a torque on the target and its spin cannot change, at

@@ -153,9 +153,9 @@ struct OdeCost {
 };
 OdeCost MeasureOdeCost(const Scenario& scenario, int calls);
 
-// The state at t = 0 (dynamics::StateLayout) and the approach direction (unit vector from
-// arm 0's tip towards arm 1's).
-Eigen::VectorXd InitialState(const Scenario& scenario);
+// The state vector at t = 0 (dynamics::StateLayout; the scenario's InitialState holds what
+// it is made from) and the approach direction (unit vector from arm 0's tip towards arm 1's).
+Eigen::VectorXd InitialStateVector(const Scenario& scenario);
 Eigen::Vector2d ApproachDirection(const Scenario& scenario);
 
 }  // namespace recap::planner
