@@ -2,8 +2,11 @@
 // damp the spin, conservation of momentum, mirror symmetry, sampled control, determinism.
 #include <gtest/gtest.h>
 
+#include <Eigen/SVD>
 #include <cmath>
+#include <limits>
 
+#include "recap/dynamics/dynamics.h"
 #include "recap/planner/run_io.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/simulator.h"
@@ -175,6 +178,32 @@ TEST(Simulator, IntegratorFailureIsAFaultNotACrash) {
   const RunResult r = Simulate(s);
   EXPECT_EQ(r.outcome, Outcome::kFault);
   EXPECT_NE(r.message.find("integrator"), std::string::npos) << r.message;
+}
+
+// The singularity metric (and the FAULT below capture.singular_tol) is sigma_min(J_g) at every
+// output and event point; the samples' column is its running minimum. Computed here again
+// from each sample's pose by an SVD of J_g (the run takes the eigenvalues of J_g J_g^T).
+TEST(PaperSimulation, SmallestSingularValueIsTheRunningMinimumOfTheJacobiansSvd) {
+  Scenario s = PaperSimulationScenario();
+  s.run.t_max = 8.0;  // three impacts; ends at an output time
+  const RunResult r = Simulate(s);
+  ASSERT_EQ(r.outcome, Outcome::kTimeout);
+  const dynamics::Robot& robot = s.model.robot;
+  dynamics::RobotData<double> d(robot);
+  dynamics::TipJacobians<double> tips;
+  double running = std::numeric_limits<double>::infinity();
+  for (const Sample& smp : r.samples) {
+    Eigen::VectorXd q(robot.Dof());
+    q << smp.base, smp.joints;
+    dynamics::ForwardKinematics(robot, q, Eigen::VectorXd::Zero(robot.Dof()), d);
+    dynamics::ComputeMassMatrix(robot, d);
+    dynamics::ComputeTipJacobians(robot, d, tips);
+    const Eigen::MatrixXd jg = tips.generalized;
+    running = std::min(running, Eigen::JacobiSVD<Eigen::MatrixXd>(jg).singularValues().minCoeff());
+    ASSERT_NEAR(smp.min_singular_value, running, 1e-12 * running) << "t = " << smp.t;
+  }
+  EXPECT_GT(running, 0.05);  // the paper's arms stay far from singular
+  EXPECT_NEAR(r.min_singular_value, running, 1e-12 * running);
 }
 
 }  // namespace
