@@ -10,7 +10,11 @@
 
 namespace recap::integrators::internal {
 
-__attribute__((target_clones("avx2", "default"))) int FactorInPlace(int n, double* a, std::span<int> pivots) {
+// FactorInPlace and SolveInPlace as AVX2 clones where the machine has it (never FMA): the
+// same bits, fewer instructions (as compiled_sundials_ops.cc's vector operations).
+#define RECAP_SOLVER_CLONES __attribute__((target_clones("avx2", "default")))
+
+RECAP_SOLVER_CLONES int FactorInPlace(int n, double* a, std::span<int> pivots) {
   auto at = [a, n](int i, int j) -> double& { return a[static_cast<std::size_t>(j) * n + i]; };
   for (int k = 0; k < n; ++k) {
     int p = k;
@@ -41,8 +45,8 @@ __attribute__((target_clones("avx2", "default"))) int FactorInPlace(int n, doubl
   return 0;
 }
 
-__attribute__((target_clones("avx2", "default"))) void SolveInPlace(int n, const double* __restrict lu, std::span<const int> pivots,
-                  double* __restrict b) {
+RECAP_SOLVER_CLONES void SolveInPlace(int n, const double* __restrict lu,
+                                      std::span<const int> pivots, double* __restrict b) {
   for (int k = 0; k < n; ++k) {
     if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
   }

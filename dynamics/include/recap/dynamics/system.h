@@ -13,7 +13,6 @@
 // nothing of the controller. EvaluateSystem and ComputeStateDerivative allocate nothing.
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <array>
 
