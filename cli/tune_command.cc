@@ -432,7 +432,8 @@ void RegisterTune(CLI::App& app) {
                   "Evaluate a grid instead, e.g. control.theta_h_deg=10:80:15,k_h=1:20:20 "
                   "(landscape.csv)");
   cmd->add_flag("--no-shorten", o->no_shorten,
-                "Run every evaluation to t_max (default: stop at 1.5 x best t_c + dwell + 1 s)");
+                "Run every evaluation to t_max (default, nominal or --quantile: stop runs at "
+                "1.5 x the best t_c + dwell + 1 s; docs/tuning.md)");
   AddResultFolderOptions(cmd, o->out, o->force, o->quiet,
                          "Result folder (default: results/<scenario>-tune)");
   cmd->footer(

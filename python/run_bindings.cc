@@ -249,7 +249,7 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
               scenario, t.constraints.max_contact_force, t.constraints.max_joint_torque,
               attitude_deg, ranges, *best);
           w.history = ParseCsv(tuning::TuningHistoryCsv(grid, ranges),
-                               {"index", "captured_samples", "samples"});
+                               {"index", "captured_samples", "samples", "stopped_samples"});
         } else {
           const tuning::TuningResult r = tuning::Tune(doc, t);
           tuning::AddTuneResult(&w.summary, r, t, attitude_deg, /*interrupted=*/false);
@@ -257,7 +257,7 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
               scenario, t.constraints.max_contact_force, t.constraints.max_joint_torque,
               attitude_deg, t.parameters, tuning::TunedPoint(r));
           w.history = ParseCsv(tuning::TuningHistoryCsv(r.history, t.parameters),
-                               {"index", "captured_samples", "samples"});
+                               {"index", "captured_samples", "samples", "stopped_samples"});
         }
         return w;
       },

@@ -298,6 +298,107 @@ TuningOptions ThetaHKh(const char* algorithm, int budget) {
   return o;
 }
 
+// An 8-sample study around paper-simulation with the bench's distributions, for the
+// shortened-runs tests; theta_h starts at 20 deg, where the samples capture in 8-16 s.
+TuningOptions QuantileTuning(double quantile, bool shorten) {
+  TuningOptions o;
+  o.parameters = {DefaultRange("theta_h"), DefaultRange("k_h")};
+  o.optimizer.algorithm = "bobyqa";
+  o.optimizer.max_evaluations = 12;
+  o.robust.study = std::make_shared<studies::Study>(studies::Study::FromString(
+      "[study]\nscenario = \"paper-simulation.toml\"\nsamples = 8\nseed = 7\n"
+      "[distributions]\n"
+      "\"target.mass\" = { dist = \"normal\", mean = 50.0, sd = 5.0 }\n"
+      "\"target.spin_deg_s\" = { dist = \"uniform\", min = 8.0, max = 12.0 }\n"
+      "\"contact.friction\" = { dist = \"uniform\", min = 0.08, max = 0.12 }\n",
+      "bench.study.toml", kScenarios));
+  o.robust.quantile = quantile;
+  o.shorten_runs = shorten;
+  o.threads = 2;
+  return o;
+}
+
+// Every evaluation of a shortened quantile tuning against the same point with full runs.
+// The values above the limit are penalties of the cut runs, so a model-based optimiser may
+// take another path than without shortening; what must hold is each point's own numbers.
+TEST(ShortenedRuns, KeepEveryQuantileBelowTheLimitExactAndTheBestsNumbersThoseOfFullRuns) {
+  ScenarioDocument doc = Paper();
+  doc.SetNumber("control.theta_h_deg", 20.0);
+  const TuningOptions options = QuantileTuning(0.75, true);
+  const TuningResult cut = Tune(doc, options);
+  const double t_max = doc.Build().run.t_max, dwell = doc.Build().capture.dwell;
+  TuningOptions full_options = QuantileTuning(0.75, false);
+  // The same point with full runs: a landscape of one point per axis.
+  auto full_at = [&](const std::vector<double>& x) {
+    std::vector<LandscapeAxis> axes;
+    for (size_t k = 0; k < x.size(); ++k) axes.push_back({{options.parameters[k].key, x[k], x[k] + 1e-6}, 1});  // at x[k]
+    return EvaluateLandscape(doc, axes, full_options).front();
+  };
+  int stopped = 0, exact = 0, completed = 0;
+  double best_so_far = cut.nominal.objective;  // nominal: all 8 samples capture at 20 deg
+  bool shortened_before = false;
+  for (const TuningEvaluation& c : cut.history) {
+    const TuningEvaluation f = full_at(c.values);
+    // A candidate for the best has no stopped run left: its stopped runs were run again.
+    if (c.objective < t_max && c.objective <= best_so_far) {
+      EXPECT_EQ(c.stopped, 0) << "evaluation " << c.index;
+      best_so_far = c.objective;
+    }
+    if (shortened_before && c.run_limit == t_max) ++completed;
+    shortened_before = shortened_before || c.run_limit < t_max;
+    ASSERT_EQ(f.stopped, 0);
+    ASSERT_EQ(f.run_limit, t_max);
+    stopped += c.stopped;
+    if (c.stopped == 0) {  // nothing cut (or run again in full): the same numbers
+      EXPECT_EQ(f.objective, c.objective) << "evaluation " << c.index;
+      EXPECT_EQ(f.captured, c.captured) << "evaluation " << c.index;
+      EXPECT_EQ(f.peak_contact_force, c.peak_contact_force) << "evaluation " << c.index;
+    } else if (f.objective <= c.run_limit - dwell) {
+      ++exact;  // some samples stopped, but the quantile is below the limit less T_dwell
+      EXPECT_EQ(f.objective, c.objective) << "evaluation " << c.index;
+      EXPECT_LE(c.captured, f.captured) << "evaluation " << c.index;
+    } else {
+      // Above it: a stopped sample ranks above t_max, and the point is worse than the best
+      // with full runs too.
+      EXPECT_GE(c.objective, t_max) << "evaluation " << c.index;
+      EXPECT_GT(f.objective, cut.best.objective) << "evaluation " << c.index;
+    }
+  }
+  EXPECT_GT(stopped, 0) << "no run was shortened: the test proves nothing";
+  EXPECT_GT(exact, 0) << "no shortened evaluation kept an exact quantile";
+  EXPECT_GT(completed, 0) << "no candidate for the best had its stopped runs run again";
+  // The best's numbers are those of full runs.
+  const TuningEvaluation best = full_at(cut.best.values);
+  EXPECT_EQ(cut.best.stopped, 0);
+  EXPECT_EQ(cut.best.objective, best.objective);
+  EXPECT_EQ(cut.best.captured, best.captured);
+  EXPECT_EQ(cut.best.capture_time, best.capture_time);
+  EXPECT_EQ(cut.best.peak_contact_force, best.peak_contact_force);
+  EXPECT_EQ(cut.best.peak_joint_torque, best.peak_joint_torque);
+}
+
+TEST(ShortenedRuns, NeverCutAMeanOverSamplesOrStartFromAnInfeasibleNominal) {
+  ScenarioDocument doc = Paper();
+  doc.SetNumber("control.theta_h_deg", 20.0);
+  TuningOptions mean = QuantileTuning(-1.0, true);
+  mean.robust.samples = 2;
+  mean.optimizer.max_evaluations = 6;
+  const double t_max = doc.Build().run.t_max;
+  for (const TuningEvaluation& e : Tune(doc, mean).history) {
+    EXPECT_EQ(e.stopped, 0);
+    EXPECT_EQ(e.run_limit, t_max);
+  }
+  // Nominal: a limit the scenario's own capture breaks gives no run limit until a feasible
+  // capture is found (a cut at 1.5 x its t_c could hide a slower, feasible one).
+  TuningOptions nominal = ThetaHKh("cobyla", 4);
+  const TuningResult free_run = Tune(doc, nominal);
+  ASSERT_EQ(free_run.nominal.captured, 1);
+  nominal.constraints.max_contact_force = 0.5 * free_run.nominal.peak_contact_force;
+  const TuningResult limited = Tune(doc, nominal);
+  EXPECT_EQ(limited.history.front().run_limit, t_max);
+  EXPECT_LT(free_run.history.back().run_limit, t_max);  // without the limit: shortened
+}
+
 TEST(Tune, ThetaHAndKhOnPaperSimulationCaptureNoLaterThanThePaperWithinTheForceLimit) {
   const ScenarioDocument doc = Paper();
   TuningOptions o = ThetaHKh("cobyla", 16);
@@ -360,6 +461,8 @@ TEST(TuningFiles, NameKeysAndMetricsAsTheOtherFilesAndWriteBooleansAndMissingVal
   missed.captured = 0;
   missed.objective = 130;
   missed.outcome = "TIMEOUT";
+  missed.stopped = 1;  // a shortened run
+  missed.run_limit = 70;
   const std::string csv = TuningHistoryCsv({captured, missed}, params);
   std::istringstream in(csv);
   std::string header, row0, row1;
@@ -368,13 +471,13 @@ TEST(TuningFiles, NameKeysAndMetricsAsTheOtherFilesAndWriteBooleansAndMissingVal
   std::getline(in, row1);
   EXPECT_EQ(header,
             "index,control.theta_h_deg,control.k_h,objective_s,capture_time_s,outcome,captured,"
-            "captured_samples,samples,peak_contact_force_N,peak_joint_torque_Nm,"
-            "peak_base_attitude_deg,elapsed_s");
+            "captured_samples,samples,stopped_samples,run_limit_s,peak_contact_force_N,"
+            "peak_joint_torque_Nm,peak_base_attitude_deg,elapsed_s");
   for (const char* m : {planner::metric::kCaptureTime, planner::metric::kPeakContactForce,
                         planner::metric::kPeakJointTorque, planner::metric::kPeakBaseAttitude})
     EXPECT_NO_THROW(planner::FindMetric(m));  // the run metrics' own names
-  EXPECT_EQ(row0, "0,40,10,45,45,CAPTURED,true,1,1,0,0,0,0");
-  EXPECT_EQ(row1, "1,40,10,130,,TIMEOUT,false,0,1,0,0,0,0");  // t_c missing: an empty cell
+  EXPECT_EQ(row0, "0,40,10,45,45,CAPTURED,true,1,1,0,,0,0,0,0");  // run_limit_s unset
+  EXPECT_EQ(row1, "1,40,10,130,,TIMEOUT,false,0,1,1,70,0,0,0,0");  // t_c missing: empty
   const nlohmann::json j = TuningEvaluationJson(missed, params);
   EXPECT_TRUE(j["captured"].is_boolean());
   EXPECT_FALSE(j["captured"].get<bool>());

@@ -36,6 +36,7 @@ struct SampleOutcome {
   double objective = 0.0;
   RunResult run;  // without samples
   bool cancelled = false;
+  bool stopped = false;  // a TIMEOUT at a run limit below the scenario's t_max
 };
 
 // One evaluation's context: the sample documents, the options, the run length.
@@ -78,24 +79,60 @@ struct Evaluator {
     out.cancelled = options->cancel != nullptr && options->cancel->load() &&
                     r.outcome == Outcome::kFault;
     out.objective = surrogate ? soft.Value(r) : CaptureObjective(r, reference);
+    out.stopped = r.outcome == Outcome::kTimeout && s.run.t_max < reference.run.t_max;
     out.run = std::move(r);
     return out;
   }
 
-  TuningEvaluation Evaluate(const std::vector<double>& values, double t_max_cap, int threads,
-                            bool* cancelled) const {
+  // The runs of every sample at `values`, each stopped at `t_max_cap`.
+  std::vector<SampleOutcome> RunSamples(const std::vector<double>& values, double t_max_cap,
+                                        int threads) const {
     const int64_t n = static_cast<int64_t>(samples->size());
     std::vector<SampleOutcome> out(static_cast<size_t>(n));
     studies::ParallelFor(n, threads, [&](int64_t i) {
       out[static_cast<size_t>(i)] = RunOne((*samples)[static_cast<size_t>(i)], values, t_max_cap);
     });
+    return out;
+  }
+
+  TuningEvaluation Evaluate(const std::vector<double>& values, double t_max_cap, int threads,
+                            bool* cancelled) const {
+    return Summarise(values, t_max_cap, RunSamples(values, t_max_cap, threads), cancelled);
+  }
+
+  bool QuantileObjective() const {
+    const double q = options->robust.quantile;
+    return samples->size() == 1 || (q > 0 && q <= 1);
+  }
+
+  // The evaluation of `stopped` (from Evaluate) with the runs it stopped early run again to
+  // the scenario's t_max: its objective stays, its counts and peaks become the full runs'.
+  TuningEvaluation Complete(const TuningEvaluation& stopped, std::vector<SampleOutcome> out,
+                            double t_max, int threads, bool* cancelled) const {
+    std::vector<int64_t> again;
+    for (size_t i = 0; i < out.size(); ++i)
+      if (out[i].stopped) again.push_back(static_cast<int64_t>(i));
+    studies::ParallelFor(static_cast<int64_t>(again.size()), threads, [&](int64_t k) {
+      const size_t i = static_cast<size_t>(again[static_cast<size_t>(k)]);
+      out[i] = RunOne((*samples)[i], stopped.values, INFINITY);
+    });
+    TuningEvaluation e = Summarise(stopped.values, t_max, out, cancelled);
+    e.index = stopped.index;
+    return e;
+  }
+
+  TuningEvaluation Summarise(const std::vector<double>& values, double t_max_cap,
+                             const std::vector<SampleOutcome>& out, bool* cancelled) const {
+    const int64_t n = static_cast<int64_t>(out.size());
     TuningEvaluation e;
     e.values = values;
     e.samples = static_cast<int>(n);
+    e.run_limit = t_max_cap;
     std::vector<double> objectives;
     double tc_sum = 0.0;
     for (const SampleOutcome& o : out) {
       if (o.cancelled) *cancelled = true;
+      if (o.stopped) ++e.stopped;
       objectives.push_back(o.objective);
       if (o.run.outcome == Outcome::kCaptured) {
         ++e.captured;
@@ -106,8 +143,8 @@ struct Evaluator {
       e.peak_base_attitude = std::max(e.peak_base_attitude, o.run.peak_base_attitude);
     }
     if (e.captured > 0) e.capture_time = tc_sum / e.captured;
-    const double q = options->robust.quantile;
-    if (q > 0 && q <= 1 && n > 1) {
+    if (QuantileObjective() && n > 1) {
+      const double q = options->robust.quantile;
       // The nearest-rank quantile: the smallest value with at least q N values <= it.
       std::sort(objectives.begin(), objectives.end());
       const int64_t rank = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(q * n - 1e-12)));
@@ -383,11 +420,24 @@ TuningResult Tune(const ScenarioDocument& scenario_doc, const TuningOptions& opt
   result.nominal = true_objective.Evaluate(nominal_values, t_max, threads, &cancelled);
   result.nominal.index = -1;
 
-  const bool shorten = options.shorten_runs && !surrogate && !options.robust.study;
-  double best_capture = result.nominal.captured == 1 ? result.nominal.capture_time : NAN;
+  // Shortened runs (tuning.h): once a feasible evaluation's objective is a capture time
+  // t_best, later runs stop at 1.5 t_best + T_dwell + 1 s. That leaves an order statistic of
+  // the samples' objectives (the nominal run's, a quantile's) exact whenever it is below the
+  // limit less T_dwell: every sample captured before it is captured in the shortened run
+  // too, at the same time, and a stopped one counts above t_max as it would have counted
+  // above the limit. A mean is not an order statistic, so it is never shortened.
+  const bool shorten = options.shorten_runs && !surrogate && evaluator.QuantileObjective();
+  double dwell = scenario.capture.dwell;  // the longest of the samples'
+  for (const ScenarioDocument& d : samples) dwell = std::max(dwell, d.Build().capture.dwell);
+  double best_capture = NAN;  // t_best: the best feasible objective that is a capture time
+  auto take_best = [&](const TuningEvaluation& e) {
+    if (shorten && e.objective < t_max && Satisfies(e, limits) && !(e.objective >= best_capture))
+      best_capture = e.objective;
+  };
+  take_best(result.nominal);
   auto cap = [&] {
     if (!shorten || !std::isfinite(best_capture)) return t_max;
-    return std::min(t_max, 1.5 * best_capture + scenario.capture.dwell + 1.0);
+    return std::min(t_max, 1.5 * best_capture + dwell + 1.0);
   };
 
   optimization::OptimizationProblem problem;
@@ -400,13 +450,19 @@ TuningResult Tune(const ScenarioDocument& scenario_doc, const TuningOptions& opt
   const size_t num_constraints = ConstraintValues(result.nominal, limits).size();
   problem.constraints.assign(num_constraints, optimization::ConstraintKind::kInequality);
   problem.evaluate = [&](const std::vector<double>& x, std::vector<double>* c) {
-    TuningEvaluation e = evaluator.Evaluate(x, cap(), threads, &cancelled);
+    const double limit = cap();
+    std::vector<SampleOutcome> runs = evaluator.RunSamples(x, limit, threads);
+    TuningEvaluation e = evaluator.Summarise(x, limit, runs, &cancelled);
+    // A candidate for the best with runs stopped early: its objective is exact, but the
+    // stopped runs' peaks (the constraints) and captures are not yet known.
+    // (Stopping only lowers peaks: a shortened evaluation over a limit stays over it.)
+    if (!cancelled && e.stopped > 0 && e.objective < t_max && !(e.objective > best_capture) &&
+        Satisfies(e, limits))
+      e = evaluator.Complete(e, std::move(runs), t_max, threads, &cancelled);
     *c = ConstraintValues(e, limits);
     if (cancelled) return std::numeric_limits<double>::infinity();  // not a result
     e.index = static_cast<int>(result.history.size());
-    if (shorten && e.captured == 1 && Satisfies(e, limits) &&
-        !(e.capture_time >= best_capture))
-      best_capture = e.capture_time;
+    take_best(e);
     result.history.push_back(e);
     if (observer) {
       const TuningEvaluation* best = &result.history.front();
@@ -432,6 +488,15 @@ TuningResult Tune(const ScenarioDocument& scenario_doc, const TuningOptions& opt
     } else {
       result.best = result.history.front();
     }
+  }
+  if (result.best.stopped > 0 && !cancelled) {
+    // The optimiser's choice among shortened runs (its feasibility tolerance can differ from
+    // Satisfies): its numbers from the full runs, in the history too.
+    const int index = result.best.index;
+    result.best = true_objective.Evaluate(result.best.values, t_max, threads, &cancelled);
+    result.best.index = index;
+    if (index >= 0 && index < static_cast<int>(result.history.size()))
+      result.history[static_cast<size_t>(index)] = result.best;
   }
   if (surrogate && !result.best.values.empty() && !cancelled)
     result.best_true = true_objective.Evaluate(result.best.values, t_max, threads, &cancelled);

@@ -19,6 +19,8 @@ constexpr const char* kObjective = kObjectiveColumn;
 constexpr const char* kCaptured = kCapturedColumn;
 constexpr const char* kCapturedSamples = kCapturedSamplesColumn;
 constexpr const char* kSamples = kSamplesColumn;
+constexpr const char* kStoppedSamples = kStoppedSamplesColumn;
+constexpr const char* kRunLimit = kRunLimitColumn;
 constexpr const char* kElapsed = kElapsedColumn;
 
 nlohmann::json NumberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; }
@@ -49,6 +51,7 @@ const std::vector<std::string>& EvaluationColumns() {
   static const std::vector<std::string> columns = {
       kObjective,        metric::kCaptureTime,      metric::kOutcome,
       kCaptured,         kCapturedSamples,          kSamples,
+      kStoppedSamples,   kRunLimit,
       metric::kPeakContactForce, metric::kPeakJointTorque, metric::kPeakBaseAttitude};
   return columns;
 }
@@ -65,6 +68,8 @@ nlohmann::json TuningEvaluationJson(const TuningEvaluation& e,
   j[kCaptured] = AllCaptured(e);
   j[kCapturedSamples] = e.captured;
   j[kSamples] = e.samples;
+  j[kStoppedSamples] = e.stopped;
+  j[kRunLimit] = NumberOrNull(e.run_limit);
   for (const EvaluationMetric& m : kRunMetrics)
     j[planner::FindMetric(m.name).name] = NumberOrNull(m.get(e));
   return j;
@@ -170,9 +175,10 @@ std::string TuningHistoryCsv(const std::vector<TuningEvaluation>& rows,
     fmt::format_to(std::back_inserter(csv), "{}", e.index);
     for (double v : e.values) fmt::format_to(std::back_inserter(csv), ",{}", CellOf(v));
     // In EvaluationColumns() order.
-    fmt::format_to(std::back_inserter(csv), ",{},{},{},{},{},{},{},{},{},{}\n",
+    fmt::format_to(std::back_inserter(csv), ",{},{},{},{},{},{},{},{},{},{},{},{}\n",
                    CellOf(e.objective), CellOf(e.capture_time), e.outcome,
-                   AllCaptured(e) ? "true" : "false", e.captured, e.samples,
+                   AllCaptured(e) ? "true" : "false", e.captured, e.samples, e.stopped,
+                   CellOf(e.run_limit),
                    CellOf(e.peak_contact_force), CellOf(e.peak_joint_torque),
                    CellOf(AttitudeDeg(e)), CellOf(e.elapsed));
   }

@@ -42,9 +42,15 @@
 // tolerance `surrogate_rtol`, and Tune reports the true t_c at the surrogate's optimum.
 //
 // Pitfalls:
-// - `shorten_runs` (nominal only): once a capture at t_best is known, later runs stop at
-//   min(t_max, 1.5 t_best + T_dwell + 1 s). A run cut there is TIMEOUT, ranked above t_max,
-//   so it can never beat the best; it costs a fraction of a full failing run.
+// - `shorten_runs`: once a feasible evaluation's objective is a capture time t_best (the
+//   nominal run's t_c, or a quantile of the samples' objectives that is one), later runs stop
+//   at min(t_max, 1.5 t_best + T_dwell + 1 s). The nominal objective and a quantile stay
+//   exact wherever they are below that limit less T_dwell, and anything above it ranks above
+//   t_max, so a shortened search visits the same points and finds the same best as a full
+//   one. A stopped run is a TIMEOUT in the evaluation's counts and peaks (`stopped`); an
+//   evaluation that may become the best has its stopped runs run again in full, so the best's
+//   numbers are always the full runs'. A mean over samples, and the Ipopt surrogate, are
+//   never shortened.
 // - A sample whose drawn values the scenario rejects (an INVALID run of `recap montecarlo`)
 //   is an error before the search: tuning needs every sample to be a scenario.
 // - A tuned key may not also be a key of the study's distributions.
@@ -156,6 +162,10 @@ struct TuningEvaluation {
   double objective = 0.0;      // what the optimiser saw (the surrogate for Ipopt) [s]
   double capture_time = NAN;   // nominal: t_c or NaN; robust: mean t_c of the captured samples
   int captured = 0, samples = 1;  // samples captured, of `samples`
+  // Shortened runs: the samples whose run stopped at `run_limit` [s], below the scenario's
+  // t_max, without an outcome (counted as TIMEOUT: not captured, peaks up to the limit).
+  int stopped = 0;
+  double run_limit = NAN;
   std::string outcome;         // nominal: CAPTURED, ...; robust: "k/N captured"
   // The worst over the samples.
   // N, N m, rad

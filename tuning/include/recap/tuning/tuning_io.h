@@ -35,11 +35,13 @@ inline constexpr const char* kSurrogateColumn = "surrogate_s";   // Ipopt's, in 
 inline constexpr const char* kCapturedColumn = "captured";       // every sample captured
 inline constexpr const char* kCapturedSamplesColumn = "captured_samples";
 inline constexpr const char* kSamplesColumn = "samples";
+inline constexpr const char* kStoppedSamplesColumn = "stopped_samples";  // shortened runs
+inline constexpr const char* kRunLimitColumn = "run_limit_s";  // where they stopped
 inline constexpr const char* kElapsedColumn = "elapsed_s";
 
 // The metric columns of an evaluation, after the parameters: objective_s, capture_time_s,
-// outcome, captured, captured_samples, samples, peak_contact_force_N, peak_joint_torque_Nm,
-// peak_base_attitude_deg.
+// outcome, captured, captured_samples, samples, stopped_samples, run_limit_s,
+// peak_contact_force_N, peak_joint_torque_Nm, peak_base_attitude_deg.
 const std::vector<std::string>& EvaluationColumns();
 
 // One evaluation: its parameter values by key, objective, t_c (null without capture),
