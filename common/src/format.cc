@@ -10,4 +10,10 @@ std::string FormatNumber(double value) {
   return std::string(buf, r.ptr);
 }
 
+void AppendNumber(std::string& out, double value) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, value);
+  out.append(buf, r.ptr);
+}
+
 }  // namespace recap::common

@@ -46,19 +46,25 @@ std::string ObservationCsv(const RunResult& result, const Scenario& scenario,
     if (std::abs(index - std::round(index)) > 1e-6) continue;
     // Draw in a fixed order so the log depends on the seed alone.
     const double nx = unit(rng), ny = unit(rng), na = unit(rng);
-    out += FormatNumber(s.t);
-    out += ',' + FormatNumber(s.target.x() + options.noise_position * nx);
-    out += ',' + FormatNumber(s.target.y() + options.noise_position * ny);
-    out += ',' + FormatNumber(WrapAngle(s.target.z() + options.noise_angle * na));
+    common::AppendNumber(out, s.t);
+    out += ',';
+    common::AppendNumber(out, s.target.x() + options.noise_position * nx);
+    out += ',';
+    common::AppendNumber(out, s.target.y() + options.noise_position * ny);
+    out += ',';
+    common::AppendNumber(out, WrapAngle(s.target.z() + options.noise_angle * na));
     for (int k = 0; k < dynamics::kNumArms; ++k) {
       // MODEL.md 2: psi_k,last = theta0 + pi/2 + sum of the arm's joint angles.
       double angle = s.base.z() + M_PI / 2;
       for (int j = 0; j < robot.NumLinks(k); ++j) {
         angle += s.joints(robot.JointOffset(k) - dynamics::kBaseDof + j);
       }
-      out += ',' + FormatNumber(s.tip[k].x());
-      out += ',' + FormatNumber(s.tip[k].y());
-      out += ',' + FormatNumber(WrapAngle(angle));
+      out += ',';
+      common::AppendNumber(out, s.tip[k].x());
+      out += ',';
+      common::AppendNumber(out, s.tip[k].y());
+      out += ',';
+      common::AppendNumber(out, WrapAngle(angle));
     }
     out += '\n';
   }

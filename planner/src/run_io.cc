@@ -11,7 +11,6 @@
 
 namespace recap::planner {
 
-using common::FormatNumber;
 using common::kRadToDeg;
 namespace {
 
@@ -21,7 +20,7 @@ nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : 
 // A missing value (NaN, inf) is an empty cell (metrics.h).
 void Append(std::string& row, double v) {
   if (!row.empty()) row += ',';
-  if (std::isfinite(v)) row += FormatNumber(v);
+  if (std::isfinite(v)) common::AppendNumber(row, v);
 }
 void Append(std::string& row, const std::string& v) {
   if (!row.empty()) row += ',';
