@@ -46,8 +46,8 @@
 //   nominal run's t_c, or a quantile of the samples' objectives that is one), later runs stop
 //   at min(t_max, 1.5 t_best + T_dwell + 1 s). The nominal objective and a quantile stay
 //   exact wherever they are below that limit less T_dwell, and anything above it ranks above
-//   t_max, so a shortened search visits the same points and finds the same best as a full
-//   one. A stopped run is a TIMEOUT in the evaluation's counts and peaks (`stopped`); an
+//   t_max, worse than the best either way (but a penalty of the cut runs: a model-based
+//   optimiser may then take another path than with full runs). A stopped run is a TIMEOUT in the evaluation's counts and peaks (`stopped`); an
 //   evaluation that may become the best has its stopped runs run again in full, so the best's
 //   numbers are always the full runs'. A mean over samples, and the Ipopt surrogate, are
 //   never shortened.
