@@ -60,7 +60,7 @@ struct BasicControllerWorkspace {
   dynamics::TipJacobians<S> tips;
   Eigen::Matrix<S, 6, 1> task_rates;
   Eigen::Matrix<S, 6, 6> gram;
-  Eigen::LDLT<Eigen::Matrix<S, 6, 6>> ldlt;
+  Eigen::LLT<Eigen::Matrix<S, 6, 6>> llt;  // J J^T + lambda^2 I is positive definite
   std::array<BasicTrackingCommand<S>, dynamics::kNumArms> tracking;
 };
 using ControllerWorkspace = BasicControllerWorkspace<double>;
@@ -177,8 +177,8 @@ void CaptureController::JointRatesOf(const ControllerState& state, const BasicCo
   const auto& J = ws.tips.generalized;
   ws.gram.noalias() = J * J.transpose();
   ws.gram.diagonal().array() += S(params_.dls_damping * params_.dls_damping);
-  ws.ldlt.compute(ws.gram);
-  rates.noalias() = J.transpose() * ws.ldlt.solve(ws.task_rates);
+  ws.llt.compute(ws.gram);
+  rates.noalias() = J.transpose() * ws.llt.solve(ws.task_rates);
 }
 
 template <typename D1, typename D2, typename D3, typename D4, typename DTau>
