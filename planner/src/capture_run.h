@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "capture_ode.h"
+#include "smallest_singular_value.h"
 #include "recap/integrators/integrator.h"
 #include "recap/planner/simulator.h"
 
@@ -125,6 +126,8 @@ class Run final : public CaptureOde::StepObserver {
   Eigen::Vector2d p0_ = Eigen::Vector2d::Zero();
   double l0_ = 0.0, p_scale_ = 0.0, l_scale_ = 0.0, max_dp_ = 0.0, max_dl_ = 0.0;
   std::array<int, kNumArms> open_impact_{-1, -1};
+  // The singularity check: sigma_min(J_g), warm-started from the last point's.
+  SmallestSingularValue smallest_singular_value_;
   // Peak tracking over accepted steps.
   Vec peak_y_;
   // The last two evaluated points of the current smooth stretch (peak_history_ of them).

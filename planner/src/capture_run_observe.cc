@@ -4,7 +4,6 @@
 
 #include <fmt/core.h>
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -15,27 +14,6 @@ namespace recap::planner::internal {
 
 using dynamics::kNumArms;
 using Vec = Eigen::VectorXd;
-
-namespace {
-
-// sigma_min(J_g) from the eigenvalues of the 6 x 6 J_g J_g^T (its squared singular values):
-// a fixed-size symmetric eigensolver costs a tenth of a general SVD. For an arm with fewer
-// than 3 joints J_g has rank below 6 and sigma_min is 0 by definition; use J_g^T J_g then.
-double SmallestSingularValue(const dynamics::Robot& robot, const dynamics::RobotData<double>& d) {
-  dynamics::TipJacobians<double> tips;
-  dynamics::ComputeTipJacobians(robot, d, tips);
-  const auto& J = tips.generalized;
-  if (J.cols() >= 6) {
-    const Eigen::Matrix<double, 6, 6> gram = J * J.transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(gram, Eigen::EigenvaluesOnly);
-    return std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
-  }
-  const Eigen::MatrixXd gram = J.transpose() * J;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram, Eigen::EigenvaluesOnly);
-  return std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
-}
-
-}  // namespace
 
 ControllerInput Run::Measured() const { return latest_measurement_; }
 
@@ -167,7 +145,9 @@ bool Run::CheckSingular() {
   // At the integrator's current point: ode_.data_ may hold a trial state of the last
   // right-hand-side call or a point the step observer looked at.
   ObserveState();
-  const double sigma = SmallestSingularValue(s_.model.robot, ode_.data().robot);
+  dynamics::TipJacobians<double> tips;
+  dynamics::ComputeTipJacobians(s_.model.robot, ode_.data().robot, tips);
+  const double sigma = smallest_singular_value_(tips.generalized);
   result_.min_singular_value = std::min(result_.min_singular_value, sigma);
   if (sigma < s_.capture.singular_tol) {
     Finish(Outcome::kFault,

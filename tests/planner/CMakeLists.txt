@@ -8,3 +8,5 @@ target_include_directories(capture_ode_test PRIVATE ${PROJECT_SOURCE_DIR}/planne
 recap_add_test(capture_ode_allocation_test SOURCES capture_ode_allocation_test.cc
                LIBS recap::planner Ceres::ceres recap_test_allocation_counter)
 target_include_directories(capture_ode_allocation_test PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)
+# smallest_singular_value_test.cc reads planner/src/smallest_singular_value.h.
+target_include_directories(planner_test PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)
