@@ -68,6 +68,26 @@ TEST(SmallestSingularValue, IsRightWhereTheJacobianJumpsOrTheTwoSmallestCross) {
     const Eigen::MatrixXd J = U * s.asDiagonal() * V.transpose();
     ExpectSmallest(sigma(J), J, "crossing", k);
   }
+  // Past a crossing in one step, the singular vectors turned a little: the last point's
+  // vector is close to the eigenvector of the second smallest now, and the iteration
+  // converges to it (finite, a small residual). Only the certificate tells it is not the
+  // smallest.
+  {
+    SmallestSingularValue past;
+    Eigen::VectorXd s(6);
+    s << 0.10, 0.20, 1.0, 2.0, 3.0, 4.0;
+    const Eigen::MatrixXd Ja = U * s.asDiagonal() * V.transpose();
+    ExpectSmallest(past(Ja), Ja, "before the crossing", 0);
+    Eigen::MatrixXd turn = Eigen::MatrixXd::Identity(6, 6);
+    const double angle = 1e-3;
+    turn(0, 0) = turn(1, 1) = std::cos(angle);
+    turn(0, 1) = -std::sin(angle);
+    turn(1, 0) = std::sin(angle);
+    s << 0.25, 0.15, 1.0, 2.0, 3.0, 4.0;
+    const Eigen::MatrixXd Jb = U * turn * s.asDiagonal() * V.transpose();
+    ExpectSmallest(past(Jb), Jb, "past the crossing", 1);
+    EXPECT_EQ(past.full_solves(), 2);  // the certificate failed: the eigensolver decided
+  }
   const int before_jump = sigma.full_solves();
   // A jump to an unrelated Jacobian, far smaller: the first certificate fails.
   const Eigen::MatrixXd J = 0.01 * Eigen::MatrixXd::Random(6, 6);
