@@ -1,6 +1,7 @@
-// SolveSymmetricPositiveDefinite, the solve of H qdd = Q - c in every state derivative:
-// against the residual and Eigen's LLT on random SPD matrices of every size the storage
-// holds, on robots' own mass matrices, and an indefinite matrix gives no finite answer.
+// SolveSymmetricPositiveDefinite and SolveMassMatrix, the solve of H qdd = Q - c in every
+// state derivative: against the residual and Eigen's LLT on random SPD matrices of every size
+// the storage holds, on robots' own mass matrices of every arm shape (the arrowhead solve by
+// arms), only the lower triangle read, and an indefinite matrix gives no finite answer.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -68,6 +69,46 @@ TEST(SpdSolve, SolvesTheMassMatrixOfRobotsWithUnequalArms) {
     VecN<double> x = b;
     SolveSymmetricPositiveDefinite(d.mass_matrix, factor, x);
     EXPECT_LT((d.mass_matrix * x - b).norm(), 1e-11 * b.norm()) << first << " + " << second;
+  }
+}
+
+// The mass matrix by arms (an arrowhead: the arms' joints do not couple) for every pair of
+// arm lengths the model allows (the longer ones by the general Cholesky), against Eigen's
+// LLT of the whole matrix.
+TEST(MassMatrixSolve, ByArmsEqualsTheWholeCholeskyForEveryArmShape) {
+  std::mt19937_64 rng(23);
+  for (int first = 1; first <= kMaxLinksPerArm; ++first) {
+    for (int second = 1; second <= kMaxLinksPerArm; ++second) {
+      SCOPED_TRACE(::testing::Message() << first << " + " << second);
+      const Robot r = RandomRobot(first, second, rng);
+      RobotData<double> d(r);
+      ForwardKinematics(r, RandomVector(r.Dof(), 3.0, rng), RandomVector(r.Dof(), 1.0, rng), d);
+      ComputeMassMatrix(r, d);
+      // The structure the solve relies on: no coupling between the two arms' joints.
+      ASSERT_EQ(d.mass_matrix.block(kBaseDof, kBaseDof + first, first, second).norm(), 0.0);
+      const VecN<double> b = RandomVector(r.Dof(), 10.0, rng);
+      MatN<double> factor;
+      VecN<double> x = b;
+      SolveMassMatrix(r, d.mass_matrix, factor, x);
+      // By arms up to kArrowheadMaxLinks links (the whole matrix's factor is not formed).
+      EXPECT_EQ(factor.size() == 0,
+                first <= internal::kArrowheadMaxLinks && second <= internal::kArrowheadMaxLinks);
+      const Eigen::MatrixXd h = d.mass_matrix;
+      const Eigen::VectorXd expected = h.llt().solve(Eigen::VectorXd(b));
+      EXPECT_LT((Eigen::VectorXd(x) - expected).norm(), 1e-12 * expected.norm());
+      // Only the lower triangle is read.
+      MatN<double> garbage_above = d.mass_matrix;
+      garbage_above.triangularView<Eigen::StrictlyUpper>().setConstant(1e6);
+      VecN<double> x2 = b;
+      SolveMassMatrix(r, garbage_above, factor, x2);
+      EXPECT_EQ(x2, x);
+      // An indefinite matrix (a negative joint inertia) gives no finite solution.
+      MatN<double> indefinite = d.mass_matrix;
+      indefinite(kBaseDof + first - 1, kBaseDof + first - 1) = -1.0;
+      VecN<double> x3 = b;
+      SolveMassMatrix(r, indefinite, factor, x3);
+      EXPECT_FALSE(x3.allFinite());
+    }
   }
 }
 

@@ -15,6 +15,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <type_traits>
+#include <utility>
 
 #include "recap/dynamics/contact.h"
 #include "recap/dynamics/dynamics.h"
@@ -53,7 +56,7 @@ struct SystemData {
   VecN<S> qdd;
   Vec2<S> target_acceleration;
   S target_angular_acceleration;
-  MatN<S> cholesky;  // H = L L^T: L in the lower triangle (SolveSymmetricPositiveDefinite)
+  MatN<S> cholesky;  // scratch of SolveMassMatrix (L of H = L L^T where it is used)
 };
 
 // Solves A x = b for a symmetric positive definite A (its lower triangle is read) by
@@ -96,6 +99,114 @@ void SolveSymmetricPositiveDefinite(const MatN<S>& a, MatN<S>& factor, VecN<S>& 
     for (int k = i + 1; k < n; ++k) s -= column[k] * v[k];
     v[i] = s / column[i];
   }
+}
+
+namespace internal {
+
+// L L^T = A for a fixed-size SPD A, L in place of A's lower triangle (the upper is not read).
+template <int N>
+void CholeskyInPlace(Eigen::Matrix<double, N, N>& a) {
+  for (int j = 0; j < N; ++j) {
+    for (int k = 0; k < j; ++k) a(j, j) -= a(j, k) * a(j, k);
+    a(j, j) = std::sqrt(a(j, j));
+    for (int i = j + 1; i < N; ++i) {
+      for (int k = 0; k < j; ++k) a(i, j) -= a(i, k) * a(j, k);
+      a(i, j) /= a(j, j);
+    }
+  }
+}
+// B <- L^-1 B and B <- L^-T B for the lower-triangular factor of CholeskyInPlace.
+template <int N, int M>
+void LowerSolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<double, N, M>& b) {
+  for (int c = 0; c < M; ++c)
+    for (int i = 0; i < N; ++i) {
+      for (int k = 0; k < i; ++k) b(i, c) -= l(i, k) * b(k, c);
+      b(i, c) /= l(i, i);
+    }
+}
+template <int N>
+void UpperSolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<double, N, 1>& b) {
+  for (int i = N - 1; i >= 0; --i) {
+    for (int k = i + 1; k < N; ++k) b(i) -= l(k, i) * b(k);
+    b(i) /= l(i, i);
+  }
+}
+
+// H x = b for the mass matrix of a robot with arms of N1 and N2 links: H is an arrowhead,
+//   [ H_bb  H_b1  H_b2 ]
+//   [ H_1b  H_11   0   ]    (no link is on both arms),
+//   [ H_2b   0    H_22 ]
+// so the arms are eliminated first (two small Cholesky factorisations and their solves)
+// and the base's 3 x 3 Schur complement last. In fixed sizes: about a quarter of the
+// instructions of the general Cholesky on the paper's 9 x 9. Reads H's lower triangle only.
+template <int N1, int N2>
+void SolveArrowheadOfSizes(const MatN<double>& h, VecN<double>& x) {
+  constexpr int B = kBaseDof;
+  Eigen::Matrix<double, N1, N1> l1 = h.template block<N1, N1>(B, B);
+  Eigen::Matrix<double, N2, N2> l2 = h.template block<N2, N2>(B + N1, B + N1);
+  CholeskyInPlace(l1);
+  CholeskyInPlace(l2);
+  Eigen::Matrix<double, N1, B> w1 = h.template block<N1, B>(B, 0);  // L_1^-1 H_1b
+  Eigen::Matrix<double, N2, B> w2 = h.template block<N2, B>(B + N1, 0);
+  LowerSolveInPlace(l1, w1);
+  LowerSolveInPlace(l2, w2);
+  Eigen::Matrix<double, B, B> schur;  // H_bb - H_b1 H_11^-1 H_1b - H_b2 H_22^-1 H_2b
+  for (int j = 0; j < B; ++j)
+    for (int i = j; i < B; ++i)
+      schur(i, j) = h(i, j) - w1.col(i).dot(w1.col(j)) - w2.col(i).dot(w2.col(j));
+  CholeskyInPlace(schur);
+  Eigen::Matrix<double, N1, 1> y1 = x.template segment<N1>(B);
+  Eigen::Matrix<double, N2, 1> y2 = x.template segment<N2>(B + N1);
+  LowerSolveInPlace(l1, y1);
+  LowerSolveInPlace(l2, y2);
+  Eigen::Matrix<double, B, 1> base = x.template head<B>();
+  base -= w1.transpose() * y1;
+  base -= w2.transpose() * y2;
+  LowerSolveInPlace(schur, base);
+  UpperSolveInPlace(schur, base);
+  y1 -= w1 * base;
+  y2 -= w2 * base;
+  UpperSolveInPlace(l1, y1);
+  UpperSolveInPlace(l2, y2);
+  x.template head<B>() = base;
+  x.template segment<N1>(B) = y1;
+  x.template segment<N2>(B + N1) = y2;
+}
+
+// The arm lengths compiled by arms: up to 4 links each (the paper's 3 + 3 and 4 + 3 of
+// scenarios/asymmetric-arms.toml among them); longer arms take the general Cholesky, which
+// keeps the build time of the files that instantiate the state derivative.
+inline constexpr int kArrowheadMaxLinks = 4;
+
+template <int N1, int... N2>
+bool SolveArrowheadSecond(int n2, const MatN<double>& h, VecN<double>& x,
+                          std::integer_sequence<int, N2...>) {
+  return ((n2 == N2 + 1 ? (SolveArrowheadOfSizes<N1, N2 + 1>(h, x), true) : false) || ...);
+}
+template <int... N1>
+bool SolveArrowhead(int n1, int n2, const MatN<double>& h, VecN<double>& x,
+                    std::integer_sequence<int, N1...>) {
+  return ((n1 == N1 + 1 ? SolveArrowheadSecond<N1 + 1>(
+                              n2, h, x, std::make_integer_sequence<int, kArrowheadMaxLinks>())
+                        : false) ||
+          ...);
+}
+
+}  // namespace internal
+
+// H qdd = r for the robot's mass matrix H (x holds r on entry): by arms for doubles and arms
+// of up to internal::kArrowheadMaxLinks links (internal::SolveArrowheadOfSizes), else
+// SolveSymmetricPositiveDefinite with `factor`.
+template <typename S>
+void SolveMassMatrix(const Robot& robot, const MatN<S>& h, MatN<S>& factor, VecN<S>& x) {
+  static_assert(kNumArms == 2, "the arrowhead has two arms");
+  if constexpr (std::is_same_v<S, double>) {
+    if (internal::SolveArrowhead(robot.NumLinks(0), robot.NumLinks(1), h, x,
+                                 std::make_integer_sequence<int, internal::kArrowheadMaxLinks>())) {
+      return;
+    }
+  }
+  SolveSymmetricPositiveDefinite(h, factor, x);
 }
 
 // Step 1a: kinematics of the chaser, unpacking of the target and the contact forces (no H,
@@ -178,7 +289,7 @@ void ComputeStateDerivative(const Model& model, const Eigen::MatrixBase<DerivedT
     torque_sum += c.target_torque;
   }
   data.qdd = Q - rd.bias;
-  SolveSymmetricPositiveDefinite(rd.mass_matrix, data.cholesky, data.qdd);
+  SolveMassMatrix(robot, rd.mass_matrix, data.cholesky, data.qdd);
   data.target_acceleration = force_sum / S(model.target.mass);
   data.target_angular_acceleration = torque_sum / S(model.target.inertia);
 
