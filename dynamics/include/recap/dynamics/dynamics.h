@@ -172,25 +172,49 @@ struct TipJacobians {
 };
 
 // Needs ForwardKinematics and ComputeMassMatrix.
+// Written out rather than through PointJacobian and Eigen products of dynamic blocks: the
+// rows of J_b are (1, 0, a), (0, 1, b), (0, 0, 1) for each tip, so J_b C with C = H_b^-1 H_bm
+// is a few scaled rows of C. The controller and the singularity check call this at every
+// state derivative and output point.
 template <typename S>
 void ComputeTipJacobians(const Robot& robot, const RobotData<S>& d, TipJacobians<S>& out) {
   const int n = robot.NumJoints();
-  Mat2N<S> Jp(2, robot.Dof());
-  out.joints.resize(6, n);
+  out.joints.setZero(6, n);
+  out.base.setZero();
+  std::array<Vec2<S>, kNumArms> lever;  // z x (P - r0): the tip's column for theta0
   for (int k = 0; k < kNumArms; ++k) {
-    const BodyId last = LastLink(robot, k);
-    PointJacobian(robot, d, last, d.tip_position[k], Jp);
-    out.base.template block<2, 3>(3 * k, 0) = Jp.template leftCols<3>();
-    out.joints.template middleRows<2>(3 * k) = Jp.rightCols(n);
-    out.base.row(3 * k + 2) << S(0), S(0), S(1);
-    out.joints.row(3 * k + 2).setZero();
+    const Vec2<S>& tip = d.tip_position[k];
+    lever[k] = Perp(Vec2<S>(tip - d.base_position));
+    out.base(3 * k, 0) = S(1);
+    out.base(3 * k + 1, 1) = S(1);
+    out.base(3 * k, 2) = lever[k].x();
+    out.base(3 * k + 1, 2) = lever[k].y();
+    out.base(3 * k + 2, 2) = S(1);
     const int offset = robot.JointOffset(k) - kBaseDof;
-    for (int i = 0; i < robot.NumLinks(k); ++i) out.joints(3 * k + 2, offset + i) = S(1);
+    for (int i = 0; i < robot.NumLinks(k); ++i) {
+      const Vec2<S> column = Perp(Vec2<S>(tip - d.joint_position[k][i]));
+      out.joints(3 * k, offset + i) = column.x();
+      out.joints(3 * k + 1, offset + i) = column.y();
+      out.joints(3 * k + 2, offset + i) = S(1);
+    }
   }
   const Eigen::Matrix<S, 3, 3> Hb = d.mass_matrix.template topLeftCorner<3, 3>();
   out.base_inertia_inverse = Hb.inverse();
-  out.generalized = out.joints - out.base * (out.base_inertia_inverse *
-                                             d.mass_matrix.topRightCorner(3, n));
+  out.generalized.resize(6, n);
+  for (int j = 0; j < n; ++j) {
+    // Column j of C = H_b^-1 H_bm.
+    Eigen::Matrix<S, 3, 1> c;
+    for (int r = 0; r < 3; ++r) {
+      c(r) = out.base_inertia_inverse(r, 0) * d.mass_matrix(0, kBaseDof + j) +
+             out.base_inertia_inverse(r, 1) * d.mass_matrix(1, kBaseDof + j) +
+             out.base_inertia_inverse(r, 2) * d.mass_matrix(2, kBaseDof + j);
+    }
+    for (int k = 0; k < kNumArms; ++k) {
+      out.generalized(3 * k, j) = out.joints(3 * k, j) - c(0) - lever[k].x() * c(2);
+      out.generalized(3 * k + 1, j) = out.joints(3 * k + 1, j) - c(1) - lever[k].y() * c(2);
+      out.generalized(3 * k + 2, j) = out.joints(3 * k + 2, j) - c(2);
+    }
+  }
 }
 
 }  // namespace recap::dynamics
