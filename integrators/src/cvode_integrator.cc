@@ -8,6 +8,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <stdexcept>
+#include <vector>
 
 namespace recap::integrators {
 namespace {
@@ -48,7 +49,20 @@ void CvodeIntegrator::Configure(OdeSystem& system) {
   matrix_.reset(SUNDenseMatrix(n, n, Context()));
   if (!matrix_) throw std::runtime_error("SUNDenseMatrix failed");
   internal::InstallCompiledDenseMatrixOps(matrix_.get());
-  linear_solver_.reset(internal::MakeSmallDenseSolver(n, Context()));
+  // The kinematic pairs' rows are eliminated only where the matrix is I - gamma J of f
+  // itself (the pairs describe f, so any Jacobian of it, exact or a difference quotient).
+  const std::vector<OdeSystem::KinematicPair> pairs = system.KinematicPairs();
+  std::vector<bool> eliminated(static_cast<std::size_t>(n), false);
+  for (const auto& [i, j] : pairs) {
+    if (i < 0 || i >= n || j < 0 || j >= n || i == j || eliminated[static_cast<std::size_t>(i)])
+      throw std::invalid_argument("KinematicPairs: a pair outside the Newton system or repeated");
+    eliminated[static_cast<std::size_t>(i)] = true;
+  }
+  for (const auto& [i, j] : pairs) {
+    if (eliminated[static_cast<std::size_t>(j)])
+      throw std::invalid_argument("KinematicPairs: a velocity that is itself a position of a pair");
+  }
+  linear_solver_.reset(internal::MakeSmallDenseSolver(n, Context(), pairs));
   if (!linear_solver_) throw std::runtime_error("creating the dense linear solver failed");
   Check(CVodeSetLinearSolver(mem, linear_solver_.get(), matrix_.get()), "SetLinearSolver");
   if (Options().system_jacobian && system.HasJacobian()) {

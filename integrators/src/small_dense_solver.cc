@@ -66,9 +66,41 @@ RECAP_SOLVER_CLONES void SolveInPlace(int n, const double* __restrict lu,
 
 namespace {
 
+// With kinematic pairs (OdeSystem::KinematicPairs: f_i = x_j), row i of A = I - gamma J is
+// 1 on the diagonal and c_i = -gamma J_ij (-gamma, or a difference quotient's value of it) at
+// column j, exact zeros elsewhere: x_i = b_i - c_i x_j is eliminated before the
+// factorisation, which works on the Schur complement of the rest R,
+//   S = A_RR - sum over pairs of A_R,i c_i e_j^T,   rhs_R = b_R - A_RK b_K,
+// 18 unknowns instead of the capture ODE's 27.
 struct Content {
-  explicit Content(int n) : pivots(static_cast<std::size_t>(n)) {}
+  Content(int n, std::span<const std::pair<int, int>> pairs)
+      : n(n), pivots(static_cast<std::size_t>(n)), position_in_rest(static_cast<std::size_t>(n), -1) {
+    std::vector<bool> eliminated(static_cast<std::size_t>(n), false);
+    for (const auto& [i, j] : pairs) eliminated[static_cast<std::size_t>(i)] = true;
+    for (const auto& [i, j] : pairs) {
+      kinematic.push_back(i);
+      partner.push_back(j);
+    }
+    for (int i = 0; i < n; ++i) {
+      if (eliminated[static_cast<std::size_t>(i)]) continue;
+      position_in_rest[static_cast<std::size_t>(i)] = static_cast<int>(rest.size());
+      rest.push_back(i);
+    }
+    for (int j : partner) partner_in_rest.push_back(position_in_rest[static_cast<std::size_t>(j)]);
+    const std::size_t m = rest.size();
+    coefficient.resize(kinematic.size());
+    schur.resize(m * m);
+    coupling.resize(m * kinematic.size());
+    reduced.resize(m);
+  }
+  int n;
   std::vector<int> pivots;
+  std::vector<int> kinematic, partner, partner_in_rest;  // the pairs (i, j), j's place in R
+  std::vector<int> rest, position_in_rest;                // R, and each row's place in it
+  std::vector<double> coefficient;                        // c_i at the last set-up
+  std::vector<double> schur;     // S, then its LU factors (|R| x |R|, column-major)
+  std::vector<double> coupling;  // A_RK, a column of |R| per pair
+  std::vector<double> reduced;   // rhs_R
   int last_flag = 0;
 };
 
@@ -83,11 +115,35 @@ int Initialize(SUNLinearSolver s) {
 
 // CVODE forms I - gamma J afresh in A before every set-up, so A may hold the factors: a zero
 // pivot is reported as SUNDIALS' dense solver reports it (a positive flag: CVODE retries
-// with a smaller step).
+// with a smaller step). With kinematic pairs the Schur complement is factorised apart.
 int Setup(SUNLinearSolver s, SUNMatrix a) {
   Content* c = Get(s);
   const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
-  c->last_flag = FactorInPlace(n, SUNDenseMatrix_Data(a), c->pivots);
+  double* data = SUNDenseMatrix_Data(a);
+  if (c->kinematic.empty() || n != c->n) {
+    c->last_flag = FactorInPlace(n, data, c->pivots);
+    return c->last_flag;
+  }
+  const int m = static_cast<int>(c->rest.size());
+  const int* rest = c->rest.data();
+  for (int jr = 0; jr < m; ++jr) {
+    const double* column = data + static_cast<std::size_t>(rest[jr]) * n;
+    double* out = &c->schur[static_cast<std::size_t>(jr) * m];
+    for (int ir = 0; ir < m; ++ir) out[ir] = column[rest[ir]];
+  }
+  for (std::size_t k = 0; k < c->kinematic.size(); ++k) {
+    const int i = c->kinematic[k];
+    const double ci = data[static_cast<std::size_t>(c->partner[k]) * n + i];
+    c->coefficient[k] = ci;
+    const double* column = data + static_cast<std::size_t>(i) * n;
+    double* coupling = &c->coupling[k * m];
+    double* out = &c->schur[static_cast<std::size_t>(c->partner_in_rest[k]) * m];
+    for (int ir = 0; ir < m; ++ir) {
+      coupling[ir] = column[rest[ir]];
+      out[ir] -= coupling[ir] * ci;
+    }
+  }
+  c->last_flag = FactorInPlace(m, c->schur.data(), c->pivots);
   return c->last_flag;
 }
 
@@ -96,8 +152,35 @@ int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b, realtype /*tol
   const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
   double* xd = N_VGetArrayPointer(x);
   const double* bd = N_VGetArrayPointer(b);
-  if (xd != bd) std::copy(bd, bd + n, xd);
-  SolveInPlace(n, SUNDenseMatrix_Data(a), c->pivots, xd);
+  if (c->kinematic.empty() || n != c->n) {
+    if (xd != bd) std::copy(bd, bd + n, xd);
+    SolveInPlace(n, SUNDenseMatrix_Data(a), c->pivots, xd);
+    c->last_flag = SUNLS_SUCCESS;
+    return SUNLS_SUCCESS;
+  }
+  const int m = static_cast<int>(c->rest.size());
+  const int pairs = static_cast<int>(c->kinematic.size());
+  // Locals, so that the loops need not reload the vectors' pointers after each store.
+  const int* __restrict rest = c->rest.data();
+  const int* __restrict kinematic = c->kinematic.data();
+  const int* __restrict partner = c->partner_in_rest.data();
+  const double* __restrict coefficient = c->coefficient.data();
+  const double* __restrict couplings = c->coupling.data();
+  double* __restrict y = c->reduced.data();
+  for (int ir = 0; ir < m; ++ir) y[ir] = bd[rest[ir]];
+  for (int k = 0; k < pairs; ++k) {  // rhs_R = b_R - A_RK b_K
+    const double bk = bd[kinematic[k]];
+    if (bk == 0.0) continue;
+    const double* __restrict coupling = couplings + static_cast<std::size_t>(k) * m;
+    for (int ir = 0; ir < m; ++ir) y[ir] -= coupling[ir] * bk;
+  }
+  SolveInPlace(m, c->schur.data(), c->pivots, y);
+  // x_K from b before x_R overwrites b where x and b are the same vector.
+  for (int k = 0; k < pairs; ++k) {
+    const int i = kinematic[k];
+    xd[i] = bd[i] - coefficient[k] * y[partner[k]];
+  }
+  for (int ir = 0; ir < m; ++ir) xd[rest[ir]] = y[ir];
   c->last_flag = SUNLS_SUCCESS;
   return SUNLS_SUCCESS;
 }
@@ -114,7 +197,8 @@ int Free(SUNLinearSolver s) {
 
 }  // namespace
 
-SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context) {
+SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context,
+                                     std::span<const std::pair<int, int>> kinematic_pairs) {
   SUNLinearSolver s = SUNLinSolNewEmpty(context);
   if (s == nullptr) return nullptr;
   s->ops->gettype = GetType;
@@ -127,7 +211,7 @@ SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context) {
   // Plain new (not nothrow) so that a program that replaces operator new/delete, as the
   // allocation tests do, allocates and frees the content with the same pair.
   try {
-    s->content = new Content(size);
+    s->content = new Content(size, kinematic_pairs);
   } catch (const std::bad_alloc&) {
     SUNLinSolFreeEmpty(s);
     return nullptr;

@@ -14,11 +14,16 @@
 #include <sundials/sundials_linearsolver.h>
 
 #include <span>
+#include <utility>
 
 namespace recap::integrators::internal {
 
-// Returns nullptr on failure. Free with SUNLinSolFree.
-SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context);
+// Returns nullptr on failure. Free with SUNLinSolFree. `kinematic_pairs` (i, j): rows of the
+// Newton matrix I - gamma J whose only off-diagonal entry is at column j, because f_i = x_j
+// (OdeSystem::KinematicPairs); they are eliminated before the factorisation (the .cc says
+// how). Every i distinct, no j among the i, all below `size`.
+SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context,
+                                     std::span<const std::pair<int, int>> kinematic_pairs = {});
 
 // The factorisation itself, on an n x n column-major array: P A = L U in place (L unit
 // lower, U upper), pivots[k] the row swapped with row k at step k. Returns 0, or k + 1 if

@@ -242,6 +242,19 @@ void CaptureOde::EvaluateIntegrandsForObservation(std::span<const double> y) {
   observation_valid_ = true;
 }
 
+std::vector<integrators::OdeSystem::KinematicPair> CaptureOde::KinematicPairs() const {
+  const dynamics::StateLayout& L = layout_;
+  const int b = dynamics::kBaseDof;
+  // The index in y of the full state's component k (Expand: y drops the base velocity).
+  auto in_y = [&](int k) { return !reduced_ || k < L.qd ? k : k - b; };
+  std::vector<KinematicPair> pairs;
+  for (int k = reduced_ ? b : 0; k < L.dof; ++k) pairs.emplace_back(in_y(L.q + k), in_y(L.qd + k));
+  for (int k = 0; k < 2; ++k)
+    pairs.emplace_back(in_y(L.target_position + k), in_y(L.target_velocity + k));
+  pairs.emplace_back(in_y(L.target_angle), in_y(L.target_rate));
+  return pairs;
+}
+
 int CaptureOde::Jacobian(double /*t*/, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) {
   // Forward mode in passes of kJetWidth directions over the columns that can be non-zero
   // (the quadratures' columns are zero: nothing depends on them).

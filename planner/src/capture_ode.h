@@ -158,6 +158,10 @@ class CaptureOde final : public integrators::OdeSystem {
   // quotients instead).
   bool HasJacobian() const override { return true; }
   int Jacobian(double t, std::span<const double> y, Eigen::Ref<Eigen::MatrixXd> J) override;
+  // The positions whose derivative is a velocity of y: the joint angles (and the base's in
+  // the full formulation; in the momentum formulation its velocity is not in y) and the
+  // target's coordinates.
+  std::vector<KinematicPair> KinematicPairs() const override;
 
   // At a y QuadratureRhs has just been evaluated at (CVODE's check at each step's end), the
   // events are read off that evaluation (event_reuses() counts it).

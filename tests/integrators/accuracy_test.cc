@@ -1,6 +1,9 @@
 // Accuracy: convergence at each integrator's order on a problem with a closed form, a stiff
 // problem that only BDF solves in few steps, and CVODE's use of a system's own Jacobian.
 #include <array>
+#include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "integrator_test_support.h"
 
@@ -109,6 +112,65 @@ TEST(CvodeJacobianTest, AnalyticJacobianReplacesDifferenceQuotients) {
             << " jacobians; analytic: " << analytic->Stats().steps << " steps, "
             << analytic->Stats().rhs_evaluations << " rhs, "
             << analytic->Stats().jacobian_evaluations << " jacobians\n";
+}
+
+// Three masses on springs with stiff dampers, q'' = -K q - C q' (positions first, then
+// velocities): declaring the pairs (q_i, v_i) lets CVODE's linear solver eliminate the
+// position rows. The solution is the one without the declaration, to the tolerances.
+class DampedChain : public OdeSystem {
+ public:
+  explicit DampedChain(bool declare) : declare_(declare) {}
+  int Size() const override { return 6; }
+  int Rhs(double, std::span<const double> x, std::span<double> xdot) override {
+    for (int i = 0; i < 3; ++i) xdot[i] = x[3 + i];
+    for (int i = 0; i < 3; ++i) {
+      const double left = i > 0 ? x[i - 1] : 0.0, right = i < 2 ? x[i + 1] : 0.0;
+      const double vleft = i > 0 ? x[3 + i - 1] : 0.0, vright = i < 2 ? x[3 + i + 1] : 0.0;
+      xdot[3 + i] = -100.0 * (2 * x[i] - left - right) - 500.0 * (2 * x[3 + i] - vleft - vright);
+    }
+    return 0;
+  }
+  std::vector<KinematicPair> KinematicPairs() const override {
+    if (!declare_) return {};
+    return {{0, 3}, {1, 4}, {2, 5}};
+  }
+
+ private:
+  bool declare_;
+};
+
+TEST(CvodeKinematicPairsTest, EliminatedPositionRowsGiveTheSameSolution) {
+  DampedChain plain(false), declared(true);
+  auto a = MakeIntegrator(CvodeTraits::Stiff());
+  auto b = MakeIntegrator(CvodeTraits::Stiff());
+  const double y0[6] = {0.1, -0.2, 0.05, 1.0, 0.0, -1.0};
+  a->Initialize(plain, 0.0, y0);
+  b->Initialize(declared, 0.0, y0);
+  ASSERT_EQ(a->Advance(2.0, 2.0).status, AdvanceStatus::kOk);
+  ASSERT_EQ(b->Advance(2.0, 2.0).status, AdvanceStatus::kOk);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(a->State()[i], b->State()[i], 1e-7) << i;
+  // Stiff (damping rates up to 2000 1/s): the Newton iterations converge as well.
+  EXPECT_LE(b->Stats().steps, a->Stats().steps * 11 / 10);
+}
+
+class BadPairs : public DampedChain {
+ public:
+  explicit BadPairs(std::vector<KinematicPair> pairs) : DampedChain(true), pairs_(std::move(pairs)) {}
+  std::vector<KinematicPair> KinematicPairs() const override { return pairs_; }
+
+ private:
+  std::vector<KinematicPair> pairs_;
+};
+
+TEST(CvodeKinematicPairsTest, PairsOutsideTheSystemOrChainedAreRefused) {
+  const double y0[6] = {0.1, -0.2, 0.05, 1.0, 0.0, -1.0};
+  for (const std::vector<OdeSystem::KinematicPair>& pairs :
+       {std::vector<OdeSystem::KinematicPair>{{0, 6}}, {{0, 0}}, {{0, 3}, {0, 4}},
+        {{0, 3}, {3, 4}}}) {
+    BadPairs system(pairs);
+    auto integrator = MakeIntegrator(CvodeTraits::Stiff());
+    EXPECT_THROW(integrator->Initialize(system, 0.0, y0), std::invalid_argument);
+  }
 }
 
 // Keeping the Jacobian longer (IntegratorOptions::max_steps_between_jacobians) reaches CVODE:

@@ -1,5 +1,6 @@
 // The Newton iteration's linear solver (integrators/src/small_dense_solver.h): LU with
-// partial pivoting against Eigen's, and through the SUNLinearSolver interface CVODE calls.
+// partial pivoting against Eigen's, through the SUNLinearSolver interface CVODE calls, and
+// with kinematic rows (f_i = x_j) eliminated first.
 #include "small_dense_solver.h"
 
 #include <gtest/gtest.h>
@@ -111,6 +112,52 @@ TEST_P(SmallDenseSolver, SolvesThroughTheSundialsInterface) {
   N_VDestroy(b);
   SUNMatDestroy(matrix);
   SUNLinSolFree(solver);
+  SUNContext_Free(&context);
+}
+
+// A second-order system's I - gamma J: rows i of positions whose derivative is the unknown
+// j(i) (f_i = x_j: 1 on the diagonal, -gamma at j, exact zeros elsewhere), the capture
+// ODE's arrangement (positions first, their velocities after, other unknowns at the end).
+TEST(SmallDenseSolverKinematic, EliminatesPositionRowsAndSolvesLikeTheFullLu) {
+  SUNContext context = nullptr;
+  ASSERT_EQ(SUNContext_Create(nullptr, &context), 0);
+  std::mt19937_64 rng(8);
+  for (const auto& [n, positions] : {std::pair{27, 9}, std::pair{12, 5}, std::pair{3, 1}}) {
+    SCOPED_TRACE(n);
+    for (double gamma : {1e-4, 0.05, 3.0}) {
+      Eigen::MatrixXd A = IterationMatrix(n, gamma, rng);
+      std::vector<std::pair<int, int>> pairs;
+      for (int i = 0; i < positions; ++i) {
+        const int j = positions + i;  // its velocity
+        A.row(i).setZero();
+        A(i, i) = 1.0;
+        A(i, j) = -gamma;
+        pairs.emplace_back(i, j);
+      }
+      SUNLinearSolver solver = MakeSmallDenseSolver(n, context, pairs);
+      ASSERT_NE(solver, nullptr);
+      SUNMatrix matrix = SUNDenseMatrix(n, n, context);
+      N_Vector x = N_VNew_Serial(n, context), b = N_VNew_Serial(n, context);
+      Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n) = A;
+      const Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
+      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) = rhs;
+      ASSERT_EQ(SUNLinSolSetup(solver, matrix), SUNLS_SUCCESS);
+      // The matrix is left as it was (the Schur complement is factorised apart), so CVODE's
+      // A is still I - gamma J after the set-up.
+      EXPECT_EQ(Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n), A);
+      const Eigen::VectorXd expected = A.partialPivLu().solve(rhs);
+      ASSERT_EQ(SUNLinSolSolve(solver, matrix, x, b, 0.0), SUNLS_SUCCESS);
+      EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(x), n) - expected).norm(),
+                1e-12 * expected.norm());
+      ASSERT_EQ(SUNLinSolSolve(solver, matrix, b, b, 0.0), SUNLS_SUCCESS);  // in place
+      EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) - expected).norm(),
+                1e-12 * expected.norm());
+      N_VDestroy(x);
+      N_VDestroy(b);
+      SUNMatDestroy(matrix);
+      SUNLinSolFree(solver);
+    }
+  }
   SUNContext_Free(&context);
 }
 

@@ -133,6 +133,19 @@ TEST_P(CaptureOdeJacobian, MatchesCentralDifferencesInEveryPhaseInAndOutOfContac
       } else {
         EXPECT_EQ(stiffness_block, 0.0);
       }
+      // The kinematic pairs CVODE's linear solver eliminates: f_i = y_j exactly, so row i of
+      // df/dy is e_j, in the differences too (the base's velocity is in y only in the full
+      // formulation: 12 pairs there, 9 in the momentum formulation).
+      const auto pairs = ode.KinematicPairs();
+      EXPECT_EQ(pairs.size(), formulation == Formulation::kMomentum ? 9u : 12u);
+      for (const auto& [i, j] : pairs) {
+        ASSERT_LT(j, m);
+        Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+        e(j) = 1.0;
+        EXPECT_EQ(J_full.row(i), e) << "pair " << i << ", " << j;
+        EXPECT_EQ(f0(i), y(j)) << "pair " << i << ", " << j;
+        EXPECT_LT((fd.row(i) - e).cwiseAbs().maxCoeff(), 1e-9);
+      }
       // Nothing depends on the quadratures (what lets CVODE integrate them apart): their
       // columns are zero, exactly, in the differences too.
       EXPECT_EQ(J_full.rightCols(n - m).cwiseAbs().maxCoeff(), 0.0);

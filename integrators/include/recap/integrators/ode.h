@@ -45,6 +45,8 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <span>
+#include <utility>
+#include <vector>
 
 namespace recap::integrators {
 
@@ -98,6 +100,13 @@ class OdeSystem {
   virtual int Jacobian(double /*t*/, std::span<const double> /*x*/, Eigen::Ref<Eigen::MatrixXd> /*J*/) {
     return -1;
   }
+  // Optional: pairs (i, j), i != j, of components whose derivative is another component,
+  // f_i(t, x) = x_j exactly (a position and its velocity), each j not itself among the i
+  // and outside the quadratures; read at Initialize. CVODE's linear solver then eliminates
+  // these rows of its Newton system before factorising (a second-order system's positions).
+  // A wrong pair costs Newton convergence, not accuracy: the error test still holds.
+  using KinematicPair = std::pair<int, int>;
+  virtual std::vector<KinematicPair> KinematicPairs() const { return {}; }
 };
 
 }  // namespace recap::integrators
