@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <random>
+#include <utility>
 #include <vector>
 
 namespace recap::integrators::internal {
@@ -81,6 +82,33 @@ TEST_P(SmallDenseSolver, PivotsPastZerosAndReportsAZeroPivot) {
   EXPECT_EQ(FactorInPlace(n, lu.data(), pivots), 2);
 }
 
+// Sets `solver` up on A and solves A x = b through the SUNLinearSolver interface, with x and b
+// distinct and the same vector, against Eigen's PartialPivLU. `matrix_kept`: the set-up
+// leaves A as it was (the kinematic rows' Schur complement is factorised apart).
+void ExpectSolvesThroughTheInterface(SUNContext context, SUNLinearSolver solver,
+                                     const Eigen::MatrixXd& A, bool matrix_kept) {
+  const int n = static_cast<int>(A.rows());
+  SUNMatrix matrix = SUNDenseMatrix(n, n, context);
+  N_Vector x = N_VNew_Serial(n, context), b = N_VNew_Serial(n, context);
+  Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n) = A;
+  const Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
+  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) = rhs;
+  ASSERT_EQ(SUNLinSolSetup(solver, matrix), SUNLS_SUCCESS);
+  if (matrix_kept) {
+    EXPECT_EQ(Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n), A);
+  }
+  const Eigen::VectorXd expected = A.partialPivLu().solve(rhs);
+  ASSERT_EQ(SUNLinSolSolve(solver, matrix, x, b, 0.0), SUNLS_SUCCESS);
+  EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(x), n) - expected).norm(),
+            1e-12 * expected.norm());
+  ASSERT_EQ(SUNLinSolSolve(solver, matrix, b, b, 0.0), SUNLS_SUCCESS);  // in place
+  EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) - expected).norm(),
+            1e-12 * expected.norm());
+  N_VDestroy(x);
+  N_VDestroy(b);
+  SUNMatDestroy(matrix);
+}
+
 // What CVODE calls: setup factors the SUNDenseMatrix in place, solve works with x and b
 // distinct or the same vector.
 TEST_P(SmallDenseSolver, SolvesThroughTheSundialsInterface) {
@@ -89,28 +117,10 @@ TEST_P(SmallDenseSolver, SolvesThroughTheSundialsInterface) {
   ASSERT_EQ(SUNContext_Create(nullptr, &context), 0);
   SUNLinearSolver solver = MakeSmallDenseSolver(n, context);
   ASSERT_NE(solver, nullptr);
-  SUNMatrix matrix = SUNDenseMatrix(n, n, context);
-  N_Vector x = N_VNew_Serial(n, context), b = N_VNew_Serial(n, context);
   std::mt19937_64 rng(6);
-  const Eigen::MatrixXd A = IterationMatrix(n, 0.05, rng);
-  Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n) = A;
-  const Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
-  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) = rhs;
-
   EXPECT_EQ(SUNLinSolGetType(solver), SUNLINEARSOLVER_DIRECT);
   EXPECT_EQ(SUNLinSolInitialize(solver), SUNLS_SUCCESS);
-  ASSERT_EQ(SUNLinSolSetup(solver, matrix), SUNLS_SUCCESS);
-  ASSERT_EQ(SUNLinSolSolve(solver, matrix, x, b, 0.0), SUNLS_SUCCESS);
-  const Eigen::VectorXd expected = A.partialPivLu().solve(rhs);
-  EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(x), n) - expected).norm(),
-            1e-12 * expected.norm());
-  ASSERT_EQ(SUNLinSolSolve(solver, matrix, b, b, 0.0), SUNLS_SUCCESS);  // in place
-  EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) - expected).norm(),
-            1e-12 * expected.norm());
-
-  N_VDestroy(x);
-  N_VDestroy(b);
-  SUNMatDestroy(matrix);
+  ExpectSolvesThroughTheInterface(context, solver, IterationMatrix(n, 0.05, rng), false);
   SUNLinSolFree(solver);
   SUNContext_Free(&context);
 }
@@ -136,25 +146,7 @@ TEST(SmallDenseSolverKinematic, EliminatesPositionRowsAndSolvesLikeTheFullLu) {
       }
       SUNLinearSolver solver = MakeSmallDenseSolver(n, context, pairs);
       ASSERT_NE(solver, nullptr);
-      SUNMatrix matrix = SUNDenseMatrix(n, n, context);
-      N_Vector x = N_VNew_Serial(n, context), b = N_VNew_Serial(n, context);
-      Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n) = A;
-      const Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
-      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) = rhs;
-      ASSERT_EQ(SUNLinSolSetup(solver, matrix), SUNLS_SUCCESS);
-      // The matrix is left as it was (the Schur complement is factorised apart), so CVODE's
-      // A is still I - gamma J after the set-up.
-      EXPECT_EQ(Eigen::Map<Eigen::MatrixXd>(SUNDenseMatrix_Data(matrix), n, n), A);
-      const Eigen::VectorXd expected = A.partialPivLu().solve(rhs);
-      ASSERT_EQ(SUNLinSolSolve(solver, matrix, x, b, 0.0), SUNLS_SUCCESS);
-      EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(x), n) - expected).norm(),
-                1e-12 * expected.norm());
-      ASSERT_EQ(SUNLinSolSolve(solver, matrix, b, b, 0.0), SUNLS_SUCCESS);  // in place
-      EXPECT_LE((Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(b), n) - expected).norm(),
-                1e-12 * expected.norm());
-      N_VDestroy(x);
-      N_VDestroy(b);
-      SUNMatDestroy(matrix);
+      ExpectSolvesThroughTheInterface(context, solver, A, true);
       SUNLinSolFree(solver);
     }
   }
