@@ -58,26 +58,20 @@ void CaptureOde::Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>
                                      model_.target.inertia * x(layout_.target_rate));
   const dynamics::Vec2<S> r0 = x.template segment<2>(layout_.q);
   const Eigen::Matrix<S, 3, 1> l_b(p_c.x(), p_c.y(), l_c - dynamics::Cross<S>(r0, p_c));
-  // H_b v_b = l_b - H_bm phi_dot in plain loops and a 3 x 3 Cholesky written out: Eigen's
+  // H_b v_b = l_b - H_bm phi_dot in plain loops and a fixed-size 3 x 3 Cholesky: Eigen's
   // product of the 3 x n block calls its general kernel, and the two together cost more
   // than the rest of this function (ten thousand times a run).
   const auto& H = rd.mass_matrix;
-  Eigen::Matrix<S, 3, 1> r = l_b;
+  Eigen::Matrix<S, 3, 1> v = l_b;
   for (int j = 0; j < n; ++j) {
     const S rate = x(layout_.qd + b + j);
-    for (int i = 0; i < 3; ++i) r(i) -= H(i, b + j) * rate;
+    for (int i = 0; i < 3; ++i) v(i) -= H(i, b + j) * rate;
   }
-  using std::sqrt;
-  const S l00 = sqrt(H(0, 0));
-  const S l10 = H(1, 0) / l00, l20 = H(2, 0) / l00;
-  const S l11 = sqrt(H(1, 1) - l10 * l10);
-  const S l21 = (H(2, 1) - l20 * l10) / l11;
-  const S l22 = sqrt(H(2, 2) - l20 * l20 - l21 * l21);
-  const S y0 = r(0) / l00, y1 = (r(1) - l10 * y0) / l11, y2 = (r(2) - l20 * y0 - l21 * y1) / l22;
-  const S v2 = y2 / l22, v1 = (y1 - l21 * v2) / l11, v0 = (y0 - l10 * v1 - l20 * v2) / l00;
-  x(layout_.qd) = v0;
-  x(layout_.qd + 1) = v1;
-  x(layout_.qd + 2) = v2;
+  Eigen::Matrix<S, 3, 3> l = H.template topLeftCorner<3, 3>();
+  dynamics::CholeskyInPlace(l);
+  dynamics::LowerSolveInPlace(l, v);
+  dynamics::UpperSolveInPlace(l, v);
+  x.segment(layout_.qd, b) = v;
 }
 
 template <typename S>

@@ -101,36 +101,39 @@ void SolveSymmetricPositiveDefinite(const MatN<S>& a, MatN<S>& factor, VecN<S>& 
   }
 }
 
-namespace internal {
-
-// L L^T = A for a fixed-size SPD A, L in place of A's lower triangle (the upper is not read).
-template <int N>
-void CholeskyInPlace(Eigen::Matrix<double, N, N>& a) {
+// Small fixed-size SPD helpers for any scalar (doubles and the Jacobian's Jets): the solve
+// by arms below, and the momentum formulation's base velocity (planner/src/capture_ode.cc).
+// L L^T = A, L in place of A's lower triangle (the upper is not read).
+template <typename S, int N>
+void CholeskyInPlace(Eigen::Matrix<S, N, N>& a) {
+  using std::sqrt;
   for (int j = 0; j < N; ++j) {
     for (int k = 0; k < j; ++k) a(j, j) -= a(j, k) * a(j, k);
-    a(j, j) = std::sqrt(a(j, j));
+    a(j, j) = sqrt(a(j, j));
     for (int i = j + 1; i < N; ++i) {
       for (int k = 0; k < j; ++k) a(i, j) -= a(i, k) * a(j, k);
       a(i, j) /= a(j, j);
     }
   }
 }
-// B <- L^-1 B and B <- L^-T B for the lower-triangular factor of CholeskyInPlace.
-template <int N, int M>
-void LowerSolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<double, N, M>& b) {
+// B <- L^-1 B and b <- L^-T b for the lower-triangular factor of CholeskyInPlace.
+template <typename S, int N, int M>
+void LowerSolveInPlace(const Eigen::Matrix<S, N, N>& l, Eigen::Matrix<S, N, M>& b) {
   for (int c = 0; c < M; ++c)
     for (int i = 0; i < N; ++i) {
       for (int k = 0; k < i; ++k) b(i, c) -= l(i, k) * b(k, c);
       b(i, c) /= l(i, i);
     }
 }
-template <int N>
-void UpperSolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<double, N, 1>& b) {
+template <typename S, int N>
+void UpperSolveInPlace(const Eigen::Matrix<S, N, N>& l, Eigen::Matrix<S, N, 1>& b) {
   for (int i = N - 1; i >= 0; --i) {
     for (int k = i + 1; k < N; ++k) b(i) -= l(k, i) * b(k);
     b(i) /= l(i, i);
   }
 }
+
+namespace internal {
 
 // H x = b for the mass matrix of a robot with arms of N1 and N2 links: H is an arrowhead,
 //   [ H_bb  H_b1  H_b2 ]
