@@ -44,8 +44,26 @@ endif()
 # --- dependencies (Debian 12 packages; see ../shared/DEPENDENCIES.md and scripts/install-deps)
 find_package(PkgConfig REQUIRED)
 find_package(Eigen3 3.4 REQUIRED CONFIG)
+# SUNDIALS: Debian's own source package built with optimisation (scripts/build-sundials, run
+# by scripts/install-deps) when that build is complete, else Debian's libsundials, which is
+# compiled at -O0 (the same numbers, a run about 10 % slower). `recap version --build` says
+# which library a binary loads.
+set(recap_sundials_default "${PROJECT_SOURCE_DIR}/.deps/sundials-6.4.1+dfsg1-3")
+if(DEFINED ENV{RECAP_SUNDIALS_PREFIX})  # the script's own setting
+  set(recap_sundials_default "$ENV{RECAP_SUNDIALS_PREFIX}")
+endif()
+set(RECAP_SUNDIALS_PREFIX "${recap_sundials_default}" CACHE PATH
+  "Optimised SUNDIALS from scripts/build-sundials (used when complete)")
+if(EXISTS "${RECAP_SUNDIALS_PREFIX}/.recap-build-complete")
+  set(SUNDIALS_DIR "${RECAP_SUNDIALS_PREFIX}/lib/cmake/sundials" CACHE PATH
+    "SUNDIALS' CMake package" FORCE)
+  set(RECAP_SUNDIALS_LIBDIR "${RECAP_SUNDIALS_PREFIX}/lib")
+elseif(SUNDIALS_DIR AND NOT EXISTS "${SUNDIALS_DIR}/SUNDIALSConfig.cmake")
+  unset(SUNDIALS_DIR CACHE)  # a removed optimised build: back to Debian's
+endif()
 find_package(SUNDIALS 6.4 REQUIRED CONFIG
   COMPONENTS cvodes arkode nvecserial sunmatrixdense sunlinsoldense)
+message(STATUS "recap: SUNDIALS ${SUNDIALS_VERSION} from ${SUNDIALS_DIR}")
 find_package(Ceres 2.1 REQUIRED CONFIG)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt>=3.11)
 find_package(NLopt 2.7 CONFIG QUIET

@@ -25,6 +25,7 @@
 #include "recap/common/output.h"
 #include "recap/estimation/estimator.h"
 #include "recap/estimation/observations.h"
+#include "recap/integrators/integrator.h"
 #include "recap/planner/observation_log.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/scenario_io.h"
@@ -291,6 +292,9 @@ void RunBench(const BenchOptions& opts) {
   report["quick"] = quick;
   report["smoke"] = opts.smoke;
   report["repetitions"] = repeat;
+  // Which SUNDIALS the figures were taken with (scripts/build-sundials' or Debian's -O0 build).
+  report["sundials"] = integrators::SundialsLibrary();
+  fmt::print("{}\n", integrators::SundialsLibrary());
 
   // 1. paper-simulation with each integrator.
   const planner::Scenario base = planner::PaperSimulationScenario();

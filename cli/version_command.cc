@@ -6,6 +6,7 @@
 
 #include "commands.h"
 #include "recap/common/version.h"
+#include "recap/integrators/integrator.h"
 
 namespace recap::cli {
 namespace {
@@ -26,6 +27,7 @@ void PrintVersion(bool build) {
   fmt::print("sanitizers: {}\n", kSanitized ? "address, undefined" : "none");
   fmt::print("fmt {}.{}.{}, CLI11 {}\n", FMT_VERSION / 10000, FMT_VERSION / 100 % 100,
              FMT_VERSION % 100, CLI11_VERSION);
+  fmt::print("{}\n", integrators::SundialsLibrary());
 }
 
 }  // namespace

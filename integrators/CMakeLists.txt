@@ -20,4 +20,4 @@ target_compile_features(recap_integrators PUBLIC cxx_std_20)
 target_link_libraries(recap_integrators
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvodes SUNDIALS::arkode SUNDIALS::nvecserial
-          SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
+          SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense ${CMAKE_DL_LIBS})

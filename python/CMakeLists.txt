@@ -24,6 +24,11 @@ foreach(layer reports tuning studies estimation planner optimization integrators
   endif()
 endforeach()
 target_link_libraries(recap_python PRIVATE ${recap_python_layers} fmt::fmt Threads::Threads)
+# The installed module keeps the run path to the optimised SUNDIALS of scripts/build-sundials
+# (outside the system's library directories; CMake counts it as inside the project).
+if(RECAP_SUNDIALS_LIBDIR)
+  set_property(TARGET recap_python APPEND PROPERTY INSTALL_RPATH "${RECAP_SUNDIALS_LIBDIR}")
+endif()
 
 # `cmake --install build --component python` puts the module where Debian's python3 looks
 # (/usr/local/lib/python3.X/dist-packages under the default prefix); docs/python.md.

@@ -2,12 +2,32 @@
 
 #include "compiled_sundials_ops.h"
 
+#include <cvodes/cvodes.h>
+#include <dlfcn.h>
+#include <sundials/sundials_version.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <Eigen/Core>
 #include <cstdlib>
 #include <exception>
 #include <stdexcept>
+#include <string>
+
+#include "recap/integrators/integrator.h"
+
+namespace recap::integrators {
+
+std::string SundialsLibrary() {
+  char version[64] = "unknown";
+  SUNDIALSGetVersion(version, static_cast<int>(sizeof version));
+  Dl_info info{};
+  const bool found = dladdr(reinterpret_cast<void*>(&CVodeCreate), &info) != 0 &&
+                     info.dli_fname != nullptr;
+  return std::string("SUNDIALS ") + version + " (" +
+         (found ? info.dli_fname : "library file unknown") + ")";
+}
+
+}  // namespace recap::integrators
 
 namespace recap::integrators::internal {
 namespace {

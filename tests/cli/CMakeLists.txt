@@ -2,7 +2,8 @@
 recap_add_test(cli_test SOURCES cli_test.cc)
 target_compile_definitions(cli_test PRIVATE
   RECAP_EXECUTABLE="$<TARGET_FILE:recap>" RECAP_EXPECTED_VERSION="${PROJECT_VERSION}"
-  RECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  RECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  RECAP_SYSTEM_LIBDIR="/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}")
 add_dependencies(cli_test recap)
 
 add_test(NAME check_layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers)

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -13,6 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -58,7 +60,9 @@ class CaptureFile {
   int fd_ = -1;
 };
 
-Outcome RunRecap(const std::vector<std::string>& args) {
+// `extra_env`: "NAME=value" entries that replace the test's own of the same names.
+Outcome RunRecap(const std::vector<std::string>& args,
+                 const std::vector<std::string>& extra_env = {}) {
   CaptureFile out, err;
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
@@ -72,8 +76,20 @@ Outcome RunRecap(const std::vector<std::string>& args) {
   for (std::string& arg : argv_storage) argv.push_back(arg.data());
   argv.push_back(nullptr);
 
+  std::vector<std::string> env_storage = extra_env;
+  std::vector<char*> env;
+  for (std::string& entry : env_storage) env.push_back(entry.data());
+  for (char** entry = environ; *entry != nullptr; ++entry) {
+    const std::string_view inherited(*entry);
+    const auto overridden = [&](const std::string& mine) {
+      return inherited.substr(0, inherited.find('=') + 1) == mine.substr(0, mine.find('=') + 1);
+    };
+    if (std::none_of(extra_env.begin(), extra_env.end(), overridden)) env.push_back(*entry);
+  }
+  env.push_back(nullptr);
+
   pid_t pid = 0;
-  const int spawn_error = posix_spawn(&pid, RECAP_EXECUTABLE, &actions, nullptr, argv.data(), environ);
+  const int spawn_error = posix_spawn(&pid, RECAP_EXECUTABLE, &actions, nullptr, argv.data(), env.data());
   posix_spawn_file_actions_destroy(&actions);
   if (spawn_error != 0) {
     throw std::runtime_error("posix_spawn " RECAP_EXECUTABLE ": " +
@@ -211,6 +227,57 @@ TEST(Cli, EstimateThatDoesNotConvergeExitsThreeAndWritesTheOutcome) {
   EXPECT_EQ(bad.status, 2);
   EXPECT_THAT(bad.err, HasSubstr("bad.csv:3: column target_y_m: 'abc' is not a finite number"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/bad"));
+  std::filesystem::remove_all(dir);
+}
+
+std::string LineStartingWith(const std::string& text, const std::string& prefix) {
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind(prefix, 0) == 0) return line;
+  }
+  return "";
+}
+
+std::string FileContents(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// scripts/build-sundials compiles Debian's SUNDIALS source with the optimisation Debian's own
+// build drops. Same source, same arithmetic: paper-simulation's whole time series and event
+// list must be the same bytes when the process loads Debian's libsundials instead (the
+// RUNPATH gives way to LD_LIBRARY_PATH). Skipped when this build links Debian's library.
+TEST(OptimisedSundials, GivesTheSameNumbersAsDebiansLibrary) {
+  const std::string system_dir = RECAP_SYSTEM_LIBDIR;
+  const std::vector<std::string> debian = {"LD_LIBRARY_PATH=" + system_dir};
+  const std::string ours = LineStartingWith(RunRecap({"version", "--build"}).out, "SUNDIALS ");
+  ASSERT_THAT(ours, StartsWith("SUNDIALS 6.4.1 ("));
+  if (ours.find(system_dir + "/") != std::string::npos) {
+    GTEST_SKIP() << "this build links Debian's libsundials: " << ours;
+  }
+  if (!std::filesystem::exists(system_dir + "/libsundials_cvodes.so.6")) {
+    GTEST_SKIP() << "no Debian libsundials in " << system_dir;
+  }
+  const std::string theirs =
+      LineStartingWith(RunRecap({"version", "--build"}, debian).out, "SUNDIALS ");
+  ASSERT_THAT(theirs, HasSubstr("(" + system_dir + "/libsundials_cvodes.so.6)"));
+
+  const std::filesystem::path dir =
+      ::testing::TempDir() + "recap_cli_sundials_" + std::to_string(getpid());
+  std::filesystem::remove_all(dir);
+  const std::string scenario = RECAP_SOURCE_DIR "/scenarios/paper-simulation.toml";
+  const Outcome a = RunRecap({"simulate", scenario, "--out", (dir / "ours").string(), "--quiet"});
+  const Outcome b = RunRecap(
+      {"simulate", scenario, "--out", (dir / "debian").string(), "--quiet"}, debian);
+  ASSERT_EQ(a.status, 0) << a.err;
+  ASSERT_EQ(b.status, 0) << b.err;
+  for (const char* file : {"timeseries.csv", "events.csv"}) {
+    const std::string mine = FileContents(dir / "ours" / file);
+    EXPECT_GT(mine.size(), 1000u) << file;
+    EXPECT_TRUE(mine == FileContents(dir / "debian" / file)) << file << " differs";
+  }
   std::filesystem::remove_all(dir);
 }
 
