@@ -53,6 +53,40 @@ RECAP_VECTOR_CLONES void LinearSum(double a, N_Vector x, double b, N_Vector y, N
   }
 }
 
+// SUNDIALS' fused operations are off for serial vectors, so the library runs them as passes
+// of N_VScale and N_VLinearSum. These are those passes without a call each, element by
+// element in the same order: the same bits, even where z is one of the inputs (each pass
+// reads and writes element i only). Every special case of N_VLinearSum the passes would take
+// rounds as fl(fl(a x) + y), which is what they compute: multiplying by 1 or -1 is exact.
+//   z = c_0 X_0 + c_1 X_1 + ... (summed in that order)
+RECAP_VECTOR_CLONES int LinearCombination(int nvec, double* c, N_Vector* X, N_Vector z) {
+  const sunindextype n = Length(z);
+  double* zd = Values(z);
+  const double c0 = c[0];
+  const double* x0 = Values(X[0]);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c0 * x0[i];
+  for (int k = 1; k < nvec; ++k) {
+    const double ck = c[k];
+    const double* xk = Values(X[k]);
+    for (sunindextype i = 0; i < n; ++i) zd[i] += ck * xk[i];
+  }
+  return 0;
+}
+
+//   Z_k = a_k x + Y_k, for k = 0, 1, ... in that order.
+RECAP_VECTOR_CLONES int ScaleAddMulti(int nvec, double* a, N_Vector x, N_Vector* Y,
+                                      N_Vector* Z) {
+  const sunindextype n = Length(x);
+  const double* xd = Values(x);
+  for (int k = 0; k < nvec; ++k) {
+    const double ak = a[k];
+    const double* yd = Values(Y[k]);
+    double* zd = Values(Z[k]);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = (ak * xd[i]) + yd[i];
+  }
+  return 0;
+}
+
 void Const(double c, N_Vector z) {
   const sunindextype n = Length(z);
   double* zd = Values(z);
@@ -219,6 +253,8 @@ void InstallCompiledVectorOps(N_Vector vector) {
   }
   N_Vector_Ops ops = vector->ops;
   ops->nvlinearsum = LinearSum;
+  ops->nvlinearcombination = LinearCombination;
+  ops->nvscaleaddmulti = ScaleAddMulti;
   ops->nvconst = Const;
   ops->nvprod = Prod;
   ops->nvdiv = Div;

@@ -111,6 +111,49 @@ TEST_P(CompiledSundialsOps, LinearSumIsTheLibrarysToTheLastBitInEveryCase) {
   }
 }
 
+// The fused operations against the library's own way of running them on a serial vector
+// (passes of N_VScale and N_VLinearSum), with the output a separate vector or one of the
+// inputs, for 1-5 vectors and coefficients that take N_VLinearSum's special cases.
+TEST_P(CompiledSundialsOps, FusedOperationsAreTheLibrarysPassesToTheLastBit) {
+  const std::vector<double> coefficients = {1.0, -1.0, 0.3, -7.25e-3, 0.0, 2.5};
+  enum class Output { kSeparate, kFirstInput, kLastInput };
+  for (int nvec = 1; nvec <= 5; ++nvec) {
+    for (Output output : {Output::kSeparate, Output::kFirstInput, Output::kLastInput}) {
+      SCOPED_TRACE(::testing::Message() << nvec << " vectors, output " << static_cast<int>(output));
+      std::vector<double> c(static_cast<std::size_t>(nvec));
+      for (int k = 0; k < nvec; ++k) c[k] = coefficients[(k + nvec) % coefficients.size()];
+      std::vector<N_Vector> library, compiled;
+      for (int k = 0; k < nvec; ++k) {
+        library.push_back(Random(false));
+        compiled.push_back(CopyOf(library.back(), true));
+      }
+      N_Vector z = Random(false);
+      N_Vector cz = CopyOf(z, true);
+      if (output == Output::kFirstInput) z = library.front(), cz = compiled.front();
+      if (output == Output::kLastInput) z = library.back(), cz = compiled.back();
+      ASSERT_EQ(N_VLinearCombination(nvec, c.data(), library.data(), z), 0);
+      ASSERT_EQ(N_VLinearCombination(nvec, c.data(), compiled.data(), cz), 0);
+      ExpectSameBits(z, cz, "linear combination");
+
+      // Z_k = a_k x + Y_k, with Z_k a separate vector, Y_k itself, or (last) x itself.
+      N_Vector x = Random(false);
+      N_Vector cx = CopyOf(x, true);
+      std::vector<N_Vector> y, cy, out, cout;
+      for (int k = 0; k < nvec; ++k) {
+        y.push_back(Random(false));
+        cy.push_back(CopyOf(y.back(), true));
+        out.push_back(Random(false));
+        cout.push_back(CopyOf(out.back(), true));
+      }
+      if (output == Output::kFirstInput) out = y, cout = cy;
+      if (output == Output::kLastInput) out.back() = x, cout.back() = cx;
+      ASSERT_EQ(N_VScaleAddMulti(nvec, c.data(), x, y.data(), out.data()), 0);
+      ASSERT_EQ(N_VScaleAddMulti(nvec, c.data(), cx, cy.data(), cout.data()), 0);
+      for (int k = 0; k < nvec; ++k) ExpectSameBits(out[k], cout[k], "scale-add multi");
+    }
+  }
+}
+
 TEST_P(CompiledSundialsOps, ElementwiseOperationsAndReductionsAreTheLibrarys) {
   N_Vector x = Random(false);
   N_Vector y = Random(false);
