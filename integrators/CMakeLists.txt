@@ -21,3 +21,6 @@ target_link_libraries(recap_integrators
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvodes SUNDIALS::arkode SUNDIALS::nvecserial
           SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense ${CMAKE_DL_LIBS})
+# Where scripts/build-sundials puts its build, so that SundialsLibrary() can say which one runs.
+target_compile_definitions(recap_integrators PRIVATE
+  RECAP_SUNDIALS_OPTIMISED_PREFIX="${RECAP_SUNDIALS_PREFIX}")

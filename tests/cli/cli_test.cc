@@ -151,6 +151,7 @@ TEST(Cli, VersionCommandAgreesWithVersionFlag) {
   EXPECT_THAT(build.out, StartsWith("recap " RECAP_EXPECTED_VERSION "\n"));
   EXPECT_THAT(build.out, HasSubstr("build type: "));
   EXPECT_THAT(build.out, HasSubstr("compiler: "));
+  EXPECT_THAT(build.out, HasSubstr("\nSUNDIALS 6.4.1 (/"));
 }
 
 TEST(Cli, EveryListedCommandHasHelp) {
@@ -263,6 +264,8 @@ TEST(OptimisedSundials, GivesTheSameNumbersAsDebiansLibrary) {
   const std::string theirs =
       LineStartingWith(RunRecap({"version", "--build"}, debian).out, "SUNDIALS ");
   ASSERT_THAT(theirs, HasSubstr("(" + system_dir + "/libsundials_cvodes.so.6)"));
+  EXPECT_THAT(ours, HasSubstr("Debian's source built with optimisation"));
+  EXPECT_THAT(theirs, HasSubstr("Debian's binary, compiled without optimisation"));
 
   const std::filesystem::path dir =
       ::testing::TempDir() + "recap_cli_sundials_" + std::to_string(getpid());

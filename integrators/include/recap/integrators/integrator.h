@@ -93,9 +93,9 @@ class Integrator {
 // Throws std::invalid_argument if the options are invalid.
 std::unique_ptr<Integrator> MakeIntegrator(const IntegratorOptions& options);
 
-// The SUNDIALS this process runs: its version and the file of the loaded CVODES library
-// (scripts/build-sundials' optimised build or Debian's), for `recap version --build` and the
-// bench's report.
+// The SUNDIALS this process runs: its version, the file of the loaded CVODES library, and
+// whether that is scripts/build-sundials' optimised build or Debian's unoptimised binary, for
+// `recap version --build` and the bench's report.
 std::string SundialsLibrary();
 
 }  // namespace recap::integrators
