@@ -293,8 +293,9 @@ void RunBench(const BenchOptions& opts) {
   report["smoke"] = opts.smoke;
   report["repetitions"] = repeat;
   // Which SUNDIALS the figures were taken with (scripts/build-sundials' or Debian's -O0 build).
-  report["sundials"] = integrators::SundialsLibrary();
-  fmt::print("{}\n", integrators::SundialsLibrary());
+  const std::string sundials = integrators::SundialsLibrary();
+  report["sundials"] = sundials;
+  fmt::print("{}\n", sundials);
 
   // 1. paper-simulation with each integrator.
   const planner::Scenario base = planner::PaperSimulationScenario();

@@ -23,12 +23,11 @@ std::string SundialsLibrary() {
   Dl_info info{};
   const bool found = dladdr(reinterpret_cast<void*>(&CVodeCreate), &info) != 0 &&
                      info.dli_fname != nullptr;
-  std::string text = std::string("SUNDIALS ") + version + " (" +
-                     (found ? info.dli_fname : "library file unknown") + ")";
-  const std::string optimised_prefix = RECAP_SUNDIALS_OPTIMISED_PREFIX "/";
-  if (found && std::string(info.dli_fname).rfind(optimised_prefix, 0) == 0) {
+  const std::string file = found ? info.dli_fname : "library file unknown";
+  std::string text = std::string("SUNDIALS ") + version + " (" + file + ")";
+  if (file.rfind(RECAP_SUNDIALS_OPTIMISED_PREFIX "/", 0) == 0) {
     text += ": Debian's source built with optimisation (scripts/build-sundials)";
-  } else if (found && std::string(info.dli_fname).rfind("/usr/lib/", 0) == 0) {
+  } else if (file.rfind("/usr/lib/", 0) == 0) {
     text += ": Debian's binary, compiled without optimisation (scripts/build-sundials makes "
             "a run about 10 % faster)";
   }
