@@ -78,13 +78,19 @@ void CheckStudyFolder(const Study& study, const fs::path& dir, const std::string
   if (!fs::exists(fingerprint)) {
     // Hidden files only (our locks, or the temporary files of a shard that is creating the
     // folder at this moment): an empty folder as far as results go.
+    bool only_hidden = true;
     for (const auto& entry : fs::directory_iterator(dir)) {
-      if (entry.path().filename().string().front() != '.') {
-        throw std::invalid_argument(fmt::format(
-            "{} is not a study result folder (no fingerprint.txt): {}", dir.string(), remedy));
-      }
+      if (entry.path().filename().string().front() != '.') only_hidden = false;
     }
-    return;
+    if (only_hidden) return;
+    // A shard that creates the folder writes its fingerprint before any other visible file,
+    // so a visible file means the fingerprint was there before it: look again, after the
+    // listing, or a rival shard's files written between the first look and the listing
+    // would refuse a folder that is the study's own.
+    if (!fs::exists(fingerprint)) {
+      throw std::invalid_argument(fmt::format(
+          "{} is not a study result folder (no fingerprint.txt): {}", dir.string(), remedy));
+    }
   }
   const std::string found = ReadFile(fingerprint), expected = FingerprintText(study);
   if (found == expected) return;

@@ -334,6 +334,29 @@ TEST(MonteCarlo, RefusesAFolderStartedByAChangedStudy) {
   EXPECT_EQ(Rows(out).size(), 1u);
 }
 
+// A shard may start in a folder that holds only hidden files (the locks and temporary files
+// of shards creating it at that moment), never in one with other files and no fingerprint.
+TEST(MonteCarlo, AShardRefusesAFolderOfOtherFilesAndJoinsOneOfHiddenFilesOnly) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 2, 11);
+  const fs::path foreign = dir / "foreign";
+  fs::create_directories(foreign);
+  WriteFile(foreign / "notes.txt", "mine\n");
+  const Outcome refused =
+      Recap({"montecarlo", study.string(), "--out", foreign.string(), "--shard", "1/2"}, dir);
+  EXPECT_EQ(refused.status, 2);
+  EXPECT_THAT(refused.err, HasSubstr("is not a study result folder (no fingerprint.txt)"));
+  EXPECT_FALSE(fs::exists(foreign / "fingerprint.txt"));
+
+  const fs::path starting = dir / "starting";
+  fs::create_directories(starting);
+  WriteFile(starting / ".fingerprint.txt.tmp-1", "half written by a rival shard\n");
+  const Outcome joined =
+      Recap({"montecarlo", study.string(), "--out", starting.string(), "--shard", "1/2"}, dir);
+  EXPECT_EQ(joined.status, 0) << joined.err;
+  EXPECT_TRUE(fs::exists(starting / "fingerprint.txt"));
+}
+
 TEST(MonteCarlo, StudyWithoutSpreadReproducesTheNominalRun) {
   const fs::path dir = TestDir();
   const fs::path study = dir / "nominal.study.toml";
