@@ -10,8 +10,9 @@
 
 namespace recap::integrators::internal {
 
-// FactorInPlace and SolveInPlace as AVX2 clones where the machine has it (never FMA): the
-// same bits, fewer instructions (as compiled_sundials_ops.cc's vector operations).
+// FactorInPlace and SolveInPlace, and the solver's Setup and Solve around them (the Schur
+// complement's gathers and couplings), as AVX2 clones where the machine has it (never FMA):
+// the same bits, fewer instructions (as compiled_sundials_ops.cc's vector operations).
 #define RECAP_SOLVER_CLONES __attribute__((target_clones("avx2", "default")))
 
 RECAP_SOLVER_CLONES int FactorInPlace(int n, double* a, std::span<int> pivots) {
@@ -116,7 +117,7 @@ int Initialize(SUNLinearSolver s) {
 // CVODE forms I - gamma J afresh in A before every set-up, so A may hold the factors: a zero
 // pivot is reported as SUNDIALS' dense solver reports it (a positive flag: CVODE retries
 // with a smaller step). With kinematic pairs the Schur complement is factorised apart.
-int Setup(SUNLinearSolver s, SUNMatrix a) {
+RECAP_SOLVER_CLONES int Setup(SUNLinearSolver s, SUNMatrix a) {
   Content* c = Get(s);
   const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
   double* data = SUNDenseMatrix_Data(a);
@@ -147,7 +148,8 @@ int Setup(SUNLinearSolver s, SUNMatrix a) {
   return c->last_flag;
 }
 
-int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b, realtype /*tol*/) {
+RECAP_SOLVER_CLONES int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b,
+                          realtype /*tol*/) {
   Content* c = Get(s);
   const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
   double* xd = N_VGetArrayPointer(x);
