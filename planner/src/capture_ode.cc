@@ -29,6 +29,7 @@ CaptureOde::CaptureOde(const Scenario& s, const CaptureController& controller,
       integrands_discrete_(s.model.robot.NumJoints()),
       observation_y_(Eigen::VectorXd::Zero(Size() - kNumQuadratures)),
       observation_discrete_(s.model.robot.NumJoints()),
+      expansion_y_(Eigen::VectorXd::Zero(Size() - kNumQuadratures)),
       events_robot_(s.model.robot),
       jets_(std::make_unique<JetScratch>(s.model.robot, FullSize(), Size())) {}
 
@@ -115,6 +116,7 @@ void CaptureOde::Evaluate(const VecX<S>& x, OdeWorkspace<S>& ws, bool mass_matri
 
 void CaptureOde::Evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& xdot) {
   observation_valid_ = false;
+  expansion_valid_ = false;
   Evaluate<double>(x, w_, /*mass_matrix_ready=*/false);
   xdot = w_.xdot;
 }
@@ -129,6 +131,7 @@ int CaptureOde::EvaluateReduced(std::span<const S> y, std::span<S> ydot, OdeWork
 
 int CaptureOde::Rhs(double /*t*/, std::span<const double> y, std::span<double> ydot) {
   observation_valid_ = false;
+  expansion_valid_ = false;
   EvaluateReduced<double>(y, ydot, w_);
   for (double v : ydot) {
     if (!std::isfinite(v)) return 1;  // a trial state the solution should not visit
@@ -138,6 +141,10 @@ int CaptureOde::Rhs(double /*t*/, std::span<const double> y, std::span<double> y
 
 void CaptureOde::EvaluateIntegrands(std::span<const double> y, OdeWorkspace<double>& ws) const {
   Expand<double>(y, ws.x, ws.data.robot);
+  EvaluateIntegrandsOfExpanded(ws);
+}
+
+void CaptureOde::EvaluateIntegrandsOfExpanded(OdeWorkspace<double>& ws) const {
   const auto xv = ws.x.head(layout_.size);
   auto& data = ws.data;
   // Expand put the kinematics at these positions into data in the momentum formulation.
@@ -229,8 +236,30 @@ void CaptureOde::EvaluateObservation(std::span<const double> y) {
   EvaluateIntegrandsForObservation(y);
 }
 
+const Eigen::VectorXd& CaptureOde::ExpandPoint(std::span<const double> y) {
+  if (!(expansion_valid_ && SamePoint(y, expansion_y_))) {
+    observation_valid_ = false;
+    Expand<double>(y, w_.x, w_.data.robot);
+    std::copy(y.begin(), y.begin() + expansion_y_.size(), expansion_y_.data());
+    expansion_valid_ = true;
+  } else {
+    ++expansion_reuses_;
+    // Kept from an evaluation at this point whose quadratures were not read (the step
+    // observer's): the expansion's are y's.
+    std::copy(y.end() - kNumQuadratures, y.end(), w_.x.data() + QuadratureIndex());
+  }
+  return w_.x;
+}
+
 void CaptureOde::EvaluateIntegrandsForObservation(std::span<const double> y) {
-  EvaluateIntegrands(y, w_);
+  if (expansion_valid_ && SamePoint(y, expansion_y_)) {
+    ++expansion_reuses_;
+    EvaluateIntegrandsOfExpanded(w_);  // y's expansion is already in w_
+  } else {
+    EvaluateIntegrands(y, w_);
+    std::copy(y.begin(), y.begin() + expansion_y_.size(), expansion_y_.data());
+    expansion_valid_ = true;
+  }
   std::copy(y.begin(), y.begin() + observation_y_.size(), observation_y_.data());
   Keep(discrete_, observation_discrete_);
   observation_valid_ = true;
@@ -289,6 +318,7 @@ void CaptureOde::Events(double t, std::span<const double> y, std::span<double> g
     return;
   }
   observation_valid_ = false;
+  expansion_valid_ = false;
   Expand<double>(y, w_.x, w_.data.robot);
   FullEvents(t, w_.x, g);
 }

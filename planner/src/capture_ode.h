@@ -119,8 +119,16 @@ class CaptureOde final : public integrators::OdeSystem {
   void Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>& rd) const;
   void Expand(std::span<const double> y, Eigen::VectorXd& x) {
     observation_valid_ = false;  // writes w_.data.robot
+    expansion_valid_ = false;
     Expand<double>(y, x, w_.data.robot);
   }
+  // The full state at a point of the run (the integrator's current y), expanded into the
+  // observation's workspace: an observation at the same y (EvaluateObservation) then starts
+  // from these kinematics and this H instead of expanding y again.
+  // (expansion_reuses() counts the expansions taken over, by an observation or by another
+  // ExpandPoint at the same y.)
+  const Eigen::VectorXd& ExpandPoint(std::span<const double> y);
+  long expansion_reuses() const { return expansion_reuses_; }
   template <typename S>
   void Compress(const VecX<S>& x, std::span<S> y) const;
   void Compress(const Eigen::VectorXd& x, Eigen::VectorXd& y) const {
@@ -199,6 +207,8 @@ class CaptureOde final : public integrators::OdeSystem {
   bool IntegrandsAt(std::span<const double> y) const;
   // EvaluateIntegrands into w_, kept as the observation at y.
   void EvaluateIntegrandsForObservation(std::span<const double> y);
+  // EvaluateIntegrands' work after Expand: ws.x and ws.data.robot hold y's expansion.
+  void EvaluateIntegrandsOfExpanded(OdeWorkspace<double>& ws) const;
   // The event functions from the full state x and its kinematics.
   void EventsFrom(const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
                   const std::array<dynamics::ContactKinematics<double>, dynamics::kNumArms>& contact,
@@ -228,6 +238,11 @@ class CaptureOde final : public integrators::OdeSystem {
   Eigen::VectorXd observation_y_;
   DiscreteState observation_discrete_;
   long observation_reuses_ = 0;
+  // Where w_.x and w_.data.robot hold ExpandPoint's expansion of expansion_y_: anything
+  // else writing them clears expansion_valid_.
+  bool expansion_valid_ = false;
+  Eigen::VectorXd expansion_y_;
+  long expansion_reuses_ = 0;
   dynamics::RobotData<double> events_robot_;
   // The Jacobian's Jet evaluation (large: on the heap).
   struct JetScratch;

@@ -76,7 +76,7 @@ class Run final : public CaptureOde::StepObserver {
   // The full state (with the base velocity) at the integrator's current point.
   const Vec& State() {
     if (!state_current_) {
-      ode_.Expand<double>(integrator_->State(), x_, expand_robot_);
+      x_ = ode_.ExpandPoint(integrator_->State());  // the point's observation starts from it
       state_current_ = true;
     }
     return x_;
@@ -105,7 +105,6 @@ class Run final : public CaptureOde::StepObserver {
   std::mt19937_64 rng_;
   RunResult result_;
   Vec x_, y_;
-  dynamics::RobotData<double> expand_robot_{s_.model.robot};  // State()'s kinematics and H
   bool state_current_ = false, observed_ = false;
   bool done_ = false;
   // Capture detection.

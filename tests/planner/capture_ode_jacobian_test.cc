@@ -325,6 +325,52 @@ TEST_P(CaptureOdeQuadratures, ObservationIsTheWholeEvaluationsAndFollowsThePeaks
   }
 }
 
+// A run expands its current point once (Run::State, ExpandPoint) and observes it from that
+// expansion: the full state, the kinematics, H, forces and torques are a fresh evaluation's
+// to the last bit, and the quadratures are the point's even where the step observer's peaks
+// (which do not read them) evaluated the same point first.
+TEST_P(CaptureOdeQuadratures, AnObservationStartsFromThePointsExpansionWithTheSameNumbers) {
+  std::mt19937_64 rng(21);
+  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, true}}) {
+    TwoOdes two(GetParam(), contact, rng);
+    CaptureOde &ode = two.ode, &fresh = two.fresh;
+    const int q = ode.NumQuadratures();
+    Eigen::VectorXd y = two.y;
+    for (int j = 0; j < q; ++j) y(y.size() - q + j) = 0.1 * (j + 1);  // the quadratures so far
+    Eigen::VectorXd x_fresh;
+    fresh.Expand(AsSpan(y), x_fresh);
+    fresh.EvaluateObservation(AsSpan(y));
+
+    EXPECT_EQ(ode.ExpandPoint(AsSpan(y)), x_fresh);
+    EXPECT_EQ(ode.expansion_reuses(), 0);
+    ode.EvaluateObservation(AsSpan(y));
+    EXPECT_EQ(ode.expansion_reuses(), 1);
+    const auto& a = ode.data();
+    const auto& b = fresh.data();
+    EXPECT_EQ(a.robot.mass_matrix, b.robot.mass_matrix);
+    for (int k = 0; k < dynamics::kNumArms; ++k) {
+      EXPECT_EQ(a.robot.tip_velocity[k], b.robot.tip_velocity[k]);
+      EXPECT_EQ(a.contact[k].force, b.contact[k].force);
+    }
+    EXPECT_EQ(ode.tau(), fresh.tau());
+
+    // A right-hand side in between writes the workspace: expanded again.
+    Eigen::VectorXd ydot(ode.Size());
+    ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(ydot)), 0);
+    EXPECT_EQ(ode.ExpandPoint(AsSpan(y)), x_fresh);
+    EXPECT_EQ(ode.expansion_reuses(), 1);
+    // The peaks at the point with its quadratures unread (zero), then the point itself: its
+    // expansion is taken over, with y's quadratures.
+    ASSERT_EQ(ode.Rhs(0.0, AsSpan(y), AsSpan(ydot)), 0);
+    Eigen::VectorXd unread = y;
+    unread.tail(q).setZero();
+    ode.EvaluateForPeaks(AsSpan(unread));
+    EXPECT_EQ(ode.ExpandPoint(AsSpan(y)), x_fresh);
+    EXPECT_EQ(ode.expansion_reuses(), 2);
+    EXPECT_NE(x_fresh.tail(q), Eigen::VectorXd::Zero(q));  // the check above can fail
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Formulations, CaptureOdeQuadratures,
                          ::testing::Values(Formulation::kMomentum, Formulation::kFull));
 
