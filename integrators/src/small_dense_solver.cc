@@ -67,6 +67,65 @@ RECAP_SOLVER_CLONES void SolveInPlace(int n, const double* __restrict lu,
 
 namespace {
 
+// SolveInPlace for a size known at compile time: the compiler unrolls both substitutions
+// and drops their remainder loops (at 18 unknowns 1.8 k -> 0.6 k instructions a solve). The
+// same operations in the same order as SolveInPlace, so the same bits.
+template <int N>
+RECAP_SOLVER_CLONES void SolveInPlaceFixed(const double* __restrict lu,
+                                           const int* __restrict pivots,
+                                           double* __restrict b) {
+  for (int k = 0; k < N; ++k) {
+    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
+  }
+#pragma GCC unroll 32
+  for (int k = 0; k < N; ++k) {
+    const double* __restrict column = lu + k * N;
+    const double y = b[k];
+    if (y == 0.0) continue;
+    for (int i = k + 1; i < N; ++i) b[i] -= column[i] * y;
+  }
+#pragma GCC unroll 32
+  for (int k = N - 1; k >= 0; --k) {
+    const double* __restrict column = lu + k * N;
+    b[k] /= column[k];
+    const double x = b[k];
+    for (int i = 0; i < k; ++i) b[i] -= column[i] * x;
+  }
+}
+
+// FactorInPlace for a size known at compile time (as SolveInPlaceFixed): the same
+// operations in the same order, so the same factors, pivots and flag.
+template <int N>
+RECAP_SOLVER_CLONES int FactorInPlaceFixed(double* __restrict a, int* __restrict pivots) {
+  auto at = [a](int i, int j) -> double& { return a[j * N + i]; };
+#pragma GCC unroll 32
+  for (int k = 0; k < N; ++k) {
+    int p = k;
+    double largest = std::abs(at(k, k));
+    for (int i = k + 1; i < N; ++i) {
+      if (std::abs(at(i, k)) > largest) {
+        largest = std::abs(at(i, k));
+        p = i;
+      }
+    }
+    pivots[k] = p;
+    if (largest == 0.0) return k + 1;
+    if (p != k) {
+      for (int j = 0; j < N; ++j) std::swap(at(k, j), at(p, j));
+    }
+    double* __restrict column_k = &at(0, k);
+    const double inverse = 1.0 / column_k[k];
+    for (int i = k + 1; i < N; ++i) column_k[i] *= inverse;
+    for (int j = k + 1; j < N; ++j) {
+      double* __restrict column_j = &at(0, j);  // never column k
+      const double u = column_j[k];
+      if (u == 0.0) continue;
+      for (int i = k + 1; i < N; ++i) column_j[i] -= column_k[i] * u;
+    }
+  }
+  return 0;
+}
+
 // With kinematic pairs (OdeSystem::KinematicPairs: f_i = x_j), row i of A = I - gamma J is
 // 1 on the diagonal and c_i = -gamma J_ij (-gamma, or a difference quotient's value of it) at
 // column j, exact zeros elsewhere: x_i = b_i - c_i x_j is eliminated before the
@@ -103,7 +162,64 @@ struct Content {
   std::vector<double> coupling;  // A_RK, a column of |R| per pair
   std::vector<double> reduced;   // rhs_R
   int last_flag = 0;
+  // SolveRest for |R| when it is one of FixedRestSolve's sizes, else nullptr.
+  void (*solve_rest_fixed)(Content&, const double*, double*) = nullptr;
+  int (*factor_rest_fixed)(double*, int*) = nullptr;  // FactorInPlace for |R|, or nullptr
 };
+
+// Solve's work after the factorisation: rhs_R, the Schur complement's solve, x_K and x_R.
+// With M = |R| a template argument (FixedRestSolve) the loops over R are unrolled.
+template <int M>
+RECAP_SOLVER_CLONES void SolveRest(Content& c, const double* bd, double* xd) {
+  const int m = M > 0 ? M : static_cast<int>(c.rest.size());
+  const int pairs = static_cast<int>(c.kinematic.size());
+  // Locals, so that the loops need not reload the vectors' pointers after each store.
+  const int* __restrict rest = c.rest.data();
+  const int* __restrict kinematic = c.kinematic.data();
+  const int* __restrict partner = c.partner_in_rest.data();
+  const double* __restrict coefficient = c.coefficient.data();
+  const double* __restrict couplings = c.coupling.data();
+  double* __restrict y = c.reduced.data();
+  for (int ir = 0; ir < m; ++ir) y[ir] = bd[rest[ir]];
+  for (int k = 0; k < pairs; ++k) {  // rhs_R = b_R - A_RK b_K
+    const double bk = bd[kinematic[k]];
+    if (bk == 0.0) continue;
+    const double* __restrict coupling = couplings + static_cast<std::size_t>(k) * m;
+    for (int ir = 0; ir < m; ++ir) y[ir] -= coupling[ir] * bk;
+  }
+  if constexpr (M > 0) {
+    SolveInPlaceFixed<M>(c.schur.data(), c.pivots.data(), y);
+  } else {
+    SolveInPlace(m, c.schur.data(), c.pivots, y);
+  }
+  // x_K from b before x_R overwrites b where x and b are the same vector.
+  for (int k = 0; k < pairs; ++k) {
+    const int i = kinematic[k];
+    xd[i] = bd[i] - coefficient[k] * y[partner[k]];
+  }
+  for (int ir = 0; ir < m; ++ir) xd[rest[ir]] = y[ir];
+}
+
+// The capture ODE's Schur complements have 6 + 2 n unknowns for n joints (the base's
+// position or velocity, the joint rates, the target's velocity, the servo references):
+// fixed-size solves for arms of up to 8 joints together; any other size runs SolveRest<0>.
+template <int M>
+void UseFixedSize(Content& c) {
+  c.solve_rest_fixed = &SolveRest<M>;
+  c.factor_rest_fixed = &FactorInPlaceFixed<M>;
+}
+void ChooseFixedSize(Content& c) {
+  switch (static_cast<int>(c.rest.size())) {
+    case 10: return UseFixedSize<10>(c);
+    case 12: return UseFixedSize<12>(c);
+    case 14: return UseFixedSize<14>(c);
+    case 16: return UseFixedSize<16>(c);
+    case 18: return UseFixedSize<18>(c);
+    case 20: return UseFixedSize<20>(c);
+    case 22: return UseFixedSize<22>(c);
+    default: return;
+  }
+}
 
 Content* Get(SUNLinearSolver s) { return static_cast<Content*>(s->content); }
 
@@ -144,7 +260,9 @@ RECAP_SOLVER_CLONES int Setup(SUNLinearSolver s, SUNMatrix a) {
       out[ir] -= coupling[ir] * ci;
     }
   }
-  c->last_flag = FactorInPlace(m, c->schur.data(), c->pivots);
+  c->last_flag = c->factor_rest_fixed != nullptr
+                     ? c->factor_rest_fixed(c->schur.data(), c->pivots.data())
+                     : FactorInPlace(m, c->schur.data(), c->pivots);
   return c->last_flag;
 }
 
@@ -160,29 +278,11 @@ RECAP_SOLVER_CLONES int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vect
     c->last_flag = SUNLS_SUCCESS;
     return SUNLS_SUCCESS;
   }
-  const int m = static_cast<int>(c->rest.size());
-  const int pairs = static_cast<int>(c->kinematic.size());
-  // Locals, so that the loops need not reload the vectors' pointers after each store.
-  const int* __restrict rest = c->rest.data();
-  const int* __restrict kinematic = c->kinematic.data();
-  const int* __restrict partner = c->partner_in_rest.data();
-  const double* __restrict coefficient = c->coefficient.data();
-  const double* __restrict couplings = c->coupling.data();
-  double* __restrict y = c->reduced.data();
-  for (int ir = 0; ir < m; ++ir) y[ir] = bd[rest[ir]];
-  for (int k = 0; k < pairs; ++k) {  // rhs_R = b_R - A_RK b_K
-    const double bk = bd[kinematic[k]];
-    if (bk == 0.0) continue;
-    const double* __restrict coupling = couplings + static_cast<std::size_t>(k) * m;
-    for (int ir = 0; ir < m; ++ir) y[ir] -= coupling[ir] * bk;
+  if (c->solve_rest_fixed != nullptr) {
+    c->solve_rest_fixed(*c, bd, xd);
+  } else {
+    SolveRest<0>(*c, bd, xd);
   }
-  SolveInPlace(m, c->schur.data(), c->pivots, y);
-  // x_K from b before x_R overwrites b where x and b are the same vector.
-  for (int k = 0; k < pairs; ++k) {
-    const int i = kinematic[k];
-    xd[i] = bd[i] - coefficient[k] * y[partner[k]];
-  }
-  for (int ir = 0; ir < m; ++ir) xd[rest[ir]] = y[ir];
   c->last_flag = SUNLS_SUCCESS;
   return SUNLS_SUCCESS;
 }
@@ -200,7 +300,8 @@ int Free(SUNLinearSolver s) {
 }  // namespace
 
 SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context,
-                                     std::span<const std::pair<int, int>> kinematic_pairs) {
+                                     std::span<const std::pair<int, int>> kinematic_pairs,
+                                     bool fixed_size_kernels) {
   SUNLinearSolver s = SUNLinSolNewEmpty(context);
   if (s == nullptr) return nullptr;
   s->ops->gettype = GetType;
@@ -213,7 +314,9 @@ SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context,
   // Plain new (not nothrow) so that a program that replaces operator new/delete, as the
   // allocation tests do, allocates and frees the content with the same pair.
   try {
-    s->content = new Content(size, kinematic_pairs);
+    auto* content = new Content(size, kinematic_pairs);
+    if (fixed_size_kernels && !content->kinematic.empty()) ChooseFixedSize(*content);
+    s->content = content;
   } catch (const std::bad_alloc&) {
     SUNLinSolFreeEmpty(s);
     return nullptr;

@@ -22,8 +22,13 @@ namespace recap::integrators::internal {
 // Newton matrix I - gamma J whose only off-diagonal entry is at column j, because f_i = x_j
 // (OdeSystem::KinematicPairs); they are eliminated before the factorisation (the .cc says
 // how). Every i distinct, no j among the i, all below `size`.
+// With pairs, a Schur complement of 10, 12, ..., 22 unknowns (the capture ODE's for 2 to 8
+// joints) is factorised and solved by kernels compiled for its size: the same operations
+// in the same order, so the same bits; `fixed_size_kernels` false runs the general loops
+// (for the tests that compare the two).
 SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context,
-                                     std::span<const std::pair<int, int>> kinematic_pairs = {});
+                                     std::span<const std::pair<int, int>> kinematic_pairs = {},
+                                     bool fixed_size_kernels = true);
 
 // The factorisation itself, on an n x n column-major array: P A = L U in place (L unit
 // lower, U upper), pivots[k] the row swapped with row k at step k. Returns 0, or k + 1 if

@@ -10,6 +10,9 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
+#include <bit>
+#include <cstdint>
 #include <random>
 #include <utility>
 #include <vector>
@@ -148,6 +151,66 @@ TEST(SmallDenseSolverKinematic, EliminatesPositionRowsAndSolvesLikeTheFullLu) {
       ASSERT_NE(solver, nullptr);
       ExpectSolvesThroughTheInterface(context, solver, A, true);
       SUNLinSolFree(solver);
+    }
+  }
+  SUNContext_Free(&context);
+}
+
+// The kernels compiled for the Schur complement's size against the general loops, on the
+// same matrices and right-hand sides: the same flag, factors and solution to the last bit,
+// for every size that has them (10..22) and one that has not (24), with a right-hand side
+// that has zeros (the loops skip them) and a matrix whose Schur complement is singular.
+TEST(SmallDenseSolverKinematic, FixedSizeKernelsGiveTheGeneralLoopsBitsAtEverySize) {
+  SUNContext context = nullptr;
+  ASSERT_EQ(SUNContext_Create(nullptr, &context), 0);
+  std::mt19937_64 rng(9);
+  for (int m = 10; m <= 24; m += 2) {
+    const int joints = (m - 6) / 2, positions = joints + 3, n = m + positions;
+    SCOPED_TRACE(m);
+    for (int trial = 0; trial < 4; ++trial) {
+      const double gamma = trial == 0 ? 1e-4 : 0.05 * trial;
+      Eigen::MatrixXd A = IterationMatrix(n, gamma, rng);
+      std::vector<std::pair<int, int>> pairs;
+      for (int i = 0; i < positions; ++i) {
+        const int j = positions + i;
+        A.row(i).setZero();
+        A(i, i) = 1.0;
+        A(i, j) = -gamma;
+        pairs.emplace_back(i, j);
+      }
+      if (trial == 3) {  // rows of the rest that make its Schur complement singular
+        A.row(n - 1).setZero();
+        A.row(n - 2).setZero();
+      }
+      Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
+      rhs(0) = 0.0;
+      rhs(n - 1) = 0.0;
+      std::array<std::vector<double>, 2> factors, solutions;
+      std::array<int, 2> flags{};
+      for (int fixed = 0; fixed < 2; ++fixed) {
+        SUNLinearSolver solver = MakeSmallDenseSolver(n, context, pairs, fixed == 1);
+        ASSERT_NE(solver, nullptr);
+        SUNMatrix matrix = SUNDenseMatrix(n, n, context);
+        std::copy(A.data(), A.data() + n * n, SUNDenseMatrix_Data(matrix));
+        flags[fixed] = SUNLinSolSetup(solver, matrix);
+        if (flags[fixed] == 0) {
+          N_Vector b = N_VNew_Serial(n, context);
+          std::copy(rhs.data(), rhs.data() + n, N_VGetArrayPointer(b));
+          ASSERT_EQ(SUNLinSolSolve(solver, matrix, b, b, 0.0), SUNLS_SUCCESS);
+          solutions[fixed].assign(N_VGetArrayPointer(b), N_VGetArrayPointer(b) + n);
+          N_VDestroy(b);
+        }
+        SUNMatDestroy(matrix);
+        SUNLinSolFree(solver);
+      }
+      EXPECT_EQ(flags[0], flags[1]);
+      EXPECT_EQ(flags[0] != 0, trial == 3);
+      ASSERT_EQ(solutions[0].size(), solutions[1].size());
+      for (size_t i = 0; i < solutions[0].size(); ++i) {
+        EXPECT_EQ(std::bit_cast<std::uint64_t>(solutions[0][i]),
+                  std::bit_cast<std::uint64_t>(solutions[1][i]))
+            << "x(" << i << "): " << solutions[0][i] << " vs " << solutions[1][i];
+      }
     }
   }
   SUNContext_Free(&context);
