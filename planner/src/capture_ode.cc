@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace recap::planner::internal {
 
@@ -184,9 +185,11 @@ void Keep(const DiscreteState& now, DiscreteState& snapshot) {
   if (!now.continuous) snapshot.held_rates = now.held_rates;
 }
 
-// Whether y (the quadratures aside: the first kept.size() components) is kept.
+// Whether y (the quadratures aside: the first kept.size() components) is kept, bit for bit
+// (memcmp: a tenth of an element-wise == loop's instructions; a -0.0 for a 0.0 only costs
+// an evaluation, and the same NaN gives the same evaluation).
 bool SamePoint(std::span<const double> y, const Eigen::VectorXd& kept) {
-  return std::equal(kept.data(), kept.data() + kept.size(), y.begin());
+  return std::memcmp(kept.data(), y.data(), sizeof(double) * static_cast<std::size_t>(kept.size())) == 0;
 }
 
 }  // namespace
