@@ -27,28 +27,40 @@ RECAP_VECTOR_CLONES void LinearSum(double a, N_Vector x, double b, N_Vector y, N
   const double* yd = Values(y);
   double* zd = Values(z);
   if (b == 1.0 && z == y) {  // y <- a x + y
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] += a * xd[i];
   } else if (a == 1.0 && z == x) {  // x <- b y + x
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] += b * yd[i];
   } else if (a == 1.0 && b == 1.0) {
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + yd[i];
   } else if (a == 1.0 && b == -1.0) {
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] - yd[i];
   } else if (a == -1.0 && b == 1.0) {
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = yd[i] - xd[i];
   } else if (a == 1.0) {  // b y + x
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = (b * yd[i]) + xd[i];
   } else if (b == 1.0) {  // a x + y
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = (a * xd[i]) + yd[i];
   } else if (a == -1.0) {  // b y - x
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = (b * yd[i]) - xd[i];
   } else if (b == -1.0) {  // a x - y
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = (a * xd[i]) - yd[i];
   } else if (a == b) {
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] + yd[i]);
   } else if (a == -b) {
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] - yd[i]);
   } else {
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = (a * xd[i]) + (b * yd[i]);
   }
 }
@@ -64,10 +76,12 @@ RECAP_VECTOR_CLONES int LinearCombination(int nvec, double* c, N_Vector* X, N_Ve
   double* zd = Values(z);
   const double c0 = c[0];
   const double* x0 = Values(X[0]);
+  #pragma GCC ivdep
   for (sunindextype i = 0; i < n; ++i) zd[i] = c0 * x0[i];
   for (int k = 1; k < nvec; ++k) {
     const double ck = c[k];
     const double* xk = Values(X[k]);
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] += ck * xk[i];
   }
   return 0;
@@ -82,6 +96,7 @@ RECAP_VECTOR_CLONES int ScaleAddMulti(int nvec, double* a, N_Vector x, N_Vector*
     const double ak = a[k];
     const double* yd = Values(Y[k]);
     double* zd = Values(Z[k]);
+    #pragma GCC ivdep
     for (sunindextype i = 0; i < n; ++i) zd[i] = (ak * xd[i]) + yd[i];
   }
   return 0;
@@ -114,6 +129,7 @@ RECAP_VECTOR_CLONES void Scale(double c, N_Vector x, N_Vector z) {
   const sunindextype n = Length(x);
   const double* xd = Values(x);
   double* zd = Values(z);
+#pragma GCC ivdep
   for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
 }
 
