@@ -215,32 +215,37 @@ int Zero(SUNMatrix a) {
   return SUNMAT_SUCCESS;
 }
 
-int Copy(SUNMatrix a, SUNMatrix b) {  // b <- a
+// CVODE forms I - gamma J with these at each Newton set-up (on 27 x 27 for a capture run).
+RECAP_VECTOR_CLONES int Copy(SUNMatrix a, SUNMatrix b) {  // b <- a
   if (!SameShape(a, b)) return SUNMAT_ILL_INPUT;
   const double* from = SM_DATA_D(a);
   double* to = SM_DATA_D(b);
   const sunindextype n = SM_LDATA_D(a);
+#pragma GCC ivdep
   for (sunindextype i = 0; i < n; ++i) to[i] = from[i];
   return SUNMAT_SUCCESS;
 }
 
-int ScaleAdd(double c, SUNMatrix a, SUNMatrix b) {  // a <- c a + b
+RECAP_VECTOR_CLONES int ScaleAdd(double c, SUNMatrix a, SUNMatrix b) {  // a <- c a + b
   if (!SameShape(a, b)) return SUNMAT_ILL_INPUT;
   double* ad = SM_DATA_D(a);
   const double* bd = SM_DATA_D(b);
   const sunindextype n = SM_LDATA_D(a);
+#pragma GCC ivdep
   for (sunindextype i = 0; i < n; ++i) ad[i] = c * ad[i] + bd[i];
   return SUNMAT_SUCCESS;
 }
 
-int ScaleAddIdentity(double c, SUNMatrix a) {  // a <- c a + I
+// The whole array scaled in one pass, then the diagonal: each element still c a, + 1 on
+// the diagonal.
+RECAP_VECTOR_CLONES int ScaleAddIdentity(double c, SUNMatrix a) {  // a <- c a + I
   const sunindextype rows = SM_ROWS_D(a);
   const sunindextype columns = SM_COLUMNS_D(a);
-  for (sunindextype j = 0; j < columns; ++j) {
-    double* column = SM_COLUMN_D(a, j);
-    for (sunindextype i = 0; i < rows; ++i) column[i] *= c;
-    if (j < rows) column[j] += 1.0;
-  }
+  double* data = SM_DATA_D(a);
+  const sunindextype n = rows * columns;
+  for (sunindextype i = 0; i < n; ++i) data[i] *= c;
+  const sunindextype diagonal = rows < columns ? rows : columns;
+  for (sunindextype j = 0; j < diagonal; ++j) data[j * rows + j] += 1.0;
   return SUNMAT_SUCCESS;
 }
 
