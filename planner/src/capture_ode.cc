@@ -50,7 +50,9 @@ void CaptureOde::Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>
   x.segment(layout_.target_position, FullSize() - layout_.target_position) =
       yv.tail(FullSize() - layout_.target_position);
   x.segment(layout_.qd, b).setZero();
-  dynamics::ForwardKinematics(model_.robot, x.segment(layout_.q, dof), x.segment(layout_.qd, dof), rd);
+  // Positions only: every caller's next step is UpdateVelocities with the base velocity
+  // found here (EvaluateContacts with positions_ready), which writes all the velocities.
+  dynamics::ForwardPositions(model_.robot, x.segment(layout_.q, dof), rd);
   dynamics::ComputeMassMatrix(model_.robot, rd, /*with_bias=*/false);
   const dynamics::Vec2<S> p_t = x.template segment<2>(layout_.target_position);
   const dynamics::Vec2<S> v_t = x.template segment<2>(layout_.target_velocity);

@@ -113,8 +113,9 @@ class CaptureOde final : public integrators::OdeSystem {
     linear_momentum_ = linear;
     angular_momentum_ = angular;
   }
-  // The full state x of the integrated y. In the momentum formulation, rd.mass_matrix then
-  // holds H at x's positions.
+  // The full state x of the integrated y. In the momentum formulation, rd then holds the
+  // kinematics' positions (dynamics::ForwardPositions) and H at x's positions, not its
+  // velocities: UpdateVelocities with x's velocities comes next wherever they are read.
   template <typename S>
   void Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>& rd) const;
   void Expand(std::span<const double> y, Eigen::VectorXd& x) {

@@ -132,7 +132,8 @@ TEST_P(JacobianTest, BiasAccelerationIsJdotTimesQdot) {
 
 // The momentum formulation finds the base velocity from H(q), then needs the velocities at
 // the same q: UpdateVelocities gives ForwardKinematics' numbers to the last bit, whatever
-// velocities the positions were computed with.
+// velocities the positions were computed with, and after ForwardPositions alone, whatever
+// point the data held before (so no velocity is computed outside UpdateVelocities).
 TEST_P(JacobianTest, UpdatedVelocitiesAreForwardKinematicsToTheLastBit) {
   std::mt19937_64 rng(29 + GetParam().n0);
   const Robot r = RandomRobot(GetParam().n0, GetParam().n1, rng);
@@ -141,10 +142,34 @@ TEST_P(JacobianTest, UpdatedVelocitiesAreForwardKinematicsToTheLastBit) {
     const Eigen::VectorXd q = RandomVector(n, 2.0, rng);
     const Eigen::VectorXd qd_first = RandomVector(n, 1.0, rng);
     const Eigen::VectorXd qd = RandomVector(n, 1.0, rng);
-    RobotData<double> fresh(r), updated(r);
+    RobotData<double> fresh(r), updated(r), positions_first(r);
     ForwardKinematics(r, q, qd, fresh);
     ForwardKinematics(r, q, qd_first, updated);
     UpdateVelocities(r, qd, updated);
+    ForwardKinematics(r, RandomVector(n, 2.0, rng), qd_first, positions_first);  // another point
+    ForwardPositions(r, q, positions_first);
+    UpdateVelocities(r, qd, positions_first);
+    for (const RobotData<double>* other : {&updated, &positions_first}) {
+      EXPECT_EQ(other->q, fresh.q);
+      EXPECT_EQ(other->base_position, fresh.base_position);
+      EXPECT_EQ(other->base_angle, fresh.base_angle);
+      for (int k = 0; k < kNumArms; ++k) {
+        EXPECT_EQ(other->tip_position[k], fresh.tip_position[k]);
+        EXPECT_EQ(other->tip_velocity[k], fresh.tip_velocity[k]);
+        EXPECT_EQ(other->mount_lever[k], fresh.mount_lever[k]);
+        for (int j = 0; j <= r.NumLinks(k); ++j) {
+          EXPECT_EQ(other->joint_position[k][j], fresh.joint_position[k][j]);
+          EXPECT_EQ(other->joint_velocity[k][j], fresh.joint_velocity[k][j]);
+          EXPECT_EQ(other->joint_bias[k][j], fresh.joint_bias[k][j]);
+        }
+        for (int j = 0; j < r.NumLinks(k); ++j) {
+          EXPECT_EQ(other->link_angle[k][j], fresh.link_angle[k][j]);
+          EXPECT_EQ(other->link_direction[k][j], fresh.link_direction[k][j]);
+          EXPECT_EQ(other->link_rate[k][j], fresh.link_rate[k][j]);
+          EXPECT_EQ(other->com_velocity[k][j], fresh.com_velocity[k][j]);
+        }
+      }
+    }
     EXPECT_EQ(updated.qd, fresh.qd);
     EXPECT_EQ(updated.base_velocity, fresh.base_velocity);
     EXPECT_EQ(updated.base_rate, fresh.base_rate);

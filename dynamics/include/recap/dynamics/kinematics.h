@@ -126,9 +126,11 @@ void UpdateVelocities(const Robot& robot, const Eigen::MatrixBase<DerivedQd>& qd
   }
 }
 
-template <typename S, typename DerivedQ, typename DerivedQd>
-void ForwardKinematics(const Robot& robot, const Eigen::MatrixBase<DerivedQ>& q,
-                       const Eigen::MatrixBase<DerivedQd>& qd, RobotData<S>& d) {
+// ForwardKinematics' positions alone (joints, centres of mass, tips, link angles and
+// directions): its velocities then come from UpdateVelocities, the same numbers as
+// ForwardKinematics gives.
+template <typename S, typename DerivedQ>
+void ForwardPositions(const Robot& robot, const Eigen::MatrixBase<DerivedQ>& q, RobotData<S>& d) {
   using std::cos;
   using std::sin;
   d.q = q;
@@ -157,6 +159,12 @@ void ForwardKinematics(const Robot& robot, const Eigen::MatrixBase<DerivedQ>& q,
     d.joint_position[k][n] = p;
     d.tip_position[k] = p;
   }
+}
+
+template <typename S, typename DerivedQ, typename DerivedQd>
+void ForwardKinematics(const Robot& robot, const Eigen::MatrixBase<DerivedQ>& q,
+                       const Eigen::MatrixBase<DerivedQd>& qd, RobotData<S>& d) {
+  ForwardPositions(robot, q, d);
   UpdateVelocities(robot, qd, d);
 }
 
