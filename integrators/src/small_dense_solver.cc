@@ -10,121 +10,103 @@
 
 namespace recap::integrators::internal {
 
-// FactorInPlace and SolveInPlace, and the solver's Setup and Solve around them (the Schur
-// complement's gathers and couplings), as AVX2 clones where the machine has it (never FMA):
-// the same bits, fewer instructions (as compiled_sundials_ops.cc's vector operations).
+// The LU's kernels, and the solver's Setup and Solve around them (the Schur complement's
+// gathers and couplings), as AVX2 clones where the machine has it (never FMA): the same
+// bits, fewer instructions (as compiled_sundials_ops.cc's vector operations).
 #define RECAP_SOLVER_CLONES __attribute__((target_clones("avx2", "default")))
-
-RECAP_SOLVER_CLONES int FactorInPlace(int n, double* a, std::span<int> pivots) {
-  auto at = [a, n](int i, int j) -> double& { return a[static_cast<std::size_t>(j) * n + i]; };
-  for (int k = 0; k < n; ++k) {
-    int p = k;
-    double largest = std::abs(at(k, k));
-    for (int i = k + 1; i < n; ++i) {
-      if (std::abs(at(i, k)) > largest) {
-        largest = std::abs(at(i, k));
-        p = i;
-      }
-    }
-    pivots[k] = p;
-    if (largest == 0.0) return k + 1;
-    if (p != k) {
-      for (int j = 0; j < n; ++j) std::swap(at(k, j), at(p, j));
-    }
-    double* __restrict column_k = &at(0, k);
-    const double inverse = 1.0 / column_k[k];
-    for (int i = k + 1; i < n; ++i) column_k[i] *= inverse;
-    // The trailing block minus the outer product of L's column and U's row, a column at a
-    // time (contiguous: the compiler vectorises the inner loop).
-    for (int j = k + 1; j < n; ++j) {
-      double* __restrict column_j = &at(0, j);  // never column k
-      const double u = column_j[k];
-      if (u == 0.0) continue;
-      for (int i = k + 1; i < n; ++i) column_j[i] -= column_k[i] * u;
-    }
-  }
-  return 0;
-}
-
-RECAP_SOLVER_CLONES void SolveInPlace(int n, const double* __restrict lu,
-                                      std::span<const int> pivots, double* __restrict b) {
-  for (int k = 0; k < n; ++k) {
-    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
-  }
-  for (int k = 0; k < n; ++k) {  // L y = P b, L unit lower
-    const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
-    const double y = b[k];
-    if (y == 0.0) continue;
-    for (int i = k + 1; i < n; ++i) b[i] -= column[i] * y;
-  }
-  for (int k = n - 1; k >= 0; --k) {  // U x = y
-    const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
-    b[k] /= column[k];
-    const double x = b[k];
-    for (int i = 0; i < k; ++i) b[i] -= column[i] * x;
-  }
-}
 
 namespace {
 
-// SolveInPlace for a size known at compile time: the compiler unrolls both substitutions
-// and drops their remainder loops (at 18 unknowns 1.8 k -> 0.6 k instructions a solve). The
-// same operations in the same order as SolveInPlace, so the same bits.
-template <int N>
-RECAP_SOLVER_CLONES void SolveInPlaceFixed(const double* __restrict lu,
-                                           const int* __restrict pivots,
-                                           double* __restrict b) {
-  for (int k = 0; k < N; ++k) {
-    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
+// One step of P A = L U at column k (partial pivoting); false at an exactly zero pivot.
+[[gnu::always_inline]] inline bool EliminationStep(int n, int k, double* __restrict a, int* __restrict pivots) {
+  auto at = [a, n](int i, int j) -> double& { return a[static_cast<std::size_t>(j) * n + i]; };
+  int p = k;
+  double largest = std::abs(at(k, k));
+  for (int i = k + 1; i < n; ++i) {
+    if (std::abs(at(i, k)) > largest) {
+      largest = std::abs(at(i, k));
+      p = i;
+    }
   }
-#pragma GCC unroll 32
-  for (int k = 0; k < N; ++k) {
-    const double* __restrict column = lu + k * N;
-    const double y = b[k];
-    if (y == 0.0) continue;
-    for (int i = k + 1; i < N; ++i) b[i] -= column[i] * y;
+  pivots[k] = p;
+  if (largest == 0.0) return false;
+  if (p != k) {
+    for (int j = 0; j < n; ++j) std::swap(at(k, j), at(p, j));
   }
-#pragma GCC unroll 32
-  for (int k = N - 1; k >= 0; --k) {
-    const double* __restrict column = lu + k * N;
-    b[k] /= column[k];
-    const double x = b[k];
-    for (int i = 0; i < k; ++i) b[i] -= column[i] * x;
+  double* __restrict column_k = &at(0, k);
+  const double inverse = 1.0 / column_k[k];
+  for (int i = k + 1; i < n; ++i) column_k[i] *= inverse;
+  // The trailing block minus the outer product of L's column and U's row, a column at a
+  // time (contiguous: the compiler vectorises the inner loop).
+  for (int j = k + 1; j < n; ++j) {
+    double* __restrict column_j = &at(0, j);  // never column k
+    const double u = column_j[k];
+    if (u == 0.0) continue;
+    for (int i = k + 1; i < n; ++i) column_j[i] -= column_k[i] * u;
   }
+  return true;
 }
 
-// FactorInPlace for a size known at compile time (as SolveInPlaceFixed): the same
-// operations in the same order, so the same factors, pivots and flag.
+// L y = P b (L unit lower), then U x = y, for column k of each.
+[[gnu::always_inline]] inline void ForwardStep(int n, int k, const double* __restrict lu, double* __restrict b) {
+  const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
+  const double y = b[k];
+  if (y == 0.0) return;
+  for (int i = k + 1; i < n; ++i) b[i] -= column[i] * y;
+}
+[[gnu::always_inline]] inline void BackStep(int n, int k, const double* __restrict lu, double* __restrict b) {
+  const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
+  b[k] /= column[k];
+  const double x = b[k];
+  for (int i = 0; i < k; ++i) b[i] -= column[i] * x;
+}
+
+// The factorisation and the solve for a size N known at compile time (N = 0: n at run
+// time). With N known the compiler unrolls the loops over k and drops the inner loops'
+// remainder handling (at 18 unknowns a solve takes 1.2 k instructions instead of 2.9 k); the
+// operations and their order are the same, so the same bits.
 template <int N>
-RECAP_SOLVER_CLONES int FactorInPlaceFixed(double* __restrict a, int* __restrict pivots) {
-  auto at = [a](int i, int j) -> double& { return a[j * N + i]; };
+RECAP_SOLVER_CLONES int FactorKernel(int runtime_n, double* __restrict a, int* __restrict pivots) {
+  if constexpr (N > 0) {
 #pragma GCC unroll 32
-  for (int k = 0; k < N; ++k) {
-    int p = k;
-    double largest = std::abs(at(k, k));
-    for (int i = k + 1; i < N; ++i) {
-      if (std::abs(at(i, k)) > largest) {
-        largest = std::abs(at(i, k));
-        p = i;
-      }
-    }
-    pivots[k] = p;
-    if (largest == 0.0) return k + 1;
-    if (p != k) {
-      for (int j = 0; j < N; ++j) std::swap(at(k, j), at(p, j));
-    }
-    double* __restrict column_k = &at(0, k);
-    const double inverse = 1.0 / column_k[k];
-    for (int i = k + 1; i < N; ++i) column_k[i] *= inverse;
-    for (int j = k + 1; j < N; ++j) {
-      double* __restrict column_j = &at(0, j);  // never column k
-      const double u = column_j[k];
-      if (u == 0.0) continue;
-      for (int i = k + 1; i < N; ++i) column_j[i] -= column_k[i] * u;
-    }
+    for (int k = 0; k < N; ++k)
+      if (!EliminationStep(N, k, a, pivots)) return k + 1;
+  } else {
+    for (int k = 0; k < runtime_n; ++k)
+      if (!EliminationStep(runtime_n, k, a, pivots)) return k + 1;
   }
   return 0;
 }
+
+template <int N>
+RECAP_SOLVER_CLONES void SolveKernel(int runtime_n, const double* __restrict lu,
+                                     const int* __restrict pivots, double* __restrict b) {
+  const int n = N > 0 ? N : runtime_n;
+  for (int k = 0; k < n; ++k) {
+    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
+  }
+  if constexpr (N > 0) {
+#pragma GCC unroll 32
+    for (int k = 0; k < N; ++k) ForwardStep(N, k, lu, b);
+#pragma GCC unroll 32
+    for (int k = N - 1; k >= 0; --k) BackStep(N, k, lu, b);
+  } else {
+    for (int k = 0; k < n; ++k) ForwardStep(n, k, lu, b);
+    for (int k = n - 1; k >= 0; --k) BackStep(n, k, lu, b);
+  }
+}
+
+}  // namespace
+
+int FactorInPlace(int n, double* a, std::span<int> pivots) {
+  return FactorKernel<0>(n, a, pivots.data());
+}
+
+void SolveInPlace(int n, const double* lu, std::span<const int> pivots, double* b) {
+  SolveKernel<0>(n, lu, pivots.data(), b);
+}
+
+namespace {
 
 // With kinematic pairs (OdeSystem::KinematicPairs: f_i = x_j), row i of A = I - gamma J is
 // 1 on the diagonal and c_i = -gamma J_ij (-gamma, or a difference quotient's value of it) at
@@ -164,7 +146,7 @@ struct Content {
   int last_flag = 0;
   // SolveRest for |R| when it is one of FixedRestSolve's sizes, else nullptr.
   void (*solve_rest_fixed)(Content&, const double*, double*) = nullptr;
-  int (*factor_rest_fixed)(double*, int*) = nullptr;  // FactorInPlace for |R|, or nullptr
+  int (*factor_rest_fixed)(int, double*, int*) = nullptr;  // FactorKernel<|R|>, or nullptr
 };
 
 // Solve's work after the factorisation: rhs_R, the Schur complement's solve, x_K and x_R.
@@ -187,11 +169,7 @@ RECAP_SOLVER_CLONES void SolveRest(Content& c, const double* bd, double* xd) {
     const double* __restrict coupling = couplings + static_cast<std::size_t>(k) * m;
     for (int ir = 0; ir < m; ++ir) y[ir] -= coupling[ir] * bk;
   }
-  if constexpr (M > 0) {
-    SolveInPlaceFixed<M>(c.schur.data(), c.pivots.data(), y);
-  } else {
-    SolveInPlace(m, c.schur.data(), c.pivots, y);
-  }
+  SolveKernel<M>(m, c.schur.data(), c.pivots.data(), y);
   // x_K from b before x_R overwrites b where x and b are the same vector.
   for (int k = 0; k < pairs; ++k) {
     const int i = kinematic[k];
@@ -206,7 +184,7 @@ RECAP_SOLVER_CLONES void SolveRest(Content& c, const double* bd, double* xd) {
 template <int M>
 void UseFixedSize(Content& c) {
   c.solve_rest_fixed = &SolveRest<M>;
-  c.factor_rest_fixed = &FactorInPlaceFixed<M>;
+  c.factor_rest_fixed = &FactorKernel<M>;
 }
 void ChooseFixedSize(Content& c) {
   switch (static_cast<int>(c.rest.size())) {
@@ -261,7 +239,7 @@ RECAP_SOLVER_CLONES int Setup(SUNLinearSolver s, SUNMatrix a) {
     }
   }
   c->last_flag = c->factor_rest_fixed != nullptr
-                     ? c->factor_rest_fixed(c->schur.data(), c->pivots.data())
+                     ? c->factor_rest_fixed(m, c->schur.data(), c->pivots.data())
                      : FactorInPlace(m, c->schur.data(), c->pivots);
   return c->last_flag;
 }
