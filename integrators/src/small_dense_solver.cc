@@ -10,15 +10,15 @@
 
 namespace recap::integrators::internal {
 
-// The LU's kernels, and the solver's Setup and Solve around them (the Schur complement's
-// gathers and couplings), as AVX2 clones where the machine has it (never FMA): the same
-// bits, fewer instructions (as compiled_sundials_ops.cc's vector operations).
+// The LU's kernels as AVX2 clones where the machine has it (never FMA): the same bits,
+// fewer instructions (as compiled_sundials_ops.cc's vector operations).
 #define RECAP_SOLVER_CLONES __attribute__((target_clones("avx2", "default")))
 
 namespace {
 
 // One step of P A = L U at column k (partial pivoting); false at an exactly zero pivot.
-[[gnu::always_inline]] inline bool EliminationStep(int n, int k, double* __restrict a, int* __restrict pivots) {
+[[gnu::always_inline]] inline bool EliminationStep(int n, int k, double* __restrict a,
+                                                   int* __restrict pivots) {
   auto at = [a, n](int i, int j) -> double& { return a[static_cast<std::size_t>(j) * n + i]; };
   int p = k;
   double largest = std::abs(at(k, k));
@@ -48,13 +48,15 @@ namespace {
 }
 
 // L y = P b (L unit lower), then U x = y, for column k of each.
-[[gnu::always_inline]] inline void ForwardStep(int n, int k, const double* __restrict lu, double* __restrict b) {
+[[gnu::always_inline]] inline void ForwardStep(int n, int k, const double* __restrict lu,
+                                               double* __restrict b) {
   const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
   const double y = b[k];
   if (y == 0.0) return;
   for (int i = k + 1; i < n; ++i) b[i] -= column[i] * y;
 }
-[[gnu::always_inline]] inline void BackStep(int n, int k, const double* __restrict lu, double* __restrict b) {
+[[gnu::always_inline]] inline void BackStep(int n, int k, const double* __restrict lu,
+                                            double* __restrict b) {
   const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
   b[k] /= column[k];
   const double x = b[k];
@@ -144,13 +146,13 @@ struct Content {
   std::vector<double> coupling;  // A_RK, a column of |R| per pair
   std::vector<double> reduced;   // rhs_R
   int last_flag = 0;
-  // SolveRest for |R| when it is one of FixedRestSolve's sizes, else nullptr.
-  void (*solve_rest_fixed)(Content&, const double*, double*) = nullptr;
-  int (*factor_rest_fixed)(int, double*, int*) = nullptr;  // FactorKernel<|R|>, or nullptr
+  // The kernels for |R| (ChooseKernels): compiled for its size, or the general ones.
+  void (*solve_rest)(Content&, const double*, double*) = nullptr;
+  int (*factor_rest)(int, double*, int*) = nullptr;
 };
 
 // Solve's work after the factorisation: rhs_R, the Schur complement's solve, x_K and x_R.
-// With M = |R| a template argument (FixedRestSolve) the loops over R are unrolled.
+// With M = |R| a template argument (ChooseKernels) the loops over R are unrolled.
 template <int M>
 RECAP_SOLVER_CLONES void SolveRest(Content& c, const double* bd, double* xd) {
   const int m = M > 0 ? M : static_cast<int>(c.rest.size());
@@ -180,22 +182,23 @@ RECAP_SOLVER_CLONES void SolveRest(Content& c, const double* bd, double* xd) {
 
 // The capture ODE's Schur complements have 6 + 2 n unknowns for n joints (the base's
 // position or velocity, the joint rates, the target's velocity, the servo references):
-// fixed-size solves for arms of up to 8 joints together; any other size runs SolveRest<0>.
+// fixed-size kernels for arms of up to 8 joints together; any other size (or
+// `fixed_size` false) runs the general ones, M = 0.
 template <int M>
-void UseFixedSize(Content& c) {
-  c.solve_rest_fixed = &SolveRest<M>;
-  c.factor_rest_fixed = &FactorKernel<M>;
+void UseKernels(Content& c) {
+  c.solve_rest = &SolveRest<M>;
+  c.factor_rest = &FactorKernel<M>;
 }
-void ChooseFixedSize(Content& c) {
-  switch (static_cast<int>(c.rest.size())) {
-    case 10: return UseFixedSize<10>(c);
-    case 12: return UseFixedSize<12>(c);
-    case 14: return UseFixedSize<14>(c);
-    case 16: return UseFixedSize<16>(c);
-    case 18: return UseFixedSize<18>(c);
-    case 20: return UseFixedSize<20>(c);
-    case 22: return UseFixedSize<22>(c);
-    default: return;
+void ChooseKernels(Content& c, bool fixed_size) {
+  switch (fixed_size ? static_cast<int>(c.rest.size()) : 0) {
+    case 10: return UseKernels<10>(c);
+    case 12: return UseKernels<12>(c);
+    case 14: return UseKernels<14>(c);
+    case 16: return UseKernels<16>(c);
+    case 18: return UseKernels<18>(c);
+    case 20: return UseKernels<20>(c);
+    case 22: return UseKernels<22>(c);
+    default: return UseKernels<0>(c);
   }
 }
 
@@ -211,7 +214,7 @@ int Initialize(SUNLinearSolver s) {
 // CVODE forms I - gamma J afresh in A before every set-up, so A may hold the factors: a zero
 // pivot is reported as SUNDIALS' dense solver reports it (a positive flag: CVODE retries
 // with a smaller step). With kinematic pairs the Schur complement is factorised apart.
-RECAP_SOLVER_CLONES int Setup(SUNLinearSolver s, SUNMatrix a) {
+int Setup(SUNLinearSolver s, SUNMatrix a) {
   Content* c = Get(s);
   const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
   double* data = SUNDenseMatrix_Data(a);
@@ -238,14 +241,11 @@ RECAP_SOLVER_CLONES int Setup(SUNLinearSolver s, SUNMatrix a) {
       out[ir] -= coupling[ir] * ci;
     }
   }
-  c->last_flag = c->factor_rest_fixed != nullptr
-                     ? c->factor_rest_fixed(m, c->schur.data(), c->pivots.data())
-                     : FactorInPlace(m, c->schur.data(), c->pivots);
+  c->last_flag = c->factor_rest(m, c->schur.data(), c->pivots.data());
   return c->last_flag;
 }
 
-RECAP_SOLVER_CLONES int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b,
-                          realtype /*tol*/) {
+int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b, realtype /*tol*/) {
   Content* c = Get(s);
   const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
   double* xd = N_VGetArrayPointer(x);
@@ -256,11 +256,7 @@ RECAP_SOLVER_CLONES int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vect
     c->last_flag = SUNLS_SUCCESS;
     return SUNLS_SUCCESS;
   }
-  if (c->solve_rest_fixed != nullptr) {
-    c->solve_rest_fixed(*c, bd, xd);
-  } else {
-    SolveRest<0>(*c, bd, xd);
-  }
+  c->solve_rest(*c, bd, xd);
   c->last_flag = SUNLS_SUCCESS;
   return SUNLS_SUCCESS;
 }
@@ -293,7 +289,7 @@ SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context,
   // allocation tests do, allocates and frees the content with the same pair.
   try {
     auto* content = new Content(size, kinematic_pairs);
-    if (fixed_size_kernels && !content->kinematic.empty()) ChooseFixedSize(*content);
+    if (!content->kinematic.empty()) ChooseKernels(*content, fixed_size_kernels);
     s->content = content;
   } catch (const std::bad_alloc&) {
     SUNLinSolFreeEmpty(s);

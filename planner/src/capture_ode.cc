@@ -191,7 +191,8 @@ void Keep(const DiscreteState& now, DiscreteState& snapshot) {
 // (memcmp: a tenth of an element-wise == loop's instructions; a -0.0 for a 0.0 only costs
 // an evaluation, and the same NaN gives the same evaluation).
 bool SamePoint(std::span<const double> y, const Eigen::VectorXd& kept) {
-  return std::memcmp(kept.data(), y.data(), sizeof(double) * static_cast<std::size_t>(kept.size())) == 0;
+  const std::size_t bytes = sizeof(double) * static_cast<std::size_t>(kept.size());
+  return std::memcmp(kept.data(), y.data(), bytes) == 0;
 }
 
 }  // namespace
@@ -257,14 +258,8 @@ const Eigen::VectorXd& CaptureOde::ExpandPoint(std::span<const double> y) {
 }
 
 void CaptureOde::EvaluateIntegrandsForObservation(std::span<const double> y) {
-  if (expansion_valid_ && SamePoint(y, expansion_y_)) {
-    ++expansion_reuses_;
-    EvaluateIntegrandsOfExpanded(w_);  // y's expansion is already in w_
-  } else {
-    EvaluateIntegrands(y, w_);
-    std::copy(y.begin(), y.begin() + expansion_y_.size(), expansion_y_.data());
-    expansion_valid_ = true;
-  }
+  ExpandPoint(y);  // kept from Run::State() at this point, or expanded now
+  EvaluateIntegrandsOfExpanded(w_);
   std::copy(y.begin(), y.begin() + observation_y_.size(), observation_y_.data());
   Keep(discrete_, observation_discrete_);
   observation_valid_ = true;
