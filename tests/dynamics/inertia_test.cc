@@ -130,6 +130,23 @@ TEST_P(InertiaTest, MassMatrixWithoutTheVelocityTermIsTheSameMatrix) {
   EXPECT_EQ(d.bias.norm(), 0.0);
 }
 
+// Arms of 1 to 4 links take a kernel compiled for their length: the general loops' bits.
+TEST_P(InertiaTest, MassMatrixOfTheKernelForTheArmsLengthIsTheGeneralLoopsToTheLastBit) {
+  std::mt19937_64 rng(500 + Seed());
+  const Robot r = MakeRobot(rng);
+  RobotData<double> d = EvaluatedAtRandom(r, rng).d;
+  Eigen::MatrixXd general = Eigen::MatrixXd::Zero(r.Dof(), r.Dof());
+  general(0, 0) = r.base.mass;
+  general(1, 1) = r.base.mass;
+  general(2, 2) = r.base.inertia;
+  for (int k = 0; k < kNumArms; ++k)
+    internal::AddArmMass<0>(r.arms[k], d, k, r.JointOffset(k), r.NumLinks(k), general.data(),
+                            general.rows());
+  for (int i = 0; i < r.Dof(); ++i)
+    for (int j = 0; j < r.Dof(); ++j)
+      EXPECT_EQ(d.mass_matrix(i, j), general(i, j)) << "H(" << i << ", " << j << ")";
+}
+
 INSTANTIATE_TEST_SUITE_P(Arms, InertiaTest,
                          ::testing::Values(std::pair{3, 3}, std::pair{5, 5}, std::pair{1, 4},
                                            std::pair{7, 2}),

@@ -21,6 +21,59 @@ namespace recap::dynamics {
 template <typename S>
 void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d);
 
+namespace internal {
+
+// Arm k's share of H (see ComputeMassMatrix). N > 0 is its number of links known at compile
+// time, so that the loops unroll and the branches on u fold; N = 0 takes it at run time.
+// Both do the same operations in the same order, so they give the same bits.
+template <int N, typename S>
+void AddArmMass(const Arm& arm, const RobotData<S>& d, int k, int offset, int n_run,
+                S* H, Eigen::Index ld) {
+  const int n = N > 0 ? N : n_run;
+  constexpr int kRotations = (N > 0 ? N : kMaxLinksPerArm) + 1;
+  const Link* links = arm.links.data();
+  std::array<int, kRotations> col;
+  std::array<Vec2<S>, kRotations> pivot, first_moment;
+  std::array<S, kRotations> inertia_about;
+  col[0] = 2;
+  pivot[0] = d.base_position;
+  for (int i = 0; i < n; ++i) {
+    col[i + 1] = offset + i;
+    pivot[i + 1] = d.joint_position[k][i];
+  }
+  S arm_mass(0);
+  for (int u = 0; u <= n; ++u) {
+    Vec2<S> moment = Vec2<S>::Zero();
+    S inertia(0);
+    for (int l = u == 0 ? 0 : u - 1; l < n; ++l) {
+      const S m(links[l].mass);
+      const Vec2<S> r = d.com_position[k][l] - pivot[u];
+      if (u == 0) arm_mass += m;
+      moment += m * r;
+      inertia += S(links[l].inertia) + m * r.squaredNorm();
+    }
+    first_moment[u] = moment;
+    inertia_about[u] = inertia;
+  }
+  const auto at = [H, ld](int i, int j) -> S& { return H[i + j * ld]; };
+  at(0, 0) += arm_mass;
+  at(1, 1) += arm_mass;
+  for (int w = 0; w <= n; ++w) {
+    const Vec2<S> translation = Perp(first_moment[w]);
+    at(0, col[w]) += translation.x();
+    at(1, col[w]) += translation.y();
+    at(col[w], 0) += translation.x();
+    at(col[w], 1) += translation.y();
+    for (int u = 0; u <= w; ++u) {
+      const S h = inertia_about[w] + Vec2<S>(pivot[w] - pivot[u]).dot(first_moment[w]);
+      at(col[u], col[w]) += h;
+      if (u != w) at(col[w], col[u]) += h;  // col is strictly increasing
+    }
+  }
+}
+
+}  // namespace internal
+
 // H(q) and, unless with_bias is false, c(q, qd) (else c = 0). H needs only the positions.
 //
 // From composite bodies rather than link by link. Arm k's rotational coordinates u are
@@ -30,6 +83,8 @@ void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d);
 // (mass, first moment and inertia about p_u), and u shallower than w (u moves what w moves):
 //   H(u, w) += J_w + (p_w - p_u) . D_w,   H(x|y, w) += (z x D_w)_x|y,   H(x, x) += M_theta0,
 // since the velocity of r_l due to u is z x (r_l - p_u) and (z x a) . (z x b) = a . b.
+// Arms of 1 to 4 links take a kernel compiled for their length (the loops unrolled: about
+// half the instructions at 3 links), longer ones the general loops; the bits are the same.
 template <typename S>
 void ComputeMassMatrix(const Robot& robot, RobotData<S>& d, bool with_bias = true) {
   auto& H = d.mass_matrix;
@@ -38,47 +93,18 @@ void ComputeMassMatrix(const Robot& robot, RobotData<S>& d, bool with_bias = tru
   H(0, 0) = m0;
   H(1, 1) = m0;
   H(2, 2) = S(robot.base.inertia);
-  constexpr int kMaxRotations = kMaxLinksPerArm + 1;
-  std::array<int, kMaxRotations> col;
-  std::array<Vec2<S>, kMaxRotations> pivot, first_moment;
-  std::array<S, kMaxRotations> inertia_about;
+  S* h = H.data();
+  const Eigen::Index ld = H.rows();
   for (int k = 0; k < kNumArms; ++k) {
+    const Arm& arm = robot.arms[k];
     const int offset = robot.JointOffset(k);
     const int n = robot.NumLinks(k);
-    col[0] = 2;
-    pivot[0] = d.base_position;
-    for (int i = 0; i < n; ++i) {
-      col[i + 1] = offset + i;
-      pivot[i + 1] = d.joint_position[k][i];
-    }
-    S arm_mass(0);
-    for (int u = 0; u <= n; ++u) {
-      Vec2<S> moment = Vec2<S>::Zero();
-      S inertia(0);
-      for (int l = u == 0 ? 0 : u - 1; l < n; ++l) {
-        const Link& link = robot.arms[k].links[l];
-        const S m(link.mass);
-        const Vec2<S> r = d.com_position[k][l] - pivot[u];
-        if (u == 0) arm_mass += m;
-        moment += m * r;
-        inertia += S(link.inertia) + m * r.squaredNorm();
-      }
-      first_moment[u] = moment;
-      inertia_about[u] = inertia;
-    }
-    H(0, 0) += arm_mass;
-    H(1, 1) += arm_mass;
-    for (int w = 0; w <= n; ++w) {
-      const Vec2<S> translation = Perp(first_moment[w]);
-      H(0, col[w]) += translation.x();
-      H(1, col[w]) += translation.y();
-      H(col[w], 0) += translation.x();
-      H(col[w], 1) += translation.y();
-      for (int u = 0; u <= w; ++u) {
-        const S h = inertia_about[w] + Vec2<S>(pivot[w] - pivot[u]).dot(first_moment[w]);
-        H(col[u], col[w]) += h;
-        if (col[u] != col[w]) H(col[w], col[u]) += h;
-      }
+    switch (n) {
+      case 1: internal::AddArmMass<1>(arm, d, k, offset, n, h, ld); break;
+      case 2: internal::AddArmMass<2>(arm, d, k, offset, n, h, ld); break;
+      case 3: internal::AddArmMass<3>(arm, d, k, offset, n, h, ld); break;
+      case 4: internal::AddArmMass<4>(arm, d, k, offset, n, h, ld); break;
+      default: internal::AddArmMass<0>(arm, d, k, offset, n, h, ld); break;
     }
   }
   if (with_bias) {
