@@ -321,28 +321,37 @@ TuningOptions QuantileTuning(double quantile, bool shorten) {
 // Every evaluation of a shortened quantile tuning against the same point with full runs.
 // The values above the limit are penalties of the cut runs, so a model-based optimiser may
 // take another path than without shortening; what must hold is each point's own numbers.
-TEST(ShortenedRuns, KeepEveryQuantileBelowTheLimitExactAndTheBestsNumbersThoseOfFullRuns) {
+// With a constraint, a candidate for the best has its stopped runs run again before the
+// search goes on (its peaks decide whether it is feasible); without, they run again only if
+// it is the best at the end, and its history row keeps its stopped runs meanwhile.
+void ExpectShortenedEvaluationsExact(const TuningOptions& options) {
+  SCOPED_TRACE(options.optimizer.algorithm);
   ScenarioDocument doc = Paper();
   doc.SetNumber("control.theta_h_deg", 20.0);
-  const TuningOptions options = QuantileTuning(0.75, true);
+  const bool constrained = std::isfinite(options.constraints.max_joint_torque);
   const TuningResult cut = Tune(doc, options);
   const double t_max = doc.Build().run.t_max, dwell = doc.Build().capture.dwell;
-  TuningOptions full_options = QuantileTuning(0.75, false);
+  TuningOptions full_options = options;
+  full_options.shorten_runs = false;
   // The same point with full runs: a landscape of one point per axis.
   auto full_at = [&](const std::vector<double>& x) {
     std::vector<LandscapeAxis> axes;
     for (size_t k = 0; k < x.size(); ++k) axes.push_back({{options.parameters[k].key, x[k], x[k] + 1e-6}, 1});  // at x[k]
     return EvaluateLandscape(doc, axes, full_options).front();
   };
-  int stopped = 0, exact = 0, completed = 0;
+  int stopped = 0, exact = 0, completed = 0, deferred = 0;
   double best_so_far = cut.nominal.objective;  // nominal: all 8 samples capture at 20 deg
   bool shortened_before = false;
   for (const TuningEvaluation& c : cut.history) {
     const TuningEvaluation f = full_at(c.values);
-    // A candidate for the best has no stopped run left: its stopped runs were run again.
+    const bool is_final_best = c.index == cut.best.index;
     if (c.objective < t_max && c.objective <= best_so_far) {
-      EXPECT_EQ(c.stopped, 0) << "evaluation " << c.index;
       best_so_far = c.objective;
+      if (constrained || is_final_best) {
+        EXPECT_EQ(c.stopped, 0) << "evaluation " << c.index;
+      } else if (c.stopped > 0) {
+        ++deferred;
+      }
     }
     if (shortened_before && c.run_limit == t_max) ++completed;
     shortened_before = shortened_before || c.run_limit < t_max;
@@ -366,15 +375,35 @@ TEST(ShortenedRuns, KeepEveryQuantileBelowTheLimitExactAndTheBestsNumbersThoseOf
   }
   EXPECT_GT(stopped, 0) << "no run was shortened: the test proves nothing";
   EXPECT_GT(exact, 0) << "no shortened evaluation kept an exact quantile";
-  EXPECT_GT(completed, 0) << "no candidate for the best had its stopped runs run again";
-  // The best's numbers are those of full runs.
+  if (constrained) {
+    EXPECT_GT(completed, 0) << "no candidate for the best had its stopped runs run again";
+  } else {
+    EXPECT_GT(deferred, 0) << "no candidate for the best kept stopped runs: proves nothing";
+  }
+  // The best's numbers are those of full runs, in the history too.
   const TuningEvaluation best = full_at(cut.best.values);
-  EXPECT_EQ(cut.best.stopped, 0);
-  EXPECT_EQ(cut.best.objective, best.objective);
-  EXPECT_EQ(cut.best.captured, best.captured);
-  EXPECT_EQ(cut.best.capture_time, best.capture_time);
-  EXPECT_EQ(cut.best.peak_contact_force, best.peak_contact_force);
-  EXPECT_EQ(cut.best.peak_joint_torque, best.peak_joint_torque);
+  ASSERT_GE(cut.best.index, 0);
+  for (const TuningEvaluation& b : {cut.best, cut.history[static_cast<size_t>(cut.best.index)]}) {
+    EXPECT_EQ(b.stopped, 0);
+    EXPECT_EQ(b.objective, best.objective);
+    EXPECT_EQ(b.captured, best.captured);
+    EXPECT_EQ(b.capture_time, best.capture_time);
+    EXPECT_EQ(b.peak_contact_force, best.peak_contact_force);
+    EXPECT_EQ(b.peak_joint_torque, best.peak_joint_torque);
+  }
+}
+
+TEST(ShortenedRuns, KeepEveryQuantileBelowTheLimitExactAndTheBestsNumbersThoseOfFullRuns) {
+  ExpectShortenedEvaluationsExact(QuantileTuning(0.75, true));
+}
+
+TEST(ShortenedRuns, RunACandidatesStoppedRunsAgainAtOnceWhenAConstraintNeedsItsPeaks) {
+  TuningOptions options = QuantileTuning(0.75, true);
+  options.optimizer.algorithm = "cobyla";
+  // A limit no run reaches (the servos clip at tau_max = 50 N m): every point is feasible,
+  // but only the full runs' peaks can tell.
+  options.constraints.max_joint_torque = 1e3;
+  ExpectShortenedEvaluationsExact(options);
 }
 
 TEST(ShortenedRuns, NeverCutAMeanOverSamplesOrStartFromAnInfeasibleNominal) {

@@ -449,19 +449,30 @@ TuningResult Tune(const ScenarioDocument& scenario_doc, const TuningOptions& opt
   }
   const size_t num_constraints = ConstraintValues(result.nominal, limits).size();
   problem.constraints.assign(num_constraints, optimization::ConstraintKind::kInequality);
+  // The runs of the latest candidate for the best left with stopped runs (no constraints):
+  // if it is still the best at the end, only those stopped runs run again.
+  std::vector<SampleOutcome> candidate_runs;
+  int candidate_index = -1;
   problem.evaluate = [&](const std::vector<double>& x, std::vector<double>* c) {
     const double limit = cap();
     std::vector<SampleOutcome> runs = evaluator.RunSamples(x, limit, threads);
     TuningEvaluation e = evaluator.Summarise(x, limit, runs, &cancelled);
     // A candidate for the best with runs stopped early: its objective is exact, but the
-    // stopped runs' peaks (the constraints) and captures are not yet known.
-    // (Stopping only lowers peaks: a shortened evaluation over a limit stays over it.)
-    if (!cancelled && e.stopped > 0 && e.objective < t_max && !(e.objective > best_capture) &&
-        Satisfies(e, limits))
+    // stopped runs' peaks and captures are not yet known. With constraints the peaks decide
+    // its feasibility, so those runs run again now (stopping only lowers peaks: a shortened
+    // evaluation over a limit stays over it). Without, they change only this history row,
+    // and they run again at the end if it is still the best then.
+    const bool candidate = !cancelled && e.stopped > 0 && e.objective < t_max &&
+                           !(e.objective > best_capture) && Satisfies(e, limits);
+    if (candidate && num_constraints > 0)
       e = evaluator.Complete(e, std::move(runs), t_max, threads, &cancelled);
     *c = ConstraintValues(e, limits);
     if (cancelled) return std::numeric_limits<double>::infinity();  // not a result
     e.index = static_cast<int>(result.history.size());
+    if (candidate && num_constraints == 0) {
+      candidate_runs = std::move(runs);
+      candidate_index = e.index;
+    }
     take_best(e);
     result.history.push_back(e);
     if (observer) {
@@ -490,10 +501,16 @@ TuningResult Tune(const ScenarioDocument& scenario_doc, const TuningOptions& opt
     }
   }
   if (result.best.stopped > 0 && !cancelled) {
-    // The optimiser's choice among shortened runs (its feasibility tolerance can differ from
-    // Satisfies): its numbers from the full runs, in the history too.
+    // The optimiser's choice among shortened runs: its numbers from the full runs, in the
+    // history too. Its own stopped runs run again if they were kept, else all of its runs
+    // (a choice Satisfies did not take for a candidate: NLopt's feasibility tolerance).
     const int index = result.best.index;
-    result.best = true_objective.Evaluate(result.best.values, t_max, threads, &cancelled);
+    if (index >= 0 && index == candidate_index) {
+      result.best = true_objective.Complete(result.best, std::move(candidate_runs), t_max,
+                                            threads, &cancelled);
+    } else {
+      result.best = true_objective.Evaluate(result.best.values, t_max, threads, &cancelled);
+    }
     result.best.index = index;
     if (index >= 0 && index < static_cast<int>(result.history.size()))
       result.history[static_cast<size_t>(index)] = result.best;
