@@ -24,7 +24,8 @@ void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d);
 namespace internal {
 
 // Arm k's share of H (see ComputeMassMatrix). N > 0 is its number of links known at compile
-// time, so that the loops unroll and the branches on u fold; N = 0 takes it at run time.
+// time, so that the loops unroll (GCC keeps the outer ones without the pragmas: 556 instead
+// of 380 instructions at 3 links) and the branches on u fold; N = 0 takes it at run time.
 // Both do the same operations in the same order, so they give the same bits.
 template <int N, typename S>
 void AddArmMass(const Arm& arm, const RobotData<S>& d, int k, int offset, int n_run,
@@ -34,7 +35,8 @@ void AddArmMass(const Arm& arm, const RobotData<S>& d, int k, int offset, int n_
   const Link* links = arm.links.data();
   std::array<int, kRotations> col;
   std::array<Vec2<S>, kRotations> pivot, first_moment;
-  std::array<S, kRotations> inertia_about;
+  // {}: GCC cannot see through the unrolled general loops that n < kRotations.
+  std::array<S, kRotations> inertia_about{};
   col[0] = 2;
   pivot[0] = d.base_position;
   for (int i = 0; i < n; ++i) {
@@ -42,9 +44,11 @@ void AddArmMass(const Arm& arm, const RobotData<S>& d, int k, int offset, int n_
     pivot[i + 1] = d.joint_position[k][i];
   }
   S arm_mass(0);
+#pragma GCC unroll 8
   for (int u = 0; u <= n; ++u) {
     Vec2<S> moment = Vec2<S>::Zero();
     S inertia(0);
+#pragma GCC unroll 8
     for (int l = u == 0 ? 0 : u - 1; l < n; ++l) {
       const S m(links[l].mass);
       const Vec2<S> r = d.com_position[k][l] - pivot[u];
@@ -55,19 +59,25 @@ void AddArmMass(const Arm& arm, const RobotData<S>& d, int k, int offset, int n_
     first_moment[u] = moment;
     inertia_about[u] = inertia;
   }
-  const auto at = [H, ld](int i, int j) -> S& { return H[i + j * ld]; };
-  at(0, 0) += arm_mass;
-  at(1, 1) += arm_mass;
+  // H(i, col[w]) is column[w][i].
+  std::array<S*, kRotations> column;
+  for (int w = 0; w <= n; ++w) column[w] = H + col[w] * ld;
+  S* const column_x = H;
+  S* const column_y = H + ld;
+  column_x[0] += arm_mass;
+  column_y[1] += arm_mass;
+#pragma GCC unroll 8
   for (int w = 0; w <= n; ++w) {
     const Vec2<S> translation = Perp(first_moment[w]);
-    at(0, col[w]) += translation.x();
-    at(1, col[w]) += translation.y();
-    at(col[w], 0) += translation.x();
-    at(col[w], 1) += translation.y();
+    column[w][0] += translation.x();
+    column[w][1] += translation.y();
+    column_x[col[w]] += translation.x();
+    column_y[col[w]] += translation.y();
+#pragma GCC unroll 8
     for (int u = 0; u <= w; ++u) {
       const S h = inertia_about[w] + Vec2<S>(pivot[w] - pivot[u]).dot(first_moment[w]);
-      at(col[u], col[w]) += h;
-      if (u != w) at(col[w], col[u]) += h;  // col is strictly increasing
+      column[w][col[u]] += h;
+      if (u != w) column[u][col[w]] += h;  // col is strictly increasing
     }
   }
 }
@@ -83,8 +93,8 @@ void AddArmMass(const Arm& arm, const RobotData<S>& d, int k, int offset, int n_
 // (mass, first moment and inertia about p_u), and u shallower than w (u moves what w moves):
 //   H(u, w) += J_w + (p_w - p_u) . D_w,   H(x|y, w) += (z x D_w)_x|y,   H(x, x) += M_theta0,
 // since the velocity of r_l due to u is z x (r_l - p_u) and (z x a) . (z x b) = a . b.
-// Arms of 1 to 4 links take a kernel compiled for their length (the loops unrolled: about
-// half the instructions at 3 links), longer ones the general loops; the bits are the same.
+// Arms of 1 to 4 links take a kernel compiled for their length (the loops unrolled: 1.4 k ->
+// 0.86 k instructions a call at 3 links), longer ones the general loops; the bits are the same.
 template <typename S>
 void ComputeMassMatrix(const Robot& robot, RobotData<S>& d, bool with_bias = true) {
   auto& H = d.mass_matrix;
