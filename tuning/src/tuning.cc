@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 
 #include "recap/common/format.h"
@@ -84,19 +85,32 @@ struct Evaluator {
     return out;
   }
 
+  // Each sample's steps in this evaluator's last evaluation. The next one starts the costliest
+  // first, so that the threads finish together instead of one waiting for the other's last
+  // long run (each run's numbers do not depend on the order).
+  std::vector<long> last_steps;
+
   // The runs of every sample at `values`, each stopped at `t_max_cap`.
   std::vector<SampleOutcome> RunSamples(const std::vector<double>& values, double t_max_cap,
-                                        int threads) const {
-    const int64_t n = static_cast<int64_t>(samples->size());
-    std::vector<SampleOutcome> out(static_cast<size_t>(n));
-    studies::ParallelFor(n, threads, [&](int64_t i) {
-      out[static_cast<size_t>(i)] = RunOne((*samples)[static_cast<size_t>(i)], values, t_max_cap);
+                                        int threads) {
+    const size_t n = samples->size();
+    std::vector<size_t> order(n);
+    std::iota(order.begin(), order.end(), size_t{0});
+    if (last_steps.size() == n)
+      std::stable_sort(order.begin(), order.end(),
+                       [&](size_t a, size_t b) { return last_steps[a] > last_steps[b]; });
+    std::vector<SampleOutcome> out(n);
+    studies::ParallelFor(static_cast<int64_t>(n), threads, [&](int64_t k) {
+      const size_t i = order[static_cast<size_t>(k)];
+      out[i] = RunOne((*samples)[i], values, t_max_cap);
     });
+    last_steps.resize(n);
+    for (size_t i = 0; i < n; ++i) last_steps[i] = out[i].run.stats.steps;
     return out;
   }
 
   TuningEvaluation Evaluate(const std::vector<double>& values, double t_max_cap, int threads,
-                            bool* cancelled) const {
+                            bool* cancelled) {
     return Summarise(values, t_max_cap, RunSamples(values, t_max_cap, threads), cancelled);
   }
 
@@ -408,7 +422,7 @@ TuningResult Tune(const ScenarioDocument& scenario_doc, const TuningOptions& opt
   const int threads = ThreadCount(options.threads);
   const double t_max = scenario.run.t_max;
   const TuningConstraints& limits = options.constraints;
-  Evaluator true_objective{&samples, &options, false, std::chrono::steady_clock::now()};
+  Evaluator true_objective{&samples, &options, false, std::chrono::steady_clock::now(), {}};
   Evaluator evaluator = true_objective;
   evaluator.surrogate = surrogate;
 
@@ -539,7 +553,7 @@ std::vector<TuningEvaluation> EvaluateLandscape(const ScenarioDocument& scenario
     throw std::invalid_argument("landscape: " + e);
   const std::vector<ScenarioDocument> samples = SampleDocuments(scenario, o);
   const double t_max = scenario.Build().run.t_max;
-  Evaluator evaluator{&samples, &o, false, std::chrono::steady_clock::now()};
+  Evaluator evaluator{&samples, &o, false, std::chrono::steady_clock::now(), {}};
   std::vector<TuningEvaluation> grid(count);
   std::atomic<bool> cancelled{false};
   // One grid point per task, its samples in series: the same slots for any thread count.
@@ -556,7 +570,8 @@ std::vector<TuningEvaluation> EvaluateLandscape(const ScenarioDocument& scenario
     }
     bool c = false;
     TuningEvaluation& e = grid[static_cast<size_t>(index)];
-    e = evaluator.Evaluate(values, t_max, 1, &c);
+    Evaluator cell = evaluator;  // its own sample order: the tasks run at once
+    e = cell.Evaluate(values, t_max, 1, &c);
     e.index = static_cast<int>(index);
     if (c) cancelled = true;
   });
