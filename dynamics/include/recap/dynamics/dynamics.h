@@ -24,9 +24,9 @@ void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d);
 namespace internal {
 
 // Arm k's share of H (see ComputeMassMatrix). N > 0 is its number of links known at compile
-// time, so that the loops unroll (GCC keeps the outer ones without the pragmas: 556 instead
-// of 380 instructions at 3 links) and the branches on u fold; N = 0 takes it at run time.
-// Both do the same operations in the same order, so they give the same bits.
+// time (WithArmLength), so that the loops unroll (GCC keeps the outer ones without the
+// pragmas: 556 instead of 380 instructions at 3 links) and the branches on u fold; N = 0
+// takes it at run time. Both give the same bits.
 template <int N, typename S>
 void AddArmMass(const Arm& arm, const RobotData<S>& d, int k, int offset, int n_run,
                 S* H, Eigen::Index ld) {
@@ -109,13 +109,9 @@ void ComputeMassMatrix(const Robot& robot, RobotData<S>& d, bool with_bias = tru
     const Arm& arm = robot.arms[k];
     const int offset = robot.JointOffset(k);
     const int n = robot.NumLinks(k);
-    switch (n) {
-      case 1: internal::AddArmMass<1>(arm, d, k, offset, n, h, ld); break;
-      case 2: internal::AddArmMass<2>(arm, d, k, offset, n, h, ld); break;
-      case 3: internal::AddArmMass<3>(arm, d, k, offset, n, h, ld); break;
-      case 4: internal::AddArmMass<4>(arm, d, k, offset, n, h, ld); break;
-      default: internal::AddArmMass<0>(arm, d, k, offset, n, h, ld); break;
-    }
+    WithArmLength(n, [&](auto length) {
+      internal::AddArmMass<decltype(length)::value>(arm, d, k, offset, n, h, ld);
+    });
   }
   if (with_bias) {
     ComputeVelocityTerm(robot, d);
@@ -131,15 +127,22 @@ void ComputeVelocityTerm(const Robot& robot, RobotData<S>& d) {
   c.setZero();
   for (int k = 0; k < kNumArms; ++k) {
     const int offset = robot.JointOffset(k);
-    for (int j = 0; j < robot.NumLinks(k); ++j) {
-      const S m(robot.arms[k].links[j].mass);
-      const Vec2<S>& r = d.com_position[k][j];
-      const Vec2<S> ma = m * PointBiasAcceleration(d, BodyId{k, j}, r);
-      c(0) += ma.x();
-      c(1) += ma.y();
-      c(2) += Cross(Vec2<S>(r - d.base_position), ma);
-      for (int i = 0; i <= j; ++i) c(offset + i) += Cross(Vec2<S>(r - d.joint_position[k][i]), ma);
-    }
+    const int n = robot.NumLinks(k);
+    WithArmLength(n, [&](auto length) {
+      const int links = length() > 0 ? length() : n;
+#pragma GCC unroll 8
+      for (int j = 0; j < links; ++j) {
+        const S m(robot.arms[k].links[j].mass);
+        const Vec2<S>& r = d.com_position[k][j];
+        const Vec2<S> ma = m * PointBiasAcceleration(d, BodyId{k, j}, r);
+        c(0) += ma.x();
+        c(1) += ma.y();
+        c(2) += Cross(Vec2<S>(r - d.base_position), ma);
+#pragma GCC unroll 8
+        for (int i = 0; i <= j; ++i)
+          c(offset + i) += Cross(Vec2<S>(r - d.joint_position[k][i]), ma);
+      }
+    });
   }
 }
 

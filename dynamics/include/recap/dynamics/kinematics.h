@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cmath>
+#include <type_traits>
 
 #include "recap/dynamics/model.h"
 
@@ -51,6 +52,21 @@ inline Vec2<S> UnitVector(const S& angle) {
   using std::cos;
   using std::sin;
   return Vec2<S>(cos(angle), sin(angle));
+}
+
+// f(std::integral_constant<int, N>) with N = n for arms of 1 to 4 links, N = 0 otherwise:
+// the kinematics and H loop over an arm's links with the count known at compile time where
+// it can be, so that GCC unrolls them (it keeps loops over a run-time count), and over n
+// otherwise; both run the same operations in the same order, so they give the same bits.
+template <typename F>
+void WithArmLength(int n, F&& f) {
+  switch (n) {
+    case 1: f(std::integral_constant<int, 1>{}); break;
+    case 2: f(std::integral_constant<int, 2>{}); break;
+    case 3: f(std::integral_constant<int, 3>{}); break;
+    case 4: f(std::integral_constant<int, 4>{}); break;
+    default: f(std::integral_constant<int, 0>{}); break;
+  }
 }
 
 // A body of the chaser: the base (arm = -1) or link `link` (0-based) of arm `arm`.
@@ -108,18 +124,22 @@ void UpdateVelocities(const Robot& robot, const Eigen::MatrixBase<DerivedQd>& qd
     Vec2<S> a = -(d.base_rate * d.base_rate) * lever;
     S omega = d.base_rate;
     const int n = robot.NumLinks(k);
-    for (int j = 0; j < n; ++j) {
-      const Link& link = arm.links[j];
-      omega += d.qd(offset + j);
-      d.joint_velocity[k][j] = v;
-      d.joint_bias[k][j] = a;
-      d.link_rate[k][j] = omega;
-      const Vec2<S>& e = d.link_direction[k][j];
-      const Vec2<S> e_perp = Perp(e);
-      d.com_velocity[k][j] = v + (omega * S(link.com)) * e_perp;
-      v += (omega * S(link.length)) * e_perp;
-      a -= (omega * omega * S(link.length)) * e;
-    }
+    WithArmLength(n, [&](auto length) {
+      const int links = length() > 0 ? length() : n;
+#pragma GCC unroll 8
+      for (int j = 0; j < links; ++j) {
+        const Link& link = arm.links[j];
+        omega += d.qd(offset + j);
+        d.joint_velocity[k][j] = v;
+        d.joint_bias[k][j] = a;
+        d.link_rate[k][j] = omega;
+        const Vec2<S>& e = d.link_direction[k][j];
+        const Vec2<S> e_perp = Perp(e);
+        d.com_velocity[k][j] = v + (omega * S(link.com)) * e_perp;
+        v += (omega * S(link.length)) * e_perp;
+        a -= (omega * omega * S(link.length)) * e;
+      }
+    });
     d.joint_velocity[k][n] = v;
     d.joint_bias[k][n] = a;
     d.tip_velocity[k] = v;
@@ -146,16 +166,20 @@ void ForwardPositions(const Robot& robot, const Eigen::MatrixBase<DerivedQ>& q, 
     Vec2<S> p = d.base_position + lever;
     S psi = d.base_angle + S(M_PI / 2);
     const int n = robot.NumLinks(k);
-    for (int j = 0; j < n; ++j) {
-      const Link& link = arm.links[j];
-      psi += d.q(offset + j);
-      d.joint_position[k][j] = p;
-      d.link_angle[k][j] = psi;
-      const Vec2<S> e = UnitVector(psi);
-      d.link_direction[k][j] = e;
-      d.com_position[k][j] = p + S(link.com) * e;
-      p += S(link.length) * e;
-    }
+    WithArmLength(n, [&](auto length) {
+      const int links = length() > 0 ? length() : n;
+#pragma GCC unroll 8
+      for (int j = 0; j < links; ++j) {
+        const Link& link = arm.links[j];
+        psi += d.q(offset + j);
+        d.joint_position[k][j] = p;
+        d.link_angle[k][j] = psi;
+        const Vec2<S> e = UnitVector(psi);
+        d.link_direction[k][j] = e;
+        d.com_position[k][j] = p + S(link.com) * e;
+        p += S(link.length) * e;
+      }
+    });
     d.joint_position[k][n] = p;
     d.tip_position[k] = p;
   }
