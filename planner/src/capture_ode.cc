@@ -45,11 +45,13 @@ void CaptureOde::Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>
     return;
   }
   const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
-  x.segment(layout_.q, dof) = yv.head(dof);
-  x.segment(layout_.qd + b, n) = yv.segment(dof, n);
-  x.segment(layout_.target_position, FullSize() - layout_.target_position) =
-      yv.tail(FullSize() - layout_.target_position);
-  x.segment(layout_.qd, b).setZero();
+  // Plain copies: Eigen's segment assignments of run-time sizes cost three times as much.
+  const int rest = FullSize() - layout_.target_position;
+  S* xp = x.data();
+  std::copy_n(y.data(), dof, xp + layout_.q);
+  std::copy_n(y.data() + dof, n, xp + layout_.qd + b);
+  std::copy_n(y.data() + dof + n, rest, xp + layout_.target_position);
+  std::fill_n(xp + layout_.qd, b, S(0));
   // Positions only: every caller's next step is UpdateVelocities with the base velocity
   // found here (EvaluateContacts with positions_ready), which writes all the velocities.
   dynamics::ForwardPositions(model_.robot, x.segment(layout_.q, dof), rd);
@@ -86,9 +88,11 @@ void CaptureOde::Compress(const VecX<S>& x, std::span<S> y) const {
     return;
   }
   const int dof = layout_.dof, b = dynamics::kBaseDof, n = layout_.joints;
-  yv.head(dof) = x.segment(layout_.q, dof);
-  yv.segment(dof, n) = x.segment(layout_.qd + b, n);
-  yv.tail(FullSize() - layout_.target_position) = x.tail(FullSize() - layout_.target_position);
+  const int rest = FullSize() - layout_.target_position;
+  const S* xp = x.data();
+  std::copy_n(xp + layout_.q, dof, y.data());
+  std::copy_n(xp + layout_.qd + b, n, y.data() + dof);
+  std::copy_n(xp + layout_.target_position, rest, y.data() + dof + n);
 }
 
 template <typename S>
