@@ -570,7 +570,7 @@ std::vector<TuningEvaluation> EvaluateLandscape(const ScenarioDocument& scenario
     }
     bool c = false;
     TuningEvaluation& e = grid[static_cast<size_t>(index)];
-    Evaluator cell = evaluator;  // its own sample order: the tasks run at once
+    Evaluator cell = evaluator;  // one per task: RunSamples keeps its last steps
     e = cell.Evaluate(values, t_max, 1, &c);
     e.index = static_cast<int>(index);
     if (c) cancelled = true;
