@@ -17,8 +17,12 @@ namespace recap::integrators::internal {
 namespace {
 
 // One step of P A = L U at column k (partial pivoting); false at an exactly zero pivot.
+// The pivot's reciprocal is kept for the solves: they multiply by it where they would divide,
+// and a division's latency (about four multiplications') sits on the back substitution's
+// chain of dependent steps, many solves to a factorisation.
 [[gnu::always_inline]] inline bool EliminationStep(int n, int k, double* __restrict a,
-                                                   int* __restrict pivots) {
+                                                   int* __restrict pivots,
+                                                   double* __restrict inverse_pivots) {
   auto at = [a, n](int i, int j) -> double& { return a[static_cast<std::size_t>(j) * n + i]; };
   int p = k;
   double largest = std::abs(at(k, k));
@@ -35,6 +39,7 @@ namespace {
   }
   double* __restrict column_k = &at(0, k);
   const double inverse = 1.0 / column_k[k];
+  inverse_pivots[k] = inverse;
   for (int i = k + 1; i < n; ++i) column_k[i] *= inverse;
   // The trailing block minus the outer product of L's column and U's row, a column at a
   // time (contiguous: the compiler vectorises the inner loop).
@@ -56,9 +61,10 @@ namespace {
   for (int i = k + 1; i < n; ++i) b[i] -= column[i] * y;
 }
 [[gnu::always_inline]] inline void BackStep(int n, int k, const double* __restrict lu,
+                                            const double* __restrict inverse_pivots,
                                             double* __restrict b) {
   const double* __restrict column = lu + static_cast<std::size_t>(k) * n;
-  b[k] /= column[k];
+  b[k] *= inverse_pivots[k];
   const double x = b[k];
   for (int i = 0; i < k; ++i) b[i] -= column[i] * x;
 }
@@ -68,21 +74,24 @@ namespace {
 // remainder handling (at 18 unknowns a solve takes 1.2 k instructions instead of 2.9 k); the
 // operations and their order are the same, so the same bits.
 template <int N>
-RECAP_SOLVER_CLONES int FactorKernel(int runtime_n, double* __restrict a, int* __restrict pivots) {
+RECAP_SOLVER_CLONES int FactorKernel(int runtime_n, double* __restrict a, int* __restrict pivots,
+                                     double* __restrict inverse_pivots) {
   if constexpr (N > 0) {
 #pragma GCC unroll 32
     for (int k = 0; k < N; ++k)
-      if (!EliminationStep(N, k, a, pivots)) return k + 1;
+      if (!EliminationStep(N, k, a, pivots, inverse_pivots)) return k + 1;
   } else {
     for (int k = 0; k < runtime_n; ++k)
-      if (!EliminationStep(runtime_n, k, a, pivots)) return k + 1;
+      if (!EliminationStep(runtime_n, k, a, pivots, inverse_pivots)) return k + 1;
   }
   return 0;
 }
 
 template <int N>
 RECAP_SOLVER_CLONES void SolveKernel(int runtime_n, const double* __restrict lu,
-                                     const int* __restrict pivots, double* __restrict b) {
+                                     const int* __restrict pivots,
+                                     const double* __restrict inverse_pivots,
+                                     double* __restrict b) {
   const int n = N > 0 ? N : runtime_n;
   for (int k = 0; k < n; ++k) {
     if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
@@ -91,21 +100,22 @@ RECAP_SOLVER_CLONES void SolveKernel(int runtime_n, const double* __restrict lu,
 #pragma GCC unroll 32
     for (int k = 0; k < N; ++k) ForwardStep(N, k, lu, b);
 #pragma GCC unroll 32
-    for (int k = N - 1; k >= 0; --k) BackStep(N, k, lu, b);
+    for (int k = N - 1; k >= 0; --k) BackStep(N, k, lu, inverse_pivots, b);
   } else {
     for (int k = 0; k < n; ++k) ForwardStep(n, k, lu, b);
-    for (int k = n - 1; k >= 0; --k) BackStep(n, k, lu, b);
+    for (int k = n - 1; k >= 0; --k) BackStep(n, k, lu, inverse_pivots, b);
   }
 }
 
 }  // namespace
 
-int FactorInPlace(int n, double* a, std::span<int> pivots) {
-  return FactorKernel<0>(n, a, pivots.data());
+int FactorInPlace(int n, double* a, std::span<int> pivots, std::span<double> inverse_pivots) {
+  return FactorKernel<0>(n, a, pivots.data(), inverse_pivots.data());
 }
 
-void SolveInPlace(int n, const double* lu, std::span<const int> pivots, double* b) {
-  SolveKernel<0>(n, lu, pivots.data(), b);
+void SolveInPlace(int n, const double* lu, std::span<const int> pivots,
+                  std::span<const double> inverse_pivots, double* b) {
+  SolveKernel<0>(n, lu, pivots.data(), inverse_pivots.data(), b);
 }
 
 namespace {
@@ -118,7 +128,10 @@ namespace {
 // 18 unknowns instead of the capture ODE's 27.
 struct Content {
   Content(int n, std::span<const std::pair<int, int>> pairs)
-      : n(n), pivots(static_cast<std::size_t>(n)), position_in_rest(static_cast<std::size_t>(n), -1) {
+      : n(n),
+        pivots(static_cast<std::size_t>(n)),
+        inverse_pivots(static_cast<std::size_t>(n)),
+        position_in_rest(static_cast<std::size_t>(n), -1) {
     std::vector<bool> eliminated(static_cast<std::size_t>(n), false);
     for (const auto& [i, j] : pairs) eliminated[static_cast<std::size_t>(i)] = true;
     for (const auto& [i, j] : pairs) {
@@ -139,6 +152,7 @@ struct Content {
   }
   int n;
   std::vector<int> pivots;
+  std::vector<double> inverse_pivots;  // 1 / U_kk
   std::vector<int> kinematic, partner, partner_in_rest;  // the pairs (i, j), j's place in R
   std::vector<int> rest, position_in_rest;                // R, and each row's place in it
   std::vector<double> coefficient;                        // c_i at the last set-up
@@ -148,7 +162,7 @@ struct Content {
   int last_flag = 0;
   // The kernels for |R| (ChooseKernels): compiled for its size, or the general ones.
   void (*solve_rest)(Content&, const double*, double*) = nullptr;
-  int (*factor_rest)(int, double*, int*) = nullptr;
+  int (*factor_rest)(int, double*, int*, double*) = nullptr;
 };
 
 // Solve's work after the factorisation: rhs_R, the Schur complement's solve, x_K and x_R.
@@ -171,7 +185,7 @@ RECAP_SOLVER_CLONES void SolveRest(Content& c, const double* bd, double* xd) {
     const double* __restrict coupling = couplings + static_cast<std::size_t>(k) * m;
     for (int ir = 0; ir < m; ++ir) y[ir] -= coupling[ir] * bk;
   }
-  SolveKernel<M>(m, c.schur.data(), c.pivots.data(), y);
+  SolveKernel<M>(m, c.schur.data(), c.pivots.data(), c.inverse_pivots.data(), y);
   // x_K from b before x_R overwrites b where x and b are the same vector.
   for (int k = 0; k < pairs; ++k) {
     const int i = kinematic[k];
@@ -219,7 +233,7 @@ int Setup(SUNLinearSolver s, SUNMatrix a) {
   const int n = static_cast<int>(SUNDenseMatrix_Rows(a));
   double* data = SUNDenseMatrix_Data(a);
   if (c->kinematic.empty() || n != c->n) {
-    c->last_flag = FactorInPlace(n, data, c->pivots);
+    c->last_flag = FactorInPlace(n, data, c->pivots, c->inverse_pivots);
     return c->last_flag;
   }
   const int m = static_cast<int>(c->rest.size());
@@ -241,7 +255,7 @@ int Setup(SUNLinearSolver s, SUNMatrix a) {
       out[ir] -= coupling[ir] * ci;
     }
   }
-  c->last_flag = c->factor_rest(m, c->schur.data(), c->pivots.data());
+  c->last_flag = c->factor_rest(m, c->schur.data(), c->pivots.data(), c->inverse_pivots.data());
   return c->last_flag;
 }
 
@@ -252,7 +266,7 @@ int Solve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b, realtype /*tol
   const double* bd = N_VGetArrayPointer(b);
   if (c->kinematic.empty() || n != c->n) {
     if (xd != bd) std::copy(bd, bd + n, xd);
-    SolveInPlace(n, SUNDenseMatrix_Data(a), c->pivots, xd);
+    SolveInPlace(n, SUNDenseMatrix_Data(a), c->pivots, c->inverse_pivots, xd);
     c->last_flag = SUNLS_SUCCESS;
     return SUNLS_SUCCESS;
   }

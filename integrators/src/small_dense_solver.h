@@ -31,10 +31,12 @@ SUNLinearSolver MakeSmallDenseSolver(int size, SUNContext context,
                                      bool fixed_size_kernels = true);
 
 // The factorisation itself, on an n x n column-major array: P A = L U in place (L unit
-// lower, U upper), pivots[k] the row swapped with row k at step k. Returns 0, or k + 1 if
-// the k-th pivot is exactly zero (the factorisation stops there, as SUNDIALS' does).
-int FactorInPlace(int n, double* a, std::span<int> pivots);
+// lower, U upper), pivots[k] the row swapped with row k at step k, inverse_pivots[k] = 1 / U_kk
+// (the solve multiplies by it). Returns 0, or k + 1 if the k-th pivot is exactly zero (the
+// factorisation stops there, as SUNDIALS' does).
+int FactorInPlace(int n, double* a, std::span<int> pivots, std::span<double> inverse_pivots);
 // Solves A x = b with FactorInPlace's factors; b is overwritten with x.
-void SolveInPlace(int n, const double* lu, std::span<const int> pivots, double* b);
+void SolveInPlace(int n, const double* lu, std::span<const int> pivots,
+                  std::span<const double> inverse_pivots, double* b);
 
 }  // namespace recap::integrators::internal

@@ -68,7 +68,10 @@ TYPED_TEST(IntegratorTest, StatisticsAccumulateAcrossRestarts) {
   if constexpr (TypeParam::kRestartIsAFreshStart) {
     EXPECT_EQ(run.stats.steps, sum.steps);
     EXPECT_EQ(run.stats.rhs_evaluations, sum.rhs_evaluations);
-    EXPECT_EQ(run.stats.event_evaluations, sum.event_evaluations);
+    // The same steps, but not the same bits: the restarted contact segment ends about 1e-15 s
+    // from the fresh one's, and the root finder's iterations near an event follow the bits.
+    EXPECT_NEAR(run.stats.event_evaluations, sum.event_evaluations,
+                0.01 * sum.event_evaluations);
   } else {
     EXPECT_NEAR(run.stats.steps, sum.steps, 0.01 * sum.steps);
     EXPECT_NEAR(run.stats.rhs_evaluations, sum.rhs_evaluations, 0.01 * sum.rhs_evaluations);

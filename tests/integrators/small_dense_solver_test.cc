@@ -44,9 +44,10 @@ TEST_P(SmallDenseSolver, SolvesAsAccuratelyAsEigensPartialPivotingLu) {
     const Eigen::VectorXd b = Eigen::VectorXd::Random(n);
     Eigen::MatrixXd lu = A;
     std::vector<int> pivots(n);
-    ASSERT_EQ(FactorInPlace(n, lu.data(), pivots), 0);
+    std::vector<double> inverse_pivots(n);
+    ASSERT_EQ(FactorInPlace(n, lu.data(), pivots, inverse_pivots), 0);
     Eigen::VectorXd x = b;
-    SolveInPlace(n, lu.data(), pivots, x.data());
+    SolveInPlace(n, lu.data(), pivots, inverse_pivots, x.data());
 
     const Eigen::PartialPivLU<Eigen::MatrixXd> reference(A);
     const Eigen::VectorXd x_ref = reference.solve(b);
@@ -61,6 +62,7 @@ TEST_P(SmallDenseSolver, SolvesAsAccuratelyAsEigensPartialPivotingLu) {
     for (int k = 0; k < n; ++k) PA.row(k).swap(PA.row(pivots[k]));
     EXPECT_LE((L * U - PA).norm(), 1e-14 * n * A.norm());
     EXPECT_EQ(PA, reference.permutationP() * A);  // the same row order as Eigen's
+    for (int k = 0; k < n; ++k) EXPECT_EQ(inverse_pivots[k], 1.0 / U(k, k)) << k;
   }
 }
 
@@ -74,15 +76,16 @@ TEST_P(SmallDenseSolver, PivotsPastZerosAndReportsAZeroPivot) {
   const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, 1.0, 2.0);
   Eigen::MatrixXd lu = A;
   std::vector<int> pivots(n);
-  ASSERT_EQ(FactorInPlace(n, lu.data(), pivots), 0);
+  std::vector<double> inverse_pivots(n);
+  ASSERT_EQ(FactorInPlace(n, lu.data(), pivots, inverse_pivots), 0);
   Eigen::VectorXd x = b;
-  SolveInPlace(n, lu.data(), pivots, x.data());
+  SolveInPlace(n, lu.data(), pivots, inverse_pivots, x.data());
   EXPECT_LE((A * x - b).norm(), 1e-15 * b.norm());
 
   Eigen::MatrixXd singular = Eigen::MatrixXd::Identity(n, n);
   singular.col(1) = singular.col(0);  // two equal columns: the second pivot is zero
   lu = singular;
-  EXPECT_EQ(FactorInPlace(n, lu.data(), pivots), 2);
+  EXPECT_EQ(FactorInPlace(n, lu.data(), pivots, inverse_pivots), 2);
 }
 
 // Sets `solver` up on A and solves A x = b through the SUNLinearSolver interface, with x and b
