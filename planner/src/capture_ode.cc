@@ -64,7 +64,7 @@ void CaptureOde::Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>
                                      model_.target.inertia * x(layout_.target_rate));
   const dynamics::Vec2<S> r0 = x.template segment<2>(layout_.q);
   const Eigen::Matrix<S, 3, 1> l_b(p_c.x(), p_c.y(), l_c - dynamics::Cross<S>(r0, p_c));
-  // H_b v_b = l_b - H_bm phi_dot in plain loops and a fixed-size 3 x 3 Cholesky: Eigen's
+  // H_b v_b = l_b - H_bm phi_dot in plain loops and a fixed-size 3 x 3 L D L^T: Eigen's
   // product of the 3 x n block calls its general kernel, and the two together cost more
   // than the rest of this function (ten thousand times a run).
   const auto& H = rd.mass_matrix;
@@ -74,9 +74,9 @@ void CaptureOde::Expand(std::span<const S> y, VecX<S>& x, dynamics::RobotData<S>
     for (int i = 0; i < 3; ++i) v(i) -= H(i, b + j) * rate;
   }
   Eigen::Matrix<S, 3, 3> l = H.template topLeftCorner<3, 3>();
-  dynamics::CholeskyInPlace(l);
-  dynamics::LowerSolveInPlace(l, v);
-  dynamics::UpperSolveInPlace(l, v);
+  Eigen::Matrix<S, 3, 1> inverse_diagonal;
+  dynamics::LdltInPlace(l, inverse_diagonal);
+  dynamics::LdltSolveInPlace(l, inverse_diagonal, v);
   x.segment(layout_.qd, b) = v;
 }
 

@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <cmath>
 #include <random>
 
+#include "recap/dynamics/small_cholesky.h"
 #include "recap/dynamics/system.h"
 #include "test_models.h"
 
@@ -41,6 +43,72 @@ TEST(SpdSolve, SolvesRandomSystemsOfEverySizeLikeEigensLlt) {
     // The factor is L of A = L L^T in the lower triangle.
     const MatN<double> l = factor.triangularView<Eigen::Lower>();
     EXPECT_LT((l * l.transpose() - a).norm(), 1e-13 * a.norm());
+  }
+}
+
+// The small fixed-size L D L^T (small_cholesky.h) of the solve by arms, the base velocity and
+// the controller: A = L D L^T with the reciprocals it keeps, and the solve as accurate as
+// Eigen's LLT, at every size it is compiled for here and at a condition number of 1e8.
+template <int N>
+void CheckSmallLdlt(std::mt19937_64& rng, double condition) {
+  SCOPED_TRACE(::testing::Message() << "N " << N << ", condition " << condition);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::Matrix<double, N, N> m;
+  for (int j = 0; j < N; ++j)
+    for (int i = 0; i < N; ++i) m(i, j) = u(rng);
+  // A = Q diag(1 .. 1/condition) Q^T from the orthogonal factor of a random matrix.
+  const Eigen::Matrix<double, N, N> q = Eigen::HouseholderQR<Eigen::Matrix<double, N, N>>(m)
+                                            .householderQ();
+  Eigen::Matrix<double, N, 1> spectrum;
+  for (int i = 0; i < N; ++i)
+    spectrum(i) = N == 1 ? 1.0 : std::pow(condition, -static_cast<double>(i) / (N - 1));
+  const Eigen::Matrix<double, N, N> a = q * spectrum.asDiagonal() * q.transpose();
+  Eigen::Matrix<double, N, 1> b;
+  for (int i = 0; i < N; ++i) b(i) = u(rng);
+
+  Eigen::Matrix<double, N, N> f = a;
+  f.template triangularView<Eigen::StrictlyUpper>().setConstant(1e6);  // never read
+  Eigen::Matrix<double, N, 1> inverse_diagonal;
+  LdltInPlace(f, inverse_diagonal);
+  const Eigen::Matrix<double, N, N> l =
+      f.template triangularView<Eigen::StrictlyLower>().toDenseMatrix() +
+      Eigen::Matrix<double, N, N>::Identity();
+  const Eigen::Matrix<double, N, 1> d = f.diagonal();
+  EXPECT_LT((l * d.asDiagonal() * l.transpose() - a).norm(), 1e-13 * condition * a.norm());
+  for (int j = 0; j < N; ++j) EXPECT_EQ(inverse_diagonal(j), 1.0 / d(j)) << j;
+
+  Eigen::Matrix<double, N, 1> x = b;
+  LdltSolveInPlace(f, inverse_diagonal, x);
+  const Eigen::Matrix<double, N, 1> reference = a.llt().solve(b);
+  EXPECT_LT((x - reference).norm(), 1e-14 * condition * reference.norm());
+  EXPECT_LT((a * x - b).norm(), 1e-14 * condition * (a.norm() * x.norm() + b.norm()));
+}
+
+TEST(SmallLdlt, SolvesSymmetricPositiveDefiniteSystemsLikeEigensLlt) {
+  std::mt19937_64 rng(41);
+  for (double condition : {1.0, 1e3, 1e8}) {
+    CheckSmallLdlt<1>(rng, condition);
+    CheckSmallLdlt<2>(rng, condition);
+    CheckSmallLdlt<3>(rng, condition);
+    CheckSmallLdlt<4>(rng, condition);
+    CheckSmallLdlt<6>(rng, condition);
+  }
+}
+
+// An indefinite or singular matrix leaves no finite solution (as Cholesky's square root of
+// a negative number would): the simulator then stops with FAULT instead of going on.
+TEST(SmallLdlt, AnIndefiniteOrSingularMatrixGivesNoFiniteSolution) {
+  Eigen::Matrix3d indefinite;
+  indefinite << 2, 1, 0, 1, -1, 0, 0, 0, 1;  // eigenvalues of both signs
+  Eigen::Matrix3d singular;
+  singular << 1, 1, 0, 1, 1, 0, 0, 0, 1;  // the second pivot is exactly 0
+  for (const Eigen::Matrix3d& a : {indefinite, singular}) {
+    Eigen::Matrix3d f = a;
+    Eigen::Vector3d inverse_diagonal;
+    LdltInPlace(f, inverse_diagonal);
+    Eigen::Vector3d x(1.0, 2.0, 3.0);
+    LdltSolveInPlace(f, inverse_diagonal, x);
+    EXPECT_FALSE(x.allFinite()) << x.transpose();
   }
 }
 

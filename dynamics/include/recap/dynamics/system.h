@@ -21,6 +21,7 @@
 
 #include "recap/dynamics/contact.h"
 #include "recap/dynamics/dynamics.h"
+#include "recap/dynamics/small_cholesky.h"
 
 namespace recap::dynamics {
 
@@ -101,76 +102,53 @@ void SolveSymmetricPositiveDefinite(const MatN<S>& a, MatN<S>& factor, VecN<S>& 
   }
 }
 
-// Small fixed-size SPD helpers for any scalar (doubles and the Jacobian's Jets): the solve
-// by arms below, and the momentum formulation's base velocity (planner/src/capture_ode.cc).
-// L L^T = A, L in place of A's lower triangle (the upper is not read).
-template <typename S, int N>
-void CholeskyInPlace(Eigen::Matrix<S, N, N>& a) {
-  using std::sqrt;
-  for (int j = 0; j < N; ++j) {
-    for (int k = 0; k < j; ++k) a(j, j) -= a(j, k) * a(j, k);
-    a(j, j) = sqrt(a(j, j));
-    for (int i = j + 1; i < N; ++i) {
-      for (int k = 0; k < j; ++k) a(i, j) -= a(i, k) * a(j, k);
-      a(i, j) /= a(j, j);
-    }
-  }
-}
-// B <- L^-1 B and b <- L^-T b for the lower-triangular factor of CholeskyInPlace.
-template <typename S, int N, int M>
-void LowerSolveInPlace(const Eigen::Matrix<S, N, N>& l, Eigen::Matrix<S, N, M>& b) {
-  for (int c = 0; c < M; ++c)
-    for (int i = 0; i < N; ++i) {
-      for (int k = 0; k < i; ++k) b(i, c) -= l(i, k) * b(k, c);
-      b(i, c) /= l(i, i);
-    }
-}
-template <typename S, int N>
-void UpperSolveInPlace(const Eigen::Matrix<S, N, N>& l, Eigen::Matrix<S, N, 1>& b) {
-  for (int i = N - 1; i >= 0; --i) {
-    for (int k = i + 1; k < N; ++k) b(i) -= l(k, i) * b(k);
-    b(i) /= l(i, i);
-  }
-}
-
 namespace internal {
 
 // H x = b for the mass matrix of a robot with arms of N1 and N2 links: H is an arrowhead,
 //   [ H_bb  H_b1  H_b2 ]
 //   [ H_1b  H_11   0   ]    (no link is on both arms),
 //   [ H_2b   0    H_22 ]
-// so the arms are eliminated first (two small Cholesky factorisations and their solves)
+// so the arms are eliminated first (two small L D L^T factorisations and their solves)
 // and the base's 3 x 3 Schur complement last. In fixed sizes: about a quarter of the
 // instructions of the general Cholesky on the paper's 9 x 9. Reads H's lower triangle only.
 template <int N1, int N2>
 void SolveArrowheadOfSizes(const MatN<double>& h, VecN<double>& x) {
+  // With H_aa = L_a D_a L_a^T, W_a = L_a^-1 H_ab and V_a = D_a^-1 W_a for each arm a:
+  //   S = H_bb - sum W_a^T V_a,  S x_b = b_b - sum W_a^T D_a^-1 L_a^-1 b_a,
+  //   x_a = L_a^-T (D_a^-1 L_a^-1 b_a - V_a x_b).
   constexpr int B = kBaseDof;
   Eigen::Matrix<double, N1, N1> l1 = h.template block<N1, N1>(B, B);
   Eigen::Matrix<double, N2, N2> l2 = h.template block<N2, N2>(B + N1, B + N1);
-  CholeskyInPlace(l1);
-  CholeskyInPlace(l2);
-  Eigen::Matrix<double, N1, B> w1 = h.template block<N1, B>(B, 0);  // L_1^-1 H_1b
+  Eigen::Matrix<double, N1, 1> d1;  // 1 / (D_1)_jj
+  Eigen::Matrix<double, N2, 1> d2;
+  LdltInPlace(l1, d1);
+  LdltInPlace(l2, d2);
+  Eigen::Matrix<double, N1, B> w1 = h.template block<N1, B>(B, 0);
   Eigen::Matrix<double, N2, B> w2 = h.template block<N2, B>(B + N1, 0);
-  LowerSolveInPlace(l1, w1);
-  LowerSolveInPlace(l2, w2);
+  UnitLowerSolveInPlace(l1, w1);
+  UnitLowerSolveInPlace(l2, w2);
+  const Eigen::Matrix<double, N1, B> v1 = d1.asDiagonal() * w1;
+  const Eigen::Matrix<double, N2, B> v2 = d2.asDiagonal() * w2;
   Eigen::Matrix<double, B, B> schur;  // H_bb - H_b1 H_11^-1 H_1b - H_b2 H_22^-1 H_2b
   for (int j = 0; j < B; ++j)
     for (int i = j; i < B; ++i)
-      schur(i, j) = h(i, j) - w1.col(i).dot(w1.col(j)) - w2.col(i).dot(w2.col(j));
-  CholeskyInPlace(schur);
+      schur(i, j) = h(i, j) - w1.col(i).dot(v1.col(j)) - w2.col(i).dot(v2.col(j));
+  Eigen::Matrix<double, B, 1> d_schur;
+  LdltInPlace(schur, d_schur);
   Eigen::Matrix<double, N1, 1> y1 = x.template segment<N1>(B);
   Eigen::Matrix<double, N2, 1> y2 = x.template segment<N2>(B + N1);
-  LowerSolveInPlace(l1, y1);
-  LowerSolveInPlace(l2, y2);
+  UnitLowerSolveInPlace(l1, y1);
+  UnitLowerSolveInPlace(l2, y2);
+  y1 = y1.cwiseProduct(d1);
+  y2 = y2.cwiseProduct(d2);
   Eigen::Matrix<double, B, 1> base = x.template head<B>();
   base -= w1.transpose() * y1;
   base -= w2.transpose() * y2;
-  LowerSolveInPlace(schur, base);
-  UpperSolveInPlace(schur, base);
-  y1 -= w1 * base;
-  y2 -= w2 * base;
-  UpperSolveInPlace(l1, y1);
-  UpperSolveInPlace(l2, y2);
+  LdltSolveInPlace(schur, d_schur, base);
+  y1 -= v1 * base;
+  y2 -= v2 * base;
+  UnitUpperSolveInPlace(l1, y1);
+  UnitUpperSolveInPlace(l2, y2);
   x.template head<B>() = base;
   x.template segment<N1>(B) = y1;
   x.template segment<N2>(B + N1) = y2;

@@ -20,12 +20,12 @@
 // (ApproachDirection is in simulator.h: arm 0's tip towards arm 1's at t = 0.)
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <array>
 
 #include "recap/dynamics/dynamics.h"
 #include "recap/dynamics/model.h"
+#include "recap/dynamics/small_cholesky.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/tracking_law.h"
 
@@ -59,8 +59,9 @@ template <typename S>
 struct BasicControllerWorkspace {
   dynamics::TipJacobians<S> tips;
   Eigen::Matrix<S, 6, 1> task_rates;
-  Eigen::Matrix<S, 6, 6> gram;
-  Eigen::LLT<Eigen::Matrix<S, 6, 6>> llt;  // J J^T + lambda^2 I is positive definite
+  Eigen::Matrix<S, 6, 6> gram;  // J J^T + lambda^2 I (positive definite), then its factor
+  Eigen::Matrix<S, 6, 1> gram_inverse_diagonal;
+  Eigen::Matrix<S, 6, 1> weights;  // (J J^T + lambda^2 I)^-1 x_d
   std::array<BasicTrackingCommand<S>, dynamics::kNumArms> tracking;
 };
 using ControllerWorkspace = BasicControllerWorkspace<double>;
@@ -177,8 +178,10 @@ void CaptureController::JointRatesOf(const ControllerState& state, const BasicCo
   const auto& J = ws.tips.generalized;
   ws.gram.noalias() = J * J.transpose();
   ws.gram.diagonal().array() += S(params_.dls_damping * params_.dls_damping);
-  ws.llt.compute(ws.gram);
-  rates.noalias() = J.transpose() * ws.llt.solve(ws.task_rates);
+  dynamics::LdltInPlace(ws.gram, ws.gram_inverse_diagonal);
+  ws.weights = ws.task_rates;
+  dynamics::LdltSolveInPlace(ws.gram, ws.gram_inverse_diagonal, ws.weights);
+  rates.noalias() = J.transpose() * ws.weights;
 }
 
 template <typename D1, typename D2, typename D3, typename D4, typename DTau>
