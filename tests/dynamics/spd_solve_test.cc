@@ -9,7 +9,7 @@
 #include <cmath>
 #include <random>
 
-#include "recap/dynamics/small_cholesky.h"
+#include "recap/dynamics/small_ldlt.h"
 #include "recap/dynamics/system.h"
 #include "test_models.h"
 
@@ -46,7 +46,7 @@ TEST(SpdSolve, SolvesRandomSystemsOfEverySizeLikeEigensLlt) {
   }
 }
 
-// The small fixed-size L D L^T (small_cholesky.h) of the solve by arms, the base velocity and
+// The small fixed-size L D L^T (small_ldlt.h) of the solve by arms, the base velocity and
 // the controller: A = L D L^T with the reciprocals it keeps, and the solve as accurate as
 // Eigen's LLT, at every size it is compiled for here and at a condition number of 1e8.
 template <int N>

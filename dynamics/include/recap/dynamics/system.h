@@ -21,7 +21,7 @@
 
 #include "recap/dynamics/contact.h"
 #include "recap/dynamics/dynamics.h"
-#include "recap/dynamics/small_cholesky.h"
+#include "recap/dynamics/small_ldlt.h"
 
 namespace recap::dynamics {
 

@@ -25,7 +25,7 @@
 
 #include "recap/dynamics/dynamics.h"
 #include "recap/dynamics/model.h"
-#include "recap/dynamics/small_cholesky.h"
+#include "recap/dynamics/small_ldlt.h"
 #include "recap/planner/scenario.h"
 #include "recap/planner/tracking_law.h"
 
