@@ -19,7 +19,6 @@
 
 #include <ceres/jet.h>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <array>
 #include <memory>
