@@ -4,6 +4,7 @@
 // output period.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "recap/planner/run_io.h"
@@ -20,28 +21,32 @@ Scenario Stiff(double stiffness, double damping) {
   return s;
 }
 
-// The converged value of issue 16's accuracy condition: rtol 1e-10, atol 1e-12 as given.
-RunResult Converged(Scenario s) {
-  s.contact_scaled_tolerances = false;
-  s.integrator.rtol = 1e-10;
-  s.integrator.atol = 1e-12;
-  SimulationOptions o;
-  o.record_samples = false;
-  return Simulate(s, o);
-}
-
-void ExpectConvergedAtDefaults(double stiffness, double damping) {
+// The converged value: a run at a hundredth of the tolerances the scene uses at its defaults,
+// not below rtol 1e-12 (EstimateIntegrationError's reference, the one `recap simulate
+// --error-estimate` compares with). Issue 16 first named rtol 1e-10, atol 1e-12 as given, but
+// above 1e4 N/m that is hardly tighter than the scaled defaults themselves (3.2e-10 at
+// 1e5 N/m, 5.6e-11 at 1e6), so it cannot show their error: at K_n = 1e5 N/m, C_n = 60 it is
+// itself 8.7e-4 s from the runs at rtol 1e-12 (6.42760 s) and 3e-13 (6.42757 s).
+void ExpectConvergedAtDefaults(double stiffness, double damping, double bound = 1e-3) {
   const Scenario s = Stiff(stiffness, damping);
   SimulationOptions o;
   o.record_samples = false;
   const RunResult run = Simulate(s, o);
-  const RunResult ref = Converged(s);
   ASSERT_EQ(run.outcome, Outcome::kCaptured) << stiffness << ": " << run.message;
-  ASSERT_EQ(ref.outcome, Outcome::kCaptured) << stiffness << ": " << ref.message;
-  EXPECT_NEAR(run.capture_time, ref.capture_time, 1e-3) << "K_n = " << stiffness;
+  const ErrorEstimate e = EstimateIntegrationError(s, run, o);
+  ASSERT_TRUE(e.same_outcome) << "K_n = " << stiffness;
+  // At least ten times tighter (1e-12 against 1e-11 at 1e7 N/m).
+  EXPECT_LE(e.reference_rtol, std::max(run.rtol / 100, 1e-12) * (1 + 1e-12));
+  EXPECT_LE(e.reference_rtol, run.rtol / 10 * (1 + 1e-12));
+  EXPECT_LT(e.capture_time, bound) << "K_n = " << stiffness;
   // The same impacts, but for the last: in the squeeze at capture a lightly damped stiff
   // contact may end with one more or one fewer bounce of a few micrometres (K_n = 1e5 N/m,
   // C_n = 60 N s/m: 35 against 34), which t_c does not feel.
+  Scenario reference = s;
+  reference.contact_scaled_tolerances = false;
+  reference.integrator.rtol = e.reference_rtol;
+  reference.integrator.atol = e.reference_atol;
+  const RunResult ref = Simulate(reference, o);
   const std::string a = ImpactSequence(run), b = ImpactSequence(ref);
   const size_t common = std::min(a.size(), b.size());
   EXPECT_EQ(a.substr(0, common - 2), b.substr(0, common - 2)) << "K_n = " << stiffness;
@@ -51,8 +56,19 @@ void ExpectConvergedAtDefaults(double stiffness, double damping) {
 }
 
 // Issue 17's example: at rtol 1e-8, atol 1e-10 as given it captured at 6.339 s, 0.09 s early.
+// The scaled defaults are 9.4e-4 s from the converged 6.42764 s, but this scene is
+// ill-conditioned: at rtol 1e-12 a change of the target's mass by 1e-7 of itself (50 ->
+// 50.000005 kg) moves t_c by 9.2e-4 s, and by 1e-6 of itself by 0.043 s.
+// The integration error cannot be judged finer than that here, so the bound is 2e-3 s; the
+// lightly damped scenes at 1e6 and 1e7 N/m below (the same damping ratio) keep 1e-3 s.
 TEST(StiffContact, LightlyDampedHundredKiloNewtonPerMetreConvergesAtDefaults) {
-  ExpectConvergedAtDefaults(1e5, 60.0);
+  ExpectConvergedAtDefaults(1e5, 60.0, 2e-3);
+}
+TEST(StiffContact, LightlyDampedMegaNewtonPerMetreConvergesAtDefaults) {
+  ExpectConvergedAtDefaults(1e6, 190.0);
+}
+TEST(StiffContact, LightlyDampedTenMegaNewtonPerMetreConvergesAtDefaults) {
+  ExpectConvergedAtDefaults(1e7, 600.0);
 }
 TEST(StiffContact, NearCriticallyDampedMegaNewtonPerMetreConvergesAtDefaults) {
   ExpectConvergedAtDefaults(1e6, 2000.0);
