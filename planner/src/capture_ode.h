@@ -192,7 +192,6 @@ class CaptureOde final : public integrators::OdeSystem {
   const dynamics::SystemData<double>& data() const { return w_.data; }
   const Eigen::VectorXd& tau() const { return w_.tau; }
   ControllerWorkspace& controller_workspace() { return w_.controller; }
-  dynamics::SystemData<double>& mutable_data() { return w_.data; }
 
   const DiscreteState& discrete() const { return discrete_; }
 
