@@ -569,9 +569,9 @@ std::vector<KeySpec> MakeSchema() {
       {.key = "integrator.contact_scaled_tolerances",
        .kind = Kind::kBool,
        .fallback = Flag(true),
-       .description = "multiply rtol and atol by sqrt(1000 N/m / K_n) for a spring-damper "
+       .description = "multiply rtol and atol by (1000 N/m / K_n)^0.75 for a spring-damper "
                       "contact stiffer than 1000 N/m, so that t_c stays within 1e-3 s of "
-                      "converged up to K_n = 1e7 N/m (docs/integrators.md); false: use them as "
+                      "converged up to K_n = 1e7 N/m (docs/model-notes.md); false: use them as "
                       "given",
        .access = BoolField([](auto& sc) -> auto& { return sc.contact_scaled_tolerances; })},
       {.key = "integrator.max_step",
