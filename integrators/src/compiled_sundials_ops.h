@@ -4,7 +4,7 @@
 // Why: Debian 12's SUNDIALS 6.4.1 libraries are built without optimisation (every loop keeps
 // its index and pointers on the stack: about 14 instructions per element of N_VLinearSum,
 // against 2-3 here), and their vector and matrix loops were a third of paper-simulation's
-// instructions (docs/performance.md). SUNDIALS dispatches every operation through the
+// instructions (docs/performance-history.md). SUNDIALS dispatches every operation through the
 // object's `ops` table and copies that table into each clone, so installing the operations
 // on the vectors and the matrix recap creates reaches every vector the solvers clone from
 // them. Each operation is SUNDIALS' own formula, special cases included, in the same order of

@@ -6,7 +6,7 @@
 // Eigen's PartialPivLU: for a matrix whose size is known only at run time it blocks in
 // panels of 8 and packs them for its matrix-product kernel, which on the 27 unknowns of a
 // capture run cost about 53 k instructions per factorisation and 5.6 k per solve; the
-// unblocked loops below take about a fifth of that (docs/performance.md). Setup and solve
+// unblocked loops below take about a fifth of that (docs/performance-history.md). Setup and solve
 // allocate nothing.
 #pragma once
 

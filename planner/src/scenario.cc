@@ -102,7 +102,7 @@ integrators::IntegratorOptions EffectiveIntegratorOptions(const Scenario& s) {
   // between the restarts at its discontinuities (each of which gets a fresh one): at most one
   // per 200 steps instead of CVODE's 51 took 5.9 % fewer instructions on paper-simulation,
   // 4.9 % at K_n = 1e5 N/m, 3.5 % at 1e6 and 1.1 % on paper-experiment, t_c within 2e-5 s
-  // of CVODE's default (docs/performance.md).
+  // of CVODE's default (docs/performance-history.md).
   if (o.max_steps_between_jacobians == 0) o.max_steps_between_jacobians = 200;
   const auto& c = s.model.contact;
   if (s.contact_scaled_tolerances && c.law == dynamics::NormalLaw::kSpringDamper &&

@@ -6,7 +6,7 @@
 // L D L^T rather than Cholesky's L L^T, and 1 / d_j kept: no square roots, and one division
 // a column, every other step a multiplication. These factorisations and solves are chains of
 // dependent steps, thousands of times a run, and a square root's or a division's latency is
-// several multiplications' (docs/performance.md, tenth session). Without pivoting: on a
+// several multiplications' (docs/performance-history.md, tenth session). Without pivoting: on a
 // positive definite matrix L D L^T is as stable as Cholesky.
 #pragma once
 
