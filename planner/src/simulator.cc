@@ -70,8 +70,7 @@ Eigen::VectorXd InitialStateVector(const Scenario& s) {
   return x;
 }
 
-ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult& run,
-                                       const SimulationOptions& options) {
+Scenario ErrorEstimateReference(const Scenario& scenario, const RunResult& run) {
   Scenario reference = scenario;
   reference.contact_scaled_tolerances = false;  // run.rtol/atol already carry the scaling
   // A hundredth of the tolerances, but not below rtol 1e-12: nearer to round-off the
@@ -79,6 +78,12 @@ ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult
   const double factor = std::max(0.01, std::min(1.0, 1e-12 / run.rtol));
   reference.integrator.rtol = run.rtol * factor;
   reference.integrator.atol = run.atol * factor;
+  return reference;
+}
+
+ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult& run,
+                                       const SimulationOptions& options) {
+  const Scenario reference = ErrorEstimateReference(scenario, run);
   SimulationOptions o = options;
   o.record_samples = false;
   const RunResult ref = Simulate(reference, o);

@@ -33,20 +33,17 @@ void ExpectConvergedAtDefaults(double stiffness, double damping, double bound = 
   o.record_samples = false;
   const RunResult run = Simulate(s, o);
   ASSERT_EQ(run.outcome, Outcome::kCaptured) << stiffness << ": " << run.message;
-  const ErrorEstimate e = EstimateIntegrationError(s, run, o);
-  ASSERT_TRUE(e.same_outcome) << "K_n = " << stiffness;
+  const Scenario reference = ErrorEstimateReference(s, run);
   // At least ten times tighter (1e-12 against 1e-11 at 1e7 N/m).
-  EXPECT_LE(e.reference_rtol, std::max(run.rtol / 100, 1e-12) * (1 + 1e-12));
-  EXPECT_LE(e.reference_rtol, run.rtol / 10 * (1 + 1e-12));
-  EXPECT_LT(e.capture_time, bound) << "K_n = " << stiffness;
+  const double reference_rtol = reference.integrator.rtol;
+  EXPECT_LE(reference_rtol, std::max(run.rtol / 100, 1e-12) * (1 + 1e-12));
+  EXPECT_LE(reference_rtol, run.rtol / 10 * (1 + 1e-12));
+  const RunResult ref = Simulate(reference, o);
+  ASSERT_EQ(ref.outcome, Outcome::kCaptured) << stiffness << ": " << ref.message;
+  EXPECT_NEAR(run.capture_time, ref.capture_time, bound) << "K_n = " << stiffness;
   // The same impacts, but for the last: in the squeeze at capture a lightly damped stiff
   // contact may end with one more or one fewer bounce of a few micrometres (K_n = 1e5 N/m,
   // C_n = 60 N s/m: 35 against 34), which t_c does not feel.
-  Scenario reference = s;
-  reference.contact_scaled_tolerances = false;
-  reference.integrator.rtol = e.reference_rtol;
-  reference.integrator.atol = e.reference_atol;
-  const RunResult ref = Simulate(reference, o);
   const std::string a = ImpactSequence(run), b = ImpactSequence(ref);
   const size_t common = std::min(a.size(), b.size());
   EXPECT_EQ(a.substr(0, common - 2), b.substr(0, common - 2)) << "K_n = " << stiffness;

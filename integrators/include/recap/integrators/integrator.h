@@ -40,7 +40,8 @@ struct IntegratorOptions {
   // the steps the rest of the state needs, to the same accuracy in practice (recap's energy
   // and impulses: docs/performance-history.md), while on, their own error test and step
   // estimate cost steps and changed a stiff run's events (K_n = 1e7 N/m: a first contact
-  // released 3e-15 s after its onset). ARKODE ERK and RK4 integrate the quadratures with the state anyway.
+  // released 3e-15 s after its onset). ARKODE ERK and RK4 integrate the quadratures with the
+  // state anyway.
   bool quadrature_error_control = false;
   // Returns "" when valid, else a message naming the option, its value and the allowed range.
   std::string Validate() const;

@@ -141,6 +141,9 @@ struct ErrorEstimate {
   double onsets = NAN;            // max |onset - onset_ref| over the impacts [s], same_impacts
   double reference_capture_time = NAN;
 };
+// The scenario EstimateIntegrationError runs as its reference: contact scaling off, and a
+// hundredth of the tolerances `run` used, not below rtol 1e-12.
+Scenario ErrorEstimateReference(const Scenario& scenario, const RunResult& run);
 ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult& run,
                                        const SimulationOptions& options = {});
 
