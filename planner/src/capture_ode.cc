@@ -369,7 +369,10 @@ void CaptureOde::EventsFrom(const Eigen::VectorXd& x, const Eigen::Vector2d& bas
                         : 1.0;
 }
 
+// Used from other files: instantiated here, not left to the inliner's choice (a build with
+// profile feedback inlined every use in this file and left the linker without them).
 template void CaptureOde::Expand<double>(std::span<const double>, VecX<double>&,
                                          dynamics::RobotData<double>&) const;
+template void CaptureOde::Compress<double>(const VecX<double>&, std::span<double>) const;
 
 }  // namespace recap::planner::internal
