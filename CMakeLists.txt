@@ -36,6 +36,45 @@ if(RECAP_SANITIZE)
   # malloc is 16-byte aligned on x86-64, which Ceres relies on anyway).
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
+# Profile-guided optimisation (scripts/build-pgo runs both stages in one build folder):
+# GENERATE instruments the code and writes its profile into RECAP_PGO_DIR when it runs, USE
+# compiles with that profile. The profile changes only inlining and code layout, never the
+# arithmetic, so a run gives the same numbers in every mode (docs/performance.md).
+set(RECAP_PGO OFF CACHE STRING "Profile-guided optimisation: OFF, GENERATE or USE")
+set_property(CACHE RECAP_PGO PROPERTY STRINGS OFF GENERATE USE)
+set(RECAP_PGO_DIR "${CMAKE_BINARY_DIR}/pgo-profile" CACHE PATH
+  "Where RECAP_PGO=GENERATE writes the profile and RECAP_PGO=USE reads it")
+if(NOT RECAP_PGO MATCHES "^(OFF|GENERATE|USE)$")
+  message(FATAL_ERROR "RECAP_PGO=${RECAP_PGO}: allowed values are OFF, GENERATE and USE")
+endif()
+if(NOT RECAP_PGO STREQUAL "OFF")
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    message(FATAL_ERROR
+      "RECAP_PGO=${RECAP_PGO} needs GCC (the compiler is ${CMAKE_CXX_COMPILER_ID})")
+  endif()
+  if(RECAP_SANITIZE)
+    message(FATAL_ERROR "RECAP_PGO=${RECAP_PGO} and RECAP_SANITIZE=ON: choose one")
+  endif()
+endif()
+if(RECAP_PGO STREQUAL "GENERATE")
+  # Plain counters: threads racing on them lose a few counts, which -fprofile-correction
+  # mends; atomic ones made a two-thread study ten times slower. scripts/build-pgo trains on
+  # one thread.
+  add_compile_options(-fprofile-generate=${RECAP_PGO_DIR} -fprofile-update=single)
+  add_link_options(-fprofile-generate=${RECAP_PGO_DIR})
+elseif(RECAP_PGO STREQUAL "USE")
+  file(GLOB_RECURSE recap_pgo_profiles "${RECAP_PGO_DIR}/*.gcda")
+  if(NOT recap_pgo_profiles)
+    message(FATAL_ERROR "RECAP_PGO=USE: no profile in RECAP_PGO_DIR=${RECAP_PGO_DIR} "
+                        "(build with RECAP_PGO=GENERATE and run it first: scripts/build-pgo)")
+  endif()
+  # partial-training: code the training did not run keeps its ordinary optimisation;
+  # missing-profile and coverage-mismatch: files the training never ran or that changed since
+  # are compiled as without a profile, not refused.
+  add_compile_options(-fprofile-use=${RECAP_PGO_DIR} -fprofile-partial-training
+                      -fprofile-correction -Wno-missing-profile -Wno-coverage-mismatch)
+endif()
+
 if(RECAP_BUILD_FUZZ)
   # libFuzzer coverage in every library (fuzz/CMakeLists.txt; clang only, docs/reliability.md)
   add_compile_options(-fsanitize=fuzzer-no-link)

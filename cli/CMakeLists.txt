@@ -20,5 +20,6 @@ target_link_libraries(recap PRIVATE ${recap_layers} CLI11::CLI11 fmt::fmt)
 
 target_compile_definitions(recap PRIVATE
   RECAP_BUILD_TYPE="$<CONFIG>"
+  RECAP_PGO_MODE="${RECAP_PGO}"
   RECAP_CXX_COMPILER_ID="${CMAKE_CXX_COMPILER_ID}"
   RECAP_CXX_COMPILER_VERSION="${CMAKE_CXX_COMPILER_VERSION}")

@@ -296,6 +296,9 @@ void RunBench(const BenchOptions& opts) {
   const std::string sundials = integrators::SundialsLibrary();
   report["sundials"] = sundials;
   fmt::print("{}\n", sundials);
+  // and whether recap itself was compiled with profile feedback (scripts/build-pgo)
+  report["profile_guided_optimisation"] = ProfileGuidedOptimisation();
+  fmt::print("profile-guided optimisation: {}\n", ProfileGuidedOptimisation());
 
   // 1. paper-simulation with each integrator.
   const planner::Scenario base = planner::PaperSimulationScenario();

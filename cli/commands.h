@@ -35,6 +35,7 @@
 #define RECAP_CLI_COMMANDS_H_
 
 #include <stdexcept>
+#include <string>
 
 namespace CLI {
 class App;
@@ -59,6 +60,15 @@ using CommandRegistrar = void (*)(CLI::App&);
 bool AddCommand(int order, CommandRegistrar registrar);
 // Registers every command in the registry with `app`, in order.
 void RegisterCommands(CLI::App& app);
+
+// How this executable was compiled with profile feedback (CMake's RECAP_PGO, set by
+// scripts/build-pgo): "off", "instrumented (GENERATE)" or "optimised with a profile (USE)".
+inline std::string ProfileGuidedOptimisation() {
+  const std::string mode = RECAP_PGO_MODE;
+  if (mode == "GENERATE") return "instrumented (RECAP_PGO=GENERATE: runs write a profile)";
+  if (mode == "USE") return "optimised with a profile (RECAP_PGO=USE)";
+  return "off";
+}
 
 #define RECAP_COMMAND(order, registrar) \
   [[maybe_unused]] static const bool recap_command_##registrar = \

@@ -25,6 +25,7 @@ void PrintVersion(bool build) {
   fmt::print("compiler: {} {}, C++ {}\n", RECAP_CXX_COMPILER_ID, RECAP_CXX_COMPILER_VERSION,
              __cplusplus);
   fmt::print("sanitizers: {}\n", kSanitized ? "address, undefined" : "none");
+  fmt::print("profile-guided optimisation: {}\n", ProfileGuidedOptimisation());
   fmt::print("fmt {}.{}.{}, CLI11 {}\n", FMT_VERSION / 10000, FMT_VERSION / 100 % 100,
              FMT_VERSION % 100, CLI11_VERSION);
   fmt::print("{}\n", integrators::SundialsLibrary());

@@ -2,6 +2,7 @@
 recap_add_test(cli_test SOURCES cli_test.cc)
 target_compile_definitions(cli_test PRIVATE
   RECAP_EXECUTABLE="$<TARGET_FILE:recap>" RECAP_EXPECTED_VERSION="${PROJECT_VERSION}"
+  RECAP_EXPECTED_PGO="${RECAP_PGO}"
   RECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RECAP_SYSTEM_LIBDIR="/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}")
 add_dependencies(cli_test recap)

@@ -31,6 +31,11 @@ TEST(BenchSmoke, EveryFigureRunsAndEveryIntegratorCapturesAtTheSameTime) {
   fs::remove_all(dir);
 
   EXPECT_TRUE(bench.at("smoke").get<bool>());
+  // which build the figures are of (scripts/build-pgo's is faster): the bench says what
+  // `recap version --build` says
+  const std::string pgo = bench.at("profile_guided_optimisation").get<std::string>();
+  EXPECT_NE(log.find("profile-guided optimisation: " + pgo + "\n"), std::string::npos) << log;
+  EXPECT_TRUE(pgo == "off" || pgo.find("RECAP_PGO=") != std::string::npos) << pgo;
   std::set<std::string> integrators;
   const double t_c = bench.at("simulation").at(0).at("capture_time_s").get<double>();
   EXPECT_NEAR(t_c, 45.4, 0.5);  // MODEL.md 7.1

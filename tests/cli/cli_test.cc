@@ -152,6 +152,13 @@ TEST(Cli, VersionCommandAgreesWithVersionFlag) {
   EXPECT_THAT(build.out, HasSubstr("build type: "));
   EXPECT_THAT(build.out, HasSubstr("compiler: "));
   EXPECT_THAT(build.out, HasSubstr("\nSUNDIALS 6.4.1 (/"));
+  // CMake's RECAP_PGO, as configured for this build (scripts/build-pgo)
+  const std::string pgo = RECAP_EXPECTED_PGO;
+  const std::string pgo_line =
+      pgo == "OFF"   ? "off\n"
+      : pgo == "USE" ? "optimised with a profile"
+                     : "instrumented";
+  EXPECT_THAT(build.out, HasSubstr("\nprofile-guided optimisation: " + pgo_line));
 }
 
 TEST(Cli, EveryListedCommandHasHelp) {
