@@ -62,7 +62,7 @@ bool AddCommand(int order, CommandRegistrar registrar);
 void RegisterCommands(CLI::App& app);
 
 // How this executable was compiled with profile feedback (CMake's RECAP_PGO, set by
-// scripts/build-pgo): "off", "instrumented (GENERATE)" or "optimised with a profile (USE)".
+// scripts/build-pgo): "off", or "instrumented ..." / "optimised with a profile ..." naming it.
 inline std::string ProfileGuidedOptimisation() {
   const std::string mode = RECAP_PGO_MODE;
   if (mode == "GENERATE") return "instrumented (RECAP_PGO=GENERATE: runs write a profile)";

@@ -31,8 +31,8 @@ TEST(BenchSmoke, EveryFigureRunsAndEveryIntegratorCapturesAtTheSameTime) {
   fs::remove_all(dir);
 
   EXPECT_TRUE(bench.at("smoke").get<bool>());
-  // which build the figures are of (scripts/build-pgo's is faster): the bench says what
-  // `recap version --build` says
+  // which build the figures are of (scripts/build-pgo's is faster), in the JSON as in the
+  // printed table
   const std::string pgo = bench.at("profile_guided_optimisation").get<std::string>();
   EXPECT_NE(log.find("profile-guided optimisation: " + pgo + "\n"), std::string::npos) << log;
   EXPECT_TRUE(pgo == "off" || pgo.find("RECAP_PGO=") != std::string::npos) << pgo;
