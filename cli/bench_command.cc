@@ -286,7 +286,9 @@ void RunBench(const BenchOptions& opts) {
   const auto verdict = [&](bool met) -> std::string {
     return opts.smoke ? "not judged (--smoke)" : met ? "met" : "MISSED";
   };
-  const auto met_json = [&](bool met) { return opts.smoke ? nlohmann::json() : nlohmann::json(met); };
+  const auto met_json = [&](bool met) {
+    return opts.smoke ? nlohmann::json() : nlohmann::json(met);
+  };
   nlohmann::json report;
   report["machine"] = {{"cores", std::thread::hardware_concurrency()}};
   report["quick"] = quick;
@@ -323,8 +325,8 @@ void RunBench(const BenchOptions& opts) {
       break;
     }
   }
-  fmt::print("{:<12} {:>9} {:>11} {:>9} {:>9} {:>9} {:>12} {:>9}\n", "integrator", "step", "t_c [s]",
-             "wall ms", "min ms", "max ms", "rhs evals", "steps");
+  fmt::print("{:<12} {:>9} {:>11} {:>9} {:>9} {:>9} {:>12} {:>9}\n", "integrator", "step",
+             "t_c [s]", "wall ms", "min ms", "max ms", "rhs evals", "steps");
   for (const auto& f : sims) {
     fmt::print("{:<12} {:>9} {:>11.6f} {:>9.1f} {:>9.1f} {:>9.1f} {:>12} {:>9}\n", f.integrator,
                f.rk4_step > 0 ? fmt::format("{:g}", f.rk4_step) : "adaptive",
@@ -347,7 +349,9 @@ void RunBench(const BenchOptions& opts) {
                                      {"met", met_json(sim_met)}};
 
   // The state derivative with and without the Jacobian.
-  const planner::OdeCost ode = planner::MeasureOdeCost(base, opts.smoke ? 50 : quick ? 2000 : 20000);
+  const planner::OdeCost ode = planner::MeasureOdeCost(base, opts.smoke ? 50
+                                                             : quick    ? 2000
+                                                                        : 20000);
   fmt::print("state derivative ({} unknowns): {:.2f} us; with the exact Jacobian: {:.2f} us "
              "more ({:.1f} right-hand sides; difference quotients cost {})\n",
              ode.size, 1e6 * ode.rhs_s, 1e6 * ode.jacobian_s, ode.jacobian_s / ode.rhs_s, ode.size);
@@ -386,7 +390,8 @@ void RunBench(const BenchOptions& opts) {
     const double wall = TimeChild({"montecarlo", (tmp / "study.toml").string(), "--out",
                                    (tmp / ("mc" + std::to_string(threads))).string(), "--threads",
                                    std::to_string(threads), "--quiet"});
-    mc[std::to_string(threads) + "_threads"] = {{"wall_time_s", wall}, {"runs_per_s", samples / wall}};
+    mc[std::to_string(threads) + "_threads"] = {{"wall_time_s", wall},
+                                                {"runs_per_s", samples / wall}};
     fmt::print("montecarlo: {} samples on {} thread(s): {:.2f} s, {:.1f} runs/s\n", samples,
                threads, wall, samples / wall);
     if (threads == cores) break;
@@ -446,7 +451,8 @@ void RunBench(const BenchOptions& opts) {
 }  // namespace
 
 void RegisterBench(CLI::App& app) {
-  CLI::App* cmd = app.add_subcommand("bench", "Measure simulation, Monte-Carlo, tuning and estimation speed");
+  CLI::App* cmd =
+      app.add_subcommand("bench", "Measure simulation, Monte-Carlo, tuning and estimation speed");
   auto opts = std::make_shared<BenchOptions>();
   cmd->add_flag("--quick", opts->quick,
                 "One repetition and small budgets (about five minutes: the robust tuning of "
@@ -454,7 +460,8 @@ void RegisterBench(CLI::App& app) {
   cmd->add_flag("--smoke", opts->smoke,
                 "Every figure's command at the smallest budgets (seconds): proves the bench "
                 "runs; its times are not measurements");
-  cmd->add_option("--repeat", opts->repeat, "Repetitions of each simulation")->capture_default_str();
+  cmd->add_option("--repeat", opts->repeat, "Repetitions of each simulation")
+      ->capture_default_str();
   cmd->add_option("--out", opts->out, "JSON file of the figures")->capture_default_str();
   cmd->add_flag("--force", opts->force, "Replace --out if it exists");
   cmd->add_flag("--coverage", opts->coverage,

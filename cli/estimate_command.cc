@@ -75,17 +75,19 @@ void Print(const estimation::EstimationResult& r, const estimation::ObservationL
   }
   for (const std::string& note : r.notes) fmt::print("note: {}\n", note);
   for (const std::string& w : r.warnings) fmt::print("warning: {}\n", w);
-  fmt::print("{} in {} iterations, {:.2f} s; results in {}/\n",
-             r.outcome == estimation::Outcome::kNotConverged
-                 ? "NOT converged"
-                 : (r.outcome == estimation::Outcome::kEstimated ? "converged"
-                                                                 : "converged, not all identifiable"),
-             r.iterations, r.wall_time, out.string());
+  fmt::print(
+      "{} in {} iterations, {:.2f} s; results in {}/\n",
+      r.outcome == estimation::Outcome::kNotConverged
+          ? "NOT converged"
+          : (r.outcome == estimation::Outcome::kEstimated ? "converged"
+                                                          : "converged, not all identifiable"),
+      r.iterations, r.wall_time, out.string());
 }
 
 void RunEstimate(EstimateOptions opts) {
   RefuseRemovedRadianOption("--sigma-angle", opts.old_sigma_angle);
-  if (std::isfinite(opts.sigma_angle_deg)) opts.fit.sigma_angle = opts.sigma_angle_deg * common::kDegToRad;
+  if (std::isfinite(opts.sigma_angle_deg))
+    opts.fit.sigma_angle = opts.sigma_angle_deg * common::kDegToRad;
   estimation::ObservationLog log;
   try {
     opts.fit.estimate = estimation::ParseParameterList(opts.estimate);

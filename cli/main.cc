@@ -92,7 +92,8 @@ void QuietLibraryLogging(const char* program) {
 int Run(int argc, char** argv) {
   QuietLibraryLogging(argc > 0 ? argv[0] : "recap");
   // A batch job that should queue behind another writer of its folder (docs/reliability.md).
-  if (const char* wait = std::getenv("RECAP_WAIT_LOCK"); wait && *wait && std::string(wait) != "0") {
+  if (const char* wait = std::getenv("RECAP_WAIT_LOCK");
+      wait && *wait && std::string(wait) != "0") {
     common::SetWaitForLocks(true);
   }
   CLI::App app{

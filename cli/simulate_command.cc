@@ -95,12 +95,13 @@ void RunSimulate(SimulateOptions opts) {
   if (!opts.quiet) {
     fmt::print("{}: {}", scenario.name, planner::HumanSummary(result));
     if (error) {
-      fmt::print("integration error estimate (rerun at rtol {:.1e}, atol {:.1e}): {}\n",
-                 error->reference_rtol, error->reference_atol,
-                 !error->same_outcome   ? "the outcome changes: the tolerances are too loose"
-                 : !error->same_impacts ? "the impact sequence changes: the tolerances are too loose"
-                                        : fmt::format("t_c {:.2g} s, onsets {:.2g} s",
-                                                      error->capture_time, error->onsets));
+      fmt::print(
+          "integration error estimate (rerun at rtol {:.1e}, atol {:.1e}): {}\n",
+          error->reference_rtol, error->reference_atol,
+          !error->same_outcome ? "the outcome changes: the tolerances are too loose"
+          : !error->same_impacts
+              ? "the impact sequence changes: the tolerances are too loose"
+              : fmt::format("t_c {:.2g} s, onsets {:.2g} s", error->capture_time, error->onsets));
     }
     fmt::print("results in {}/\n", out.string());
   }

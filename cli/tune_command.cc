@@ -195,7 +195,8 @@ void RunTune(const TuneOptions& opts) {
 
   tuning::TuningOptions t;
   std::vector<std::string> keys;
-  for (const std::string& name : SplitList(opts.params)) keys.push_back(ParameterNamed(name, "--params"));
+  for (const std::string& name : SplitList(opts.params))
+    keys.push_back(ParameterNamed(name, "--params"));
   t.parameters = tuning::RangesOf(keys);
   for (const std::string& item : SplitList(opts.bounds)) {
     const auto [name, numbers] = ParseAssignment(item, "--bounds", 2);
@@ -401,14 +402,19 @@ void RegisterTune(CLI::App& app) {
                   "schema's tuning range, docs/scenarios.md)");
   cmd->add_option("--algorithm", o->algorithm,
                   "bobyqa, cobyla, sbplx, neldermead, direct-l, crs2, isres, mlsl, GLOBAL+LOCAL, "
-                  "auto (direct-l+bobyqa; isres+cobyla with constraints) or ipopt")->capture_default_str();
-  cmd->add_option("--max-evals", o->max_evals, "Budget of objective evaluations")->capture_default_str();
-  cmd->add_option("--xtol", o->xtol, "Relative tolerance on the scaled parameters")->capture_default_str();
+                  "auto (direct-l+bobyqa; isres+cobyla with constraints) or ipopt")
+      ->capture_default_str();
+  cmd->add_option("--max-evals", o->max_evals, "Budget of objective evaluations")
+      ->capture_default_str();
+  cmd->add_option("--xtol", o->xtol, "Relative tolerance on the scaled parameters")
+      ->capture_default_str();
   cmd->add_option("--ftol", o->ftol, "Relative tolerance on the objective")->capture_default_str();
   cmd->add_option("--global-fraction", o->global_fraction,
-                  "Share of the budget for the global stage of GLOBAL+LOCAL")->capture_default_str();
+                  "Share of the budget for the global stage of GLOBAL+LOCAL")
+      ->capture_default_str();
   cmd->add_option("--fd-step", o->fd_step,
-                  "Ipopt: central-difference step on the [0, 1]-scaled parameters")->capture_default_str();
+                  "Ipopt: central-difference step on the [0, 1]-scaled parameters")
+      ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed of the stochastic NLopt methods")->capture_default_str();
   cmd->add_option("--max-force", o->max_force, "Constraint: peak contact force <= F [N]");
   cmd->add_option("--max-torque", o->max_torque, "Constraint: peak joint torque <= T [N m]");
@@ -426,7 +432,10 @@ void RegisterTune(CLI::App& app) {
   cmd->add_option("--quantile", o->quantile, "Robust statistic: this quantile (default: mean)");
   cmd->add_option("--robust-seed", o->robust_seed,
                   "Seed of the --spread study (a study file has its own)")->capture_default_str();
-  cmd->add_option("--threads", o->threads, "Threads for robust samples and grids (0: the CPUs it may run on, at most OMP_NUM_THREADS/SLURM_CPUS_PER_TASK)")->capture_default_str();
+  cmd->add_option("--threads", o->threads,
+                  "Threads for robust samples and grids (0: the CPUs it may run on, at most "
+                  "OMP_NUM_THREADS/SLURM_CPUS_PER_TASK)")
+      ->capture_default_str();
   AddProgressIntervalOption(cmd, o->progress_interval);
   cmd->add_option("--landscape", o->landscape,
                   "Evaluate a grid instead, e.g. control.theta_h_deg=10:80:15,k_h=1:20:20 "

@@ -17,7 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
     if (!text.empty() && text.front() == '{') {
-      const nlohmann::json sidecar = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+      const nlohmann::json sidecar =
+          nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
       if (sidecar.is_discarded()) return 0;
       est::ObservationMeta meta;
       est::ApplySidecar(sidecar, &meta, "fuzz.json");

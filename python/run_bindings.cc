@@ -302,7 +302,8 @@ EstimateResult Estimate(const std::string& log_path, const py::object& estimate,
   if (py::isinstance<py::str>(estimate)) {
     list = estimate.cast<std::string>();
   } else {
-    for (const py::handle item : estimate) list += (list.empty() ? "" : ",") + py::str(item).cast<std::string>();
+    for (const py::handle item : estimate)
+      list += (list.empty() ? "" : ",") + py::str(item).cast<std::string>();
   }
   fit.estimate = estimation::ParseParameterList(list);
   fit.loss = estimation::ParseLoss(loss);
@@ -404,7 +405,8 @@ What `recap tune` writes, in memory:
       .def_readonly("summary", &TuneResult::summary)
       .def_readonly("history", &TuneResult::history)
       .def("__repr__", [](const TuneResult& r) {
-        return fmt::format("<recap.TuneResult {}>", py::repr(r.summary["best"]).cast<std::string>());
+        return fmt::format("<recap.TuneResult {}>",
+                           py::repr(r.summary["best"]).cast<std::string>());
       });
   m.def("tune", &Tune, py::arg("scenario"),
         py::arg("params") = std::vector<std::string>{"control.theta_h_deg", "control.k_h"},

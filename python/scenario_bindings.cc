@@ -152,7 +152,10 @@ raises recap.InputError (a ValueError) naming the key, the value and what is all
 the nearest valid key suggested. Cross-key checks wait for simulate() (or check()).
 )doc")
       .def_static(
-          "load", [](const std::string& path) { return PyScenario{planner::ScenarioDocument::FromFile(path)}; },
+          "load",
+          [](const std::string& path) {
+            return PyScenario{planner::ScenarioDocument::FromFile(path)};
+          },
           py::arg("path"), "Read a scenario file (TOML); raises recap.InputError.")
       .def_static(
           "from_string",
@@ -195,14 +198,16 @@ the nearest valid key suggested. Cross-key checks wait for simulate() (or check(
           py::arg("key"), "A numeric key's value in file units (defaults count).")
       .def("__getitem__",
            [](const PyScenario& s, const std::string& key) { return s.doc.GetNumber(key); })
-      .def("__setitem__", [](PyScenario& s, const std::string& key, const py::object& value) {
-        s.doc.Set(key + "=" + TomlValue(key, value));
-      })
+      .def("__setitem__",
+           [](PyScenario& s, const std::string& key, const py::object& value) {
+             s.doc.Set(key + "=" + TomlValue(key, value));
+           })
       .def(
           "check", [](const PyScenario& s) { (void)s.doc.Build(); },
           "Check every key and the whole scenario now (as simulate() does); raises "
           "recap.InputError.")
-      .def("copy", [](const PyScenario& s) { return PyScenario{s.doc}; }, "An independent copy.")
+      .def(
+          "copy", [](const PyScenario& s) { return PyScenario{s.doc}; }, "An independent copy.")
       .def("__copy__", [](const PyScenario& s) { return PyScenario{s.doc}; })
       .def("__deepcopy__", [](const PyScenario& s, py::dict) { return PyScenario{s.doc}; })
       .def(

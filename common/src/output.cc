@@ -31,7 +31,8 @@ std::string UniqueSuffix() {
 }
 
 [[noreturn]] void Fail(const std::string& what, const fs::path& path, int err) {
-  throw std::runtime_error(fmt::format("cannot {} '{}': {}", what, path.string(), std::strerror(err)));
+  throw std::runtime_error(
+      fmt::format("cannot {} '{}': {}", what, path.string(), std::strerror(err)));
 }
 
 void SyncDirectory(const fs::path& dir) {
@@ -267,7 +268,8 @@ void ResultDirectory::Commit() {
   fs::path old;
   if (fs::exists(final_, ec)) {
     if (!force_) {
-      throw std::runtime_error(fmt::format("output folder '{}' appeared while writing", final_.string()));
+      throw std::runtime_error(
+          fmt::format("output folder '{}' appeared while writing", final_.string()));
     }
     // Swap the two folders in one step where the file system can: the final name always
     // holds a complete result, and a kill before the clean-up leaves the old one under the

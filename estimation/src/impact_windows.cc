@@ -267,7 +267,8 @@ std::vector<WindowSpan> FindImpactWindows(const ObservationLog& log, double r_t,
     // Cut half-way between consecutive impacts, then split pieces longer than max_window
     // into near-equal ones; all are linked, so the cuts cost no information.
     std::vector<int> cuts{first};
-    for (size_t k = r; k < end_run; ++k) cuts.push_back((runs[k].second + runs[k + 1].first) / 2 + 1);
+    for (size_t k = r; k < end_run; ++k)
+      cuts.push_back((runs[k].second + runs[k + 1].first) / 2 + 1);
     cuts.push_back(last + 1);
     std::vector<WindowSpan> span;
     for (size_t c = 0; c + 1 < cuts.size(); ++c) {

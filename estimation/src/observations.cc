@@ -178,11 +178,12 @@ ObservationLog ParseObservationCsv(const std::string& text, const std::string& s
     const int line_number = records[r].line;
     const std::vector<std::string>& cells = records[r].fields;
     if (static_cast<int>(cells.size()) != columns) {
-      FailAt(source, line_number, fmt::format(
-          "{} cells, but the header has {} columns{}", cells.size(), columns,
-          static_cast<int>(cells.size()) < columns
-              ? fmt::format(" (column {} and after are missing)", name_of(static_cast<int>(cells.size())))
-              : std::string()));
+      FailAt(source, line_number,
+             fmt::format("{} cells, but the header has {} columns{}", cells.size(), columns,
+                         static_cast<int>(cells.size()) < columns
+                             ? fmt::format(" (column {} and after are missing)",
+                                           name_of(static_cast<int>(cells.size())))
+                             : std::string()));
     }
     bool dropout = false;
     // A cell's number; an empty or NaN cell is a dropout (the row is skipped).

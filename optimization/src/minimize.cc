@@ -187,8 +187,8 @@ OptimizerResult Minimize(const OptimizationProblem& problem, const OptimizerOpti
     last = internal::MinimizeNlopt(evaluator, stages[0], start, options.max_evaluations, 0.25);
   } else {
     algorithm += "+" + stages[1];
-    const int global_budget =
-        std::max(1, static_cast<int>(std::lround(options.global_fraction * options.max_evaluations)));
+    const int global_budget = std::max(
+        1, static_cast<int>(std::lround(options.global_fraction * options.max_evaluations)));
     last = internal::MinimizeNlopt(evaluator, stages[0], start, global_budget, 0.25);
     if (!evaluator.ShouldStop() && evaluator.has_best()) {
       // Polish from the best global point with a step that stays in its basin.

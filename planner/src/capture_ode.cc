@@ -129,7 +129,8 @@ void CaptureOde::Evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& xdot) {
 }
 
 template <typename S>
-int CaptureOde::EvaluateReduced(std::span<const S> y, std::span<S> ydot, OdeWorkspace<S>& ws) const {
+int CaptureOde::EvaluateReduced(std::span<const S> y, std::span<S> ydot,
+                                OdeWorkspace<S>& ws) const {
   Expand<S>(y, ws.x, ws.data.robot);
   Evaluate<S>(ws.x, ws, /*mass_matrix_ready=*/reduced_);
   Compress<S>(ws.xdot, ydot);
@@ -155,7 +156,8 @@ void CaptureOde::EvaluateIntegrandsOfExpanded(OdeWorkspace<double>& ws) const {
   const auto xv = ws.x.head(layout_.size);
   auto& data = ws.data;
   // Expand put the kinematics at these positions into data in the momentum formulation.
-  dynamics::EvaluateContacts(model_, discrete_.force_active, xv, data, /*positions_ready=*/reduced_);
+  dynamics::EvaluateContacts(model_, discrete_.force_active, xv, data,
+                             /*positions_ready=*/reduced_);
   // The controller needs H: Expand computed it in the momentum formulation.
   if (!reduced_) dynamics::ComputeMassMatrix(model_.robot, data.robot);
   if (discrete_.continuous) {
@@ -345,9 +347,10 @@ void CaptureOde::FullEvents(double /*t*/, const Eigen::VectorXd& x, std::span<do
   EventsFrom(x, events_robot_.base_position, contact, g);
 }
 
-void CaptureOde::EventsFrom(const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
-                            const std::array<dynamics::ContactKinematics<double>, kNumArms>& contact,
-                            std::span<double> g) const {
+void CaptureOde::EventsFrom(
+    const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
+    const std::array<dynamics::ContactKinematics<double>, kNumArms>& contact,
+    std::span<double> g) const {
   const Eigen::Vector2d p_t = x.segment<2>(layout_.target_position);
   const Eigen::Vector2d v_t = x.segment<2>(layout_.target_velocity);
   const bool both = discrete_.force_active[0] && discrete_.force_active[1];

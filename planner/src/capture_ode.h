@@ -209,9 +209,10 @@ class CaptureOde final : public integrators::OdeSystem {
   // EvaluateIntegrands' work after Expand: ws.x and ws.data.robot hold y's expansion.
   void EvaluateIntegrandsOfExpanded(OdeWorkspace<double>& ws) const;
   // The event functions from the full state x and its kinematics.
-  void EventsFrom(const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
-                  const std::array<dynamics::ContactKinematics<double>, dynamics::kNumArms>& contact,
-                  std::span<double> g) const;
+  void EventsFrom(
+      const Eigen::VectorXd& x, const Eigen::Vector2d& base_position,
+      const std::array<dynamics::ContactKinematics<double>, dynamics::kNumArms>& contact,
+      std::span<double> g) const;
 
   bool reduced_;
   const Scenario& scenario_;

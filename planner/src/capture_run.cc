@@ -91,9 +91,10 @@ bool Run::HandleEvents(const integrators::AdvanceResult& r, bool* restart) {
   }
   // The controller's phases.
   ObserveState();
-  ControllerInput in = discrete_.continuous ? ControllerInput{&ode_.data().robot, ode_.data().target_position,
-                                                          ode_.data().target_velocity}
-                                        : Measured();
+  ControllerInput in = discrete_.continuous
+                           ? ControllerInput{&ode_.data().robot, ode_.data().target_position,
+                                             ode_.data().target_velocity}
+                           : Measured();
   in.chaser = &ode_.data().robot;
   for (int k = 0; k < kNumArms; ++k) {
     if (ctl_on[k]) {
@@ -237,7 +238,8 @@ RunResult Run::Execute() {
       }
       ++next_control_index_;
       auto& cs = discrete_.controller;
-      if (cs.phase == Phase::kTrack) cs.predict_path = !controller_.TargetIsSlow(latest_measurement_);
+      if (cs.phase == Phase::kTrack)
+        cs.predict_path = !controller_.TargetIsSlow(latest_measurement_);
       Changed();
       UpdateHeldCommand();
       restart = true;

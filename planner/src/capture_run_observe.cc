@@ -128,7 +128,8 @@ void Run::ObserveSteps(double t0, double t1, const integrators::DenseOutput& x) 
       return fa + d1 * (t_star - ta) + c * (t_star - ta) * (t_star - tm);
     };
     PeakValues refined = m;
-    for (int k = 0; k < kNumArms; ++k) refined.force[k] = vertex(a.force[k], m.force[k], b.force[k]);
+    for (int k = 0; k < kNumArms; ++k)
+      refined.force[k] = vertex(a.force[k], m.force[k], b.force[k]);
     refined.torque = vertex(a.torque, m.torque, b.torque);
     // The servo torque is clipped: an estimate can never exceed the clip.
     refined.torque = std::min(refined.torque, s_.control.tau_max);
@@ -181,7 +182,8 @@ void Run::UpdateHeldCommand() {
   latest_measurement_.chaser = &ode_.data().robot;
   ControllerInput in = latest_measurement_;
   in.chaser = &ode_.data().robot;
-  controller_.JointRates(discrete_.controller, in, ode_.controller_workspace(), discrete_.held_rates);
+  controller_.JointRates(discrete_.controller, in, ode_.controller_workspace(),
+                         discrete_.held_rates);
   Changed();
 }
 
@@ -219,7 +221,8 @@ void Run::UpdateCaptureCondition(const integrators::AdvanceResult* r) {
     }
   }
   const bool both = discrete_.force_active[0] && discrete_.force_active[1];
-  const bool holds = both && std::all_of(slow_flags_.begin(), slow_flags_.end(), [](bool b) { return b; });
+  const bool holds =
+      both && std::all_of(slow_flags_.begin(), slow_flags_.end(), [](bool b) { return b; });
   if (holds && !dwell_running_) {
     dwell_running_ = true;
     dwell_start_ = integrator_->Time();

@@ -208,7 +208,8 @@ std::optional<double> Resolver::ParseDouble(const KeySpec& spec, const std::stri
   return std::nullopt;
 }
 
-std::optional<Value> Resolver::Parse(const KeySpec& spec, const std::string& key, const toml::node& node) {
+std::optional<Value> Resolver::Parse(const KeySpec& spec, const std::string& key,
+                                     const toml::node& node) {
   switch (spec.kind) {
     case Kind::kNumber: {
       const std::optional<double> v = ParseDouble(spec, key, node);

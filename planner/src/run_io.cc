@@ -240,8 +240,9 @@ std::string HumanSummary(const RunResult& r) {
                      "(events.csv)\n",
                      r.impact_log.size(), r.impact_log.size() - seen);
   }
-  s += fmt::format("peak contact force {:.3g} N, peak joint torque {:.3g} N m, final spin {:.3g} deg/s\n",
-                   r.peak_contact_force, r.peak_joint_torque, r.final_target_spin * kRadToDeg);
+  s += fmt::format(
+      "peak contact force {:.3g} N, peak joint torque {:.3g} N m, final spin {:.3g} deg/s\n",
+      r.peak_contact_force, r.peak_joint_torque, r.final_target_spin * kRadToDeg);
   s += fmt::format("momentum drift: linear {:.2e}, angular {:.2e}; energy dissipated {:.4g} J\n",
                    r.momentum_drift_linear, r.momentum_drift_angular, r.energy_dissipated);
   s += fmt::format("integrator: {} steps, {} rhs evaluations; wall time {:.1f} ms\n", r.stats.steps,

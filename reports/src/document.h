@@ -46,7 +46,9 @@ struct Block {
 struct Section {
   std::string id, title;
   std::vector<Block> blocks;
-  void Paragraph(std::string text) { blocks.push_back(Block::Of(Block::Kind::kParagraph, std::move(text))); }
+  void Paragraph(std::string text) {
+    blocks.push_back(Block::Of(Block::Kind::kParagraph, std::move(text)));
+  }
 };
 
 // A quantity a table shows from a result file: its column or key there, its label, unit and

@@ -23,10 +23,10 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
   std::string lead = "`recap estimate` result";
   if (est.contains("fit")) {
     const auto& f = est["fit"];
-    lead +=
-        fmt::format(": {} residuals, reduced chi-square {:.3f}, {}",
-                    f.contains("residuals") ? f["residuals"].dump() : "?", JsonNumber(f, "reduced_chi2"),
-                    f.value("converged", false) ? "converged" : "not converged");
+    lead += fmt::format(": {} residuals, reduced chi-square {:.3f}, {}",
+                        f.contains("residuals") ? f["residuals"].dump() : "?",
+                        JsonNumber(f, "reduced_chi2"),
+                        f.value("converged", false) ? "converged" : "not converged");
   }
   sec.Paragraph(lead + ".");
   Table t(ctx.prefix + "estimates", "Estimates with standard deviations against the truth");
@@ -53,7 +53,8 @@ Section EstimateSection(const fs::path& folder, ReportContext& ctx) {
     }
     for (const std::string& name : order) {
       const auto& p = params[name];
-      const double v = JsonNumber(p, "value"), sd = JsonNumber(p, "sd"), truth = JsonNumber(p, "truth");
+      const double v = JsonNumber(p, "value"), sd = JsonNumber(p, "sd"),
+                   truth = JsonNumber(p, "truth");
       const bool identifiable = p.value("identifiable", true);
       t.AddRow({Cell::Text(name), Cell::Text(p.value("unit", ""), LatexUnit(p.value("unit", ""))),
                 identifiable ? Cell::Number(v, 5)

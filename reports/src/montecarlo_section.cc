@@ -25,7 +25,8 @@ std::string DistributionLatex(const std::string& toml) {
   std::stringstream in(toml);
   for (std::string part; std::getline(in, part, ',');) {
     const size_t eq = part.find('=');
-    std::string key = part.substr(0, eq), value = eq == std::string::npos ? "" : part.substr(eq + 1);
+    std::string key = part.substr(0, eq),
+                value = eq == std::string::npos ? "" : part.substr(eq + 1);
     auto trim = [](std::string& x) {
       while (!x.empty() && (x.front() == ' ' || x.front() == '"')) x.erase(0, 1);
       while (!x.empty() && (x.back() == ' ' || x.back() == '"')) x.pop_back();
@@ -120,7 +121,8 @@ Figure CaptureTimeByKeyFigure(ReportContext& ctx, const CsvTable& runs,
   for (size_t r = 0; r < runs.rows.size(); ++r) {
     if (runs.Text(r, co) != "CAPTURED" || !std::isfinite(runs.Number(r, ct))) continue;
     data += fmt::format("{} {}", Num(runs.Number(r, ct)), runs.Text(r, runs.Column("sample")));
-    for (const std::string& k : keys) data += fmt::format(" {}", Num(runs.Number(r, runs.Column(k))));
+    for (const std::string& k : keys)
+      data += fmt::format(" {}", Num(runs.Number(r, runs.Column(k))));
     data += "\n";
   }
   const int n = static_cast<int>(keys.size());
@@ -174,10 +176,11 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
   }
   if (s.contains("success") && s["success"].contains("wilson_95")) {
     const auto& w = s["success"]["wilson_95"];
-    sec.Paragraph(fmt::format(
-        "Success rate {:.1f}% (Wilson 95% interval {:.1f}% to {:.1f}%, "
-        "summary.json).",
-        100 * JsonNumber(s["success"], "rate"), 100 * w[0].get<double>(), 100 * w[1].get<double>()));
+    sec.Paragraph(
+        fmt::format("Success rate {:.1f}% (Wilson 95% interval {:.1f}% to {:.1f}%, "
+                    "summary.json).",
+                    100 * JsonNumber(s["success"], "rate"), 100 * w[0].get<double>(),
+                    100 * w[1].get<double>()));
   }
   AddTableBlock(sec, ctx, success);
 
@@ -268,9 +271,10 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
     XTics tics;
     for (const auto& c : s["correlations"]) {
       const double a = JsonNumber(c, "with_capture_time"), b = JsonNumber(c, "with_success");
-      t.AddRow({Cell::Text(c.value("key", "?"), "\\texttt{" + EscapeLatex(c.value("key", "?")) + "}"),
-                Cell::Text(c.value("distribution", ""), DistributionLatex(c.value("distribution", ""))),
-                Cell::Number(a, 3), Cell::Number(b, 3)});
+      t.AddRow(
+          {Cell::Text(c.value("key", "?"), "\\texttt{" + EscapeLatex(c.value("key", "?")) + "}"),
+           Cell::Text(c.value("distribution", ""), DistributionLatex(c.value("distribution", ""))),
+           Cell::Number(a, 3), Cell::Number(b, 3)});
       data += fmt::format("{} {} {}\n", tics.size(), std::isfinite(a) ? Num(a) : "0",
                           std::isfinite(b) ? Num(b) : "0");
       tics.Add(c.value("key", "?"), "\\texttt{" + EscapeLatex(c.value("key", "?")) + "}");
@@ -286,7 +290,8 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
             "  set boxwidth 0.35\n"
             "  plot datafile using ($1-0.18):2 with boxes lc rgb '#4c72b0' title {}, \\\n"
             "       datafile using ($1+0.18):3 with boxes lc rgb '#c44e52' title 'with success'",
-            Num(tics.size() - 0.4), L("Spearman ρ", "Spearman $\\rho$"), L("with t_c", "with $t_c$"));
+            Num(tics.size() - 0.4), L("Spearman ρ", "Spearman $\\rho$"),
+            L("with t_c", "with $t_c$"));
     AddFigureBlock(sec, ctx.AddFigure("mc-sensitivity", "Monte-Carlo: sensitivity",
                                       "Spearman's rank correlation of each sampled key with "
                                       "t_c (captured runs) and with success (all runs), from "

@@ -70,7 +70,8 @@ ChaserDrawing DrawChaser(const dynamics::Robot& robot, const Eigen::VectorXd& q)
                                                              s * local[i].x() + c * local[i].y());
   }
   for (int k = 0; k < dynamics::kNumArms; ++k) {
-    for (int j = 0; j <= robot.NumLinks(k); ++j) d.arm_points[k].push_back(data.joint_position[k][j]);
+    for (int j = 0; j <= robot.NumLinks(k); ++j)
+      d.arm_points[k].push_back(data.joint_position[k][j]);
   }
   return d;
 }
@@ -115,10 +116,12 @@ Figure ReportContext::AddFigure(const std::string& name, const std::string& titl
       "#   {n}.pdf            one column ({size}), vector (pdfcairo)\n"
       "#   latex/{n}.tex      the same for LaTeX (cairolatex, with latex/{n}.pdf): its text is\n"
       "#                      set by the document, in its fonts and math. In the paper:\n"
-      "#                      \\graphicspath{{{{figures/latex/}}}} ... \\input{{figures/latex/{n}.tex}}\n"
+      "#                      \\graphicspath{{{{figures/latex/}}}} ... "
+      "\\input{{figures/latex/{n}.tex}}\n"
       "# While `tex` is 1, L(plain, latex) gives each label its LaTeX form; `paper` is 1 for\n"
       "# both one-column versions (their caption carries the title). The LaTeX text is\n"
-      "# \\footnotesize (cairolatex's header), its font size here only the spacing gnuplot plans for.\n"
+      "# \\footnotesize (cairolatex's header), its font size here only the spacing gnuplot plans "
+      "for.\n"
       "L(plain, latex) = tex ? latex : plain\n"
       "do for [format in \"svg png pdf tex\"] {{\n"
       "  reset\n"
@@ -243,7 +246,8 @@ ReportSummary WriteReport(const ReportOptions& options) {
     const fs::path& in = options.inputs[i];
     if (options.inputs.size() > 1) {
       std::string slug = fs::absolute(in).lexically_normal().filename().string();
-      if (slug.empty()) slug = fs::absolute(in).lexically_normal().parent_path().filename().string();
+      if (slug.empty())
+        slug = fs::absolute(in).lexically_normal().parent_path().filename().string();
       for (char& c : slug) {
         if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '-';
       }

@@ -132,7 +132,8 @@ Section SimulateSection(const fs::path& folder, ReportContext& ctx) {
         player.text += fmt::format(
             "<p class=\"files\">For slides: an animated GIF of the capture ({} frames, plays "
             "anywhere without a network): <a href=\"animation/{}.gif\">GIF</a><a "
-            "href=\"animation/{}.gp\">gnuplot script</a><a href=\"animation/{}.dat\">data</a></p>\n",
+            "href=\"animation/{}.gp\">gnuplot script</a><a "
+            "href=\"animation/{}.dat\">data</a></p>\n",
             ctx.options().gif_frames, gif, gif, gif);
         player.markdown += fmt::format(" For slides: an animated GIF, `animation/{}.gif`.", gif);
       }

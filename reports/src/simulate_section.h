@@ -60,7 +60,8 @@ class PoseReader {
     p.chaser = DrawChaser(robot_, q);
     p.target = {ts_.Number(row, target_[0]), ts_.Number(row, target_[1])};
     p.target_angle = ts_.Number(row, target_[2]) * kDegToRad;
-    for (int k = 0; k < 2; ++k) p.contact[k] = contact_[k] >= 0 && ts_.Number(row, contact_[k]) > 0.5;
+    for (int k = 0; k < 2; ++k)
+      p.contact[k] = contact_[k] >= 0 && ts_.Number(row, contact_[k]) > 0.5;
     return p;
   }
   // The last row at or before time t (the first row for t before the start).

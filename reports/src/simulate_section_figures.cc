@@ -223,9 +223,9 @@ Figure TimeFigure(ReportContext& ctx, const CsvTable& ts, const std::string& nam
         if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
       }
     }
-    plot += fmt::format("  set title {}\n  set ylabel {} offset (tex ? -1 : 0),0\n  set ytics {}\n  plot ",
-                        GnuplotString(p.title), L(p.ylabel, UnitLatex(p.ylabel)),
-                        Num(TickStep(hi - lo)));
+    plot += fmt::format(
+        "  set title {}\n  set ylabel {} offset (tex ? -1 : 0),0\n  set ytics {}\n  plot ",
+        GnuplotString(p.title), L(p.ylabel, UnitLatex(p.ylabel)), Num(TickStep(hi - lo)));
     for (size_t s = 0; s < p.series.size(); ++s) {
       const int col = static_cast<int>(
           std::find(columns.begin(), columns.end(), p.series[s].column) - columns.begin() + 1);

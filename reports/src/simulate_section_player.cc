@@ -169,7 +169,8 @@ std::string PlayerHtml(const std::string& id, const PoseReader& poses, const Csv
       fmt::arg("id", id), fmt::arg("n0", robot.NumLinks(0)), fmt::arg("n1", robot.NumLinks(1)),
       fmt::arg("vx", x0 - pad), fmt::arg("vy", -(y1 + pad)), fmt::arg("vw", x1 - x0 + 2 * pad),
       fmt::arg("vh", y1 - y0 + 2 * pad), fmt::arg("trace", trace), fmt::arg("rt", Num(r_t)),
-      fmt::arg("re", Num(r_e)), fmt::arg("last", std::max(1, std::min<int>(frames, ts.rows.size())) - 1),
+      fmt::arg("re", Num(r_e)),
+      fmt::arg("last", std::max(1, std::min<int>(frames, ts.rows.size())) - 1),
       fmt::arg("frames", FramesJson(poses, ts, frames, end)));
   return h;
 }

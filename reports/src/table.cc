@@ -176,7 +176,8 @@ NumberFormat ColumnFormat(const std::vector<std::vector<Cell>>& rows, size_t col
       d.erase(0, 1);
     }
     const size_t dot = d.find('.');
-    f.integer = std::max<int>(f.integer, static_cast<int>(dot == std::string::npos ? d.size() : dot));
+    f.integer =
+        std::max<int>(f.integer, static_cast<int>(dot == std::string::npos ? d.size() : dot));
     f.decimals = std::max(f.decimals, cell.decimals);
   }
   return f;
@@ -236,7 +237,8 @@ std::string Table::ToLatex() const {
   }
   out += "\\midrule\n";
   for (const auto& row : rows_) {
-    for (size_t c = 0; c < row.size(); ++c) out += (c ? " & " : "") + LatexCell(row[c], s_column[c]);
+    for (size_t c = 0; c < row.size(); ++c)
+      out += (c ? " & " : "") + LatexCell(row[c], s_column[c]);
     out += " \\\\\n";
   }
   out += "\\bottomrule\n\\end{tabular}\n\\end{" + env + "}\n";

@@ -80,7 +80,8 @@ Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
   std::string plot =
       "  set grid\n  set key top right\n  set offsets 0.5, 0.5, 0, 0\n"
       "  set xlabel 'evaluation'\n"
-      "  set ylabel " + L("objective [s] (t_c when captured)", "objective [s] ($t_c$ when captured)") +
+      "  set ylabel " +
+      L("objective [s] (t_c when captured)", "objective [s] ($t_c$ when captured)") +
       "\n  set title 'Tuning: convergence'\n  set logscale y\n";
   if (std::isfinite(lo)) {
     // A decade-aligned log range around the captured objectives, with room for the marks.
@@ -92,7 +93,8 @@ Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
          decade *= 10) {
       for (double m : {1.0, 1.5, 2.0, 3.0, 5.0, 7.0}) {
         const double v = m * decade;
-        if (v >= bottom && v <= top * 1.12) tics += fmt::format("{}{}", tics.empty() ? "" : ", ", Num(v));
+        if (v >= bottom && v <= top * 1.12)
+          tics += fmt::format("{}{}", tics.empty() ? "" : ", ", Num(v));
       }
     }
     plot += fmt::format("  set yrange [{}:{}]\n  marks = {}\n", Num(bottom), Num(top * 1.12),
@@ -107,7 +109,8 @@ Figure ConvergenceFigure(ReportContext& ctx, const CsvTable& h) {
         "       datafile using 1:6 with steps lw 2 lc rgb '#333333' title 'best so far'";
   } else {
     plot +=
-        "  plot datafile using 1:2 with points pt 2 lc rgb '#c44e52' title 'not captured (penalty)'";
+        "  plot datafile using 1:2 with points pt 2 lc rgb '#c44e52' title 'not captured "
+        "(penalty)'";
   }
   return ctx.AddFigure(
       "tune-convergence", "Tuning: convergence history",
@@ -244,7 +247,8 @@ Table EvaluationTable(const nlohmann::json& tune, const std::string& name, bool 
     for (const auto& c : cols) any = any || c.second->contains(m.key);
     if (!any) continue;  // the surrogate exists for Ipopt runs only
     std::vector<Cell> row = {Cell::Text(m.label, m.latex), Cell::Text(m.unit, LatexUnit(m.unit))};
-    for (const auto& c : cols) row.push_back(Cell::Number(JsonNumber(*c.second, m.key), m.decimals));
+    for (const auto& c : cols)
+      row.push_back(Cell::Number(JsonNumber(*c.second, m.key), m.decimals));
     t.AddRow(row);
   }
   std::vector<Cell> row = {Cell::Text("outcome"), Cell::Text("")};

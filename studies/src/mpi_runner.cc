@@ -97,7 +97,8 @@ MpiSession::MpiSession() {
   MPI_Initialized(&initialized);
   // Funneled: rank 0 runs captures on a second thread, but only its main thread calls MPI.
   int provided = 0;
-  if (!initialized) Check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
+  if (!initialized)
+    Check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
 }

@@ -89,7 +89,8 @@ RunRow ParseRowFields(const std::vector<std::string>& fields, size_t keys) {
   row.seed = ParseInteger<uint64_t>(fields[i++]);
   for (size_t k = 0; k < keys; ++k) row.values.push_back(ParseDouble(fields[i++]));
   row.outcome = fields[i++];
-  for (size_t m = 0; m < MetricColumns().size(); ++m) row.metrics.push_back(ParseDouble(fields[i++]));
+  for (size_t m = 0; m < MetricColumns().size(); ++m)
+    row.metrics.push_back(ParseDouble(fields[i++]));
   row.message = fields[i++];
   row.wall_time = ParseDouble(fields[i++]);
   return row;

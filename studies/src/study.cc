@@ -236,8 +236,8 @@ Distribution ParseDistribution(const std::string& key, const toml::table& table,
       if (table.contains("weights")) {
         d.weights = numbers("weights");
         if (d.weights.size() != d.values.size()) {
-          fail_at("weights", fmt::format("weights has {} entries but values has {}", d.weights.size(),
-                                         d.values.size()));
+          fail_at("weights", fmt::format("weights has {} entries but values has {}",
+                                         d.weights.size(), d.values.size()));
         }
         for (double w : d.weights) {
           if (w < 0) fail_at("weights", "every weight must be >= 0");
@@ -277,7 +277,8 @@ void CollectDistributions(const toml::table& table, const std::string& prefix,
                           std::vector<std::pair<std::string, const toml::table*>>& out,
                           const Problems& problems) {
   for (auto&& [k, node] : table) {
-    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    const std::string key =
+        prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
     const toml::table* sub = node.as_table();
     if (!sub) {
       problems.Fail(&node, key,
@@ -299,7 +300,8 @@ std::string Distribution::Describe() const {
   using common::FormatNumber;
   switch (kind) {
     case DistributionKind::kUniform:
-      return fmt::format("dist = \"uniform\", min = {}, max = {}", FormatNumber(a), FormatNumber(b));
+      return fmt::format("dist = \"uniform\", min = {}, max = {}", FormatNumber(a),
+                         FormatNumber(b));
     case DistributionKind::kNormal:
       return fmt::format("dist = \"normal\", mean = {}, sd = {}", FormatNumber(a), FormatNumber(b));
     case DistributionKind::kTruncatedNormal:
@@ -543,7 +545,8 @@ planner::ScenarioDocument Study::Resolve(const std::vector<double>& values) cons
 
 planner::ScenarioDocument Study::ApplyTo(planner::ScenarioDocument doc,
                                          const std::vector<double>& values) const {
-  for (size_t i = 0; i < distributions_.size(); ++i) doc.SetNumber(distributions_[i].key, values[i]);
+  for (size_t i = 0; i < distributions_.size(); ++i)
+    doc.SetNumber(distributions_[i].key, values[i]);
   return doc;
 }
 

@@ -144,7 +144,8 @@ StudyFolder::StudyFolder(const Study& study, fs::path path, bool force,
     folder_lock_ = internal::LockWholeFolder(path_);
     if (force && fs::exists(path_)) fs::remove_all(path_);
     if (fs::exists(path_)) {
-      internal::CheckStudyFolder(study, path_, "run it into another --out folder, or start afresh with --force");
+      internal::CheckStudyFolder(study, path_,
+                                 "run it into another --out folder, or start afresh with --force");
     }
     fs::create_directories(path_);
   } else {

@@ -84,12 +84,12 @@ std::string SummaryMarkdown(const nlohmann::json& s) {
                     s["seed"].get<uint64_t>(), s["finished"].get<int64_t>(),
                     s["samples"].get<int64_t>());
   const nlohmann::json& success = s["success"];
-  md += fmt::format("## Success\n\nCAPTURED in {} of {} runs: {} (Wilson 95% interval {} to {}).\n\n",
-                    success["captured"].get<int64_t>(), success["runs"].get<int64_t>(),
-                    success["rate"].is_null() ? "-"
-                                              : fmt::format("{:.1f}%", 100 * success["rate"].get<double>()),
-                    fmt::format("{:.1f}%", 100 * success["wilson_95"][0].get<double>()),
-                    fmt::format("{:.1f}%", 100 * success["wilson_95"][1].get<double>()));
+  md += fmt::format(
+      "## Success\n\nCAPTURED in {} of {} runs: {} (Wilson 95% interval {} to {}).\n\n",
+      success["captured"].get<int64_t>(), success["runs"].get<int64_t>(),
+      success["rate"].is_null() ? "-" : fmt::format("{:.1f}%", 100 * success["rate"].get<double>()),
+      fmt::format("{:.1f}%", 100 * success["wilson_95"][0].get<double>()),
+      fmt::format("{:.1f}%", 100 * success["wilson_95"][1].get<double>()));
   md += "| Outcome | Runs |\n| --- | ---: |\n";
   for (const char* outcome : {"CAPTURED", "ESCAPED", "TIMEOUT", "FAULT", kInvalidOutcome}) {
     md += fmt::format("| {} | {} |\n", outcome, s["outcomes"][outcome].get<int64_t>());

@@ -17,14 +17,16 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(BenchSmoke, EveryFigureRunsAndEveryIntegratorCapturesAtTheSameTime) {
-  const fs::path dir = fs::temp_directory_path() / ("recap-bench-smoke-" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("recap-bench-smoke-" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const fs::path out = dir / "bench.json";
   const std::string command = std::string(RECAP_EXECUTABLE) + " bench --smoke --out '" +
                               out.string() + "' > '" + (dir / "log.txt").string() + "' 2>&1";
   const int status = std::system(command.c_str());
   std::ifstream log_file(dir / "log.txt");
-  const std::string log((std::istreambuf_iterator<char>(log_file)), std::istreambuf_iterator<char>());
+  const std::string log((std::istreambuf_iterator<char>(log_file)),
+                        std::istreambuf_iterator<char>());
   ASSERT_EQ(status, 0) << log;
   std::ifstream in(out);
   const nlohmann::json bench = nlohmann::json::parse(in);

@@ -89,7 +89,8 @@ Outcome RunRecap(const std::vector<std::string>& args,
   env.push_back(nullptr);
 
   pid_t pid = 0;
-  const int spawn_error = posix_spawn(&pid, RECAP_EXECUTABLE, &actions, nullptr, argv.data(), env.data());
+  const int spawn_error =
+      posix_spawn(&pid, RECAP_EXECUTABLE, &actions, nullptr, argv.data(), env.data());
   posix_spawn_file_actions_destroy(&actions);
   if (spawn_error != 0) {
     throw std::runtime_error("posix_spawn " RECAP_EXECUTABLE ": " +

@@ -113,8 +113,8 @@ TEST_P(InertiaTest, VelocityTermMatchesLagrangianByFiniteDifferences) {
     }
     const Eigen::VectorXd expected = ddt - dTdq;
     const Eigen::VectorXd c = d.bias;
-    EXPECT_LT((c - expected).norm(), 1e-5 * (1 + expected.norm())) << "c = " << c.transpose()
-                                                                   << "\nfd = " << expected.transpose();
+    EXPECT_LT((c - expected).norm(), 1e-5 * (1 + expected.norm()))
+        << "c = " << c.transpose() << "\nfd = " << expected.transpose();
   }
 }
 

@@ -21,7 +21,8 @@ inline Robot RandomRobot(int n0, int n1, std::mt19937_64& rng) {
     for (int j = 0; j < n; ++j) {
       const double length = 0.2 + 0.5 * u(rng);
       const double mass = 5.0 + 20.0 * u(rng);
-      r.arms[k].links.push_back(Link{length, length * u(rng), mass, mass * length * length / 12 * u(rng)});
+      r.arms[k].links.push_back(
+          Link{length, length * u(rng), mass, mass * length * length / 12 * u(rng)});
     }
   }
   return r;

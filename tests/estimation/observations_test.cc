@@ -193,8 +193,9 @@ TEST(ObservationLog, UnwrappingKeepsTheTurnsAcrossADropoutAndReadsUnwrappedAngle
   for (int i = 0; i < 300; ++i) {
     const double t = 0.01 * i, angle = 0.3 + rate * t;
     const bool lost = i >= 100 && i < 160;
-    wrapped += fmt::format("{},0,0,{},1,0,0,-1,0,0\n", t,
-                           lost ? std::string() : fmt::format("{:.12g}", std::remainder(angle, 2 * M_PI)));
+    wrapped +=
+        fmt::format("{},0,0,{},1,0,0,-1,0,0\n", t,
+                    lost ? std::string() : fmt::format("{:.12g}", std::remainder(angle, 2 * M_PI)));
     unwrapped += fmt::format("{},0,0,{:.12g},1,0,0,-1,0,0\n", t, angle);
   }
   const ObservationLog a = ParseObservationCsv(wrapped, "w.csv");
@@ -250,7 +251,8 @@ TEST(ObservationLog, DegreesAreReadWhenDeclaredAndRefusedWithAdviceWhenNot) {
     ParseObservationCsv(Join(links_only), "links.csv");
     FAIL() << "degree link angles read as radians";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("links.csv:2: column link_2_angle_rad = 180"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("links.csv:2: column link_2_angle_rad = 180"),
+              std::string::npos)
         << e.what();
   }
   try {

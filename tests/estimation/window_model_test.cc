@@ -58,7 +58,8 @@ void ExpectJacobianMatchesCentralDifferences(const ceres::CostFunction& cost,
         err = std::max(err, std::abs(fd - ad));
       }
       ASSERT_GT(norm, 0.0) << "block " << b << " has no effect";
-      EXPECT_LT(err, rel_tol * norm + abs_tol) << "block " << b << " entry " << i << " norm " << norm;
+      EXPECT_LT(err, rel_tol * norm + abs_tol)
+          << "block " << b << " entry " << i << " norm " << norm;
     }
   }
 }
@@ -274,10 +275,14 @@ TEST(LinkedWindowCost, DefectAndJacobianAgreeWithTheIntegrationAndCentralDiffere
   // The next state: the log's pose at the next sample, at rest.
   const Eigen::Vector3d pose = log.samples[span.first].target;
   const Eigen::Vector3d next = log.samples[span.last + 1].target;
-  std::vector<std::vector<double>> x = {{pose.x(), pose.y(), pose.z(), 0.0, 0.0, 10 * testing::kDeg},
-                                        {std::log(48.0)}, {std::log(3.1)}, {0.11},
-                                        {std::log(900.0)}, {std::log(6.0)},
-                                        {next.x(), next.y(), next.z(), 0.0, 0.0, 0.0}};
+  std::vector<std::vector<double>> x = {
+      {pose.x(), pose.y(), pose.z(), 0.0, 0.0, 10 * testing::kDeg},
+      {std::log(48.0)},
+      {std::log(3.1)},
+      {0.11},
+      {std::log(900.0)},
+      {std::log(6.0)},
+      {next.x(), next.y(), next.z(), 0.0, 0.0, 0.0}};
   std::vector<const double*> blocks;
   for (auto& b : x) blocks.push_back(b.data());
   std::vector<double> r(nr);

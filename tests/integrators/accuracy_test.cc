@@ -155,7 +155,8 @@ TEST(CvodeKinematicPairsTest, EliminatedPositionRowsGiveTheSameSolution) {
 
 class BadPairs : public DampedChain {
  public:
-  explicit BadPairs(std::vector<KinematicPair> pairs) : DampedChain(true), pairs_(std::move(pairs)) {}
+  explicit BadPairs(std::vector<KinematicPair> pairs)
+      : DampedChain(true), pairs_(std::move(pairs)) {}
   std::vector<KinematicPair> KinematicPairs() const override { return pairs_; }
 
  private:

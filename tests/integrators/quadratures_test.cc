@@ -83,7 +83,8 @@ template <typename Traits>
 void ExpectState(const Integrator& integrator, const std::array<double, 3>& exact, double tol) {
   const std::span<const double> x = integrator.State();
   ASSERT_EQ(x.size(), 3u);
-  for (int i = 0; i < 3; ++i) EXPECT_NEAR(x[i], exact[i], tol) << Traits::kName << " component " << i;
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(x[i], exact[i], tol) << Traits::kName << " component " << i;
 }
 
 TYPED_TEST(IntegratorTest, QuadraturesOfADecayMatchTheirClosedForm) {
@@ -127,7 +128,8 @@ TYPED_TEST(IntegratorTest, QuadratureErrorFallsWithTheTolerance) {
     integrator->Initialize(system, 0.0, x0);
     ASSERT_EQ(integrator->Advance(3.0, 3.0).status, AdvanceStatus::kOk);
     const auto exact = DecayWithIntegrals::Exact(3.0, 1.0, 0.0, 0.0);
-    error[k] = std::abs(integrator->State()[1] - exact[1]) + std::abs(integrator->State()[2] - exact[2]);
+    error[k] =
+        std::abs(integrator->State()[1] - exact[1]) + std::abs(integrator->State()[2] - exact[2]);
   }
   if (TypeParam::kFixedStep) {
     EXPECT_LT(error[1], 1e-10);  // RK4 at its default step, whatever the tolerance

@@ -162,7 +162,8 @@ TEST(ConstrainedOptimizers, SolveHs071) {
 
 TEST(Optimizers, RejectAlgorithmsThatIgnoreConstraints) {
   OptimizerOptions o;
-  for (const char* algorithm : {"bobyqa", "direct-l", "direct-l+bobyqa", "nonsense", "sbplx+isres"}) {
+  for (const char* algorithm :
+       {"bobyqa", "direct-l", "direct-l+bobyqa", "nonsense", "sbplx+isres"}) {
     o.algorithm = algorithm;
     EXPECT_THROW(Minimize(ConstrainedQuadratic(), o), std::invalid_argument) << algorithm;
   }

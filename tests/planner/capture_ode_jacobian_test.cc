@@ -190,7 +190,8 @@ struct TwoOdes {
 
 TEST_P(CaptureOdeQuadratures, QuadratureRhsIsTheTailOfRhsAndThePeaksReuseIt) {
   std::mt19937_64 rng(18);
-  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
+  for (const ArmFlags contact :
+       {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
     TwoOdes two(GetParam(), contact, rng);
     DiscreteState& discrete = two.discrete;
     CaptureOde &ode = two.ode, &fresh = two.fresh;
@@ -237,7 +238,8 @@ TEST_P(CaptureOdeQuadratures, QuadratureRhsIsTheTailOfRhsAndThePeaksReuseIt) {
 // evaluation gives to the last bit, under whatever discrete state holds when they are asked.
 TEST_P(CaptureOdeQuadratures, EventsAtTheQuadraturePointAreReadOffItToTheLastBit) {
   std::mt19937_64 rng(19);
-  for (const ArmFlags contact : {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
+  for (const ArmFlags contact :
+       {ArmFlags{false, false}, ArmFlags{true, false}, ArmFlags{true, true}}) {
     TwoOdes two(GetParam(), contact, rng);
     DiscreteState& discrete = two.discrete;
     CaptureOde &ode = two.ode, &fresh = two.fresh;

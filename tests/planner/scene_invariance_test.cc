@@ -74,7 +74,8 @@ void ExpectSameRunUpToTheMotion(const Scenario& base, const RunResult& reference
     EXPECT_LT((back * b.target_velocity - a.target_velocity).norm(), 1e-6 * tol)
         << label << " t = " << a.t;
     for (int k = 0; k < 2; ++k) {
-      EXPECT_LT((back * (b.tip[k] - m.shift) - a.tip[k]).norm(), 1e-5 * tol) << label << " t = " << a.t;
+      EXPECT_LT((back * (b.tip[k] - m.shift) - a.tip[k]).norm(), 1e-5 * tol)
+          << label << " t = " << a.t;
     }
     ++compared;
   }

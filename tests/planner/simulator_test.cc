@@ -113,7 +113,8 @@ TEST(PaperSimulation, EnergyBalanceHoldsOverTheWholeRun) {
   const Sample& first = r.samples.front();
   const double e0 = first.kinetic_energy + first.contact_potential;
   double last = 0.0, scale = 0.0;
-  for (const Sample& s : r.samples) scale = std::max(scale, std::abs(s.actuator_work) + s.kinetic_energy);
+  for (const Sample& s : r.samples)
+    scale = std::max(scale, std::abs(s.actuator_work) + s.kinetic_energy);
   for (const Sample& s : r.samples) {
     const double lhs = s.kinetic_energy + s.contact_potential + s.energy_dissipated;
     EXPECT_NEAR(lhs, e0 + s.actuator_work, 1e-6 * scale) << "t = " << s.t;

@@ -110,7 +110,8 @@ double FinelySampledPeakForce(Scenario s) {
   const RunResult fine = Simulate(s);
   double peak = 0.0;
   for (const Sample& p : fine.samples) {
-    for (int k = 0; k < 2; ++k) peak = std::max(peak, std::hypot(p.normal_force[k], p.friction_force[k]));
+    for (int k = 0; k < 2; ++k)
+      peak = std::max(peak, std::hypot(p.normal_force[k], p.friction_force[k]));
   }
   return peak;
 }

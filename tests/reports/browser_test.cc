@@ -59,8 +59,8 @@ TEST_F(BrowserTest, ScreenshotOfTheReportIsNotBlank) {
   const fs::path shot = dir_ / "report.png", blank = dir_ / "blank.png";
   RunCommand(Chromium(dir_ / "profile1") + " --window-size=1200,900 --screenshot=" + shot.string() +
       " file://" + Report().string() + " 2>/dev/null");
-  RunCommand(Chromium(dir_ / "profile2") + " --window-size=1200,900 --screenshot=" + blank.string() +
-      " about:blank 2>/dev/null");
+  RunCommand(Chromium(dir_ / "profile2") +
+             " --window-size=1200,900 --screenshot=" + blank.string() + " about:blank 2>/dev/null");
   ASSERT_TRUE(fs::exists(shot));
   ASSERT_TRUE(fs::exists(blank));
   // A blank page compresses to almost nothing; text, tables and figures do not.

@@ -107,7 +107,8 @@ std::vector<std::string> PdflatexProblems(const fs::path& dir) {
       problems.push_back(line);
     }
   }
-  if (status != 0) problems.push_back("pdflatex failed (status " + std::to_string(status) + "): " + error_lines);
+  if (status != 0)
+    problems.push_back("pdflatex failed (status " + std::to_string(status) + "): " + error_lines);
   if (!fs::is_regular_file(dir / "report.pdf")) problems.push_back("no report.pdf");
   return problems;
 }
@@ -349,7 +350,8 @@ std::string UnescapeLatex(const std::string& s) {
     } else if (s[i] == '\\' && i + 1 < s.size() && s[i + 1] == ',') {
       out += ' ';
       ++i;
-    } else if (s[i] == '\\' && i + 1 < s.size() && std::isalpha(static_cast<unsigned char>(s[i + 1]))) {
+    } else if (s[i] == '\\' && i + 1 < s.size() &&
+               std::isalpha(static_cast<unsigned char>(s[i + 1]))) {
       size_t e = i + 1;
       while (e < s.size() && std::isalpha(static_cast<unsigned char>(s[e]))) ++e;
       const std::string name = s.substr(i + 1, e - i - 1);

@@ -67,7 +67,8 @@ bool ParseLatexTable(const std::string& tex, LatexTable* table, std::string* err
 std::string UnescapeLatex(const std::string& s);
 
 // A number cell as printed: "12.345", "-0.125" (an S column), "\num{0.5}", "{\num{1.23e-5}}",
-// "$-0.125$", "$1.23\times10^{-5}$"; NaN for "--", "{--}" or text. *tolerance is half a unit of the last printed digit (the rounding the table did).
+// "$-0.125$", "$1.23\times10^{-5}$"; NaN for "--", "{--}" or text. *tolerance is half a unit of the
+// last printed digit (the rounding the table did).
 double LatexNumber(const std::string& cell, double* tolerance);
 
 // "" when |printed - value| is within the printed precision (a missing cell matches a

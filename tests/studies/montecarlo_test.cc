@@ -259,9 +259,10 @@ TEST(MonteCarlo, MpiRunEqualsTheThreadedRun) {
   const Outcome threaded = Recap({"montecarlo", study.string(), "--threads", "2", "--out",
                                   (dir / "threads").string()}, dir);
   ASSERT_EQ(threaded.status, 0) << threaded.err;
-  const Outcome mpi = RunProgram({mpiexec, "-np", "2", "--oversubscribe", RECAP_EXECUTABLE, "montecarlo",
-                           "--mpi", study.string(), "--out", (dir / "mpi").string()},
-                          dir);
+  const Outcome mpi =
+      RunProgram({mpiexec, "-np", "2", "--oversubscribe", RECAP_EXECUTABLE, "montecarlo", "--mpi",
+                  study.string(), "--out", (dir / "mpi").string()},
+                 dir);
   ASSERT_EQ(mpi.status, 0) << mpi.out << mpi.err;
   EXPECT_EQ(Rows(dir / "mpi"), Rows(dir / "threads"));
   EXPECT_EQ(ReadFile(dir / "mpi" / "summary.json"), ReadFile(dir / "threads" / "summary.json"));
@@ -405,8 +406,10 @@ TEST(MonteCarlo, SimulateReplaysOneSampleOfTheStudy) {
 TEST(MonteCarlo, RejectsABadStudyFileWithStatus2AndTheLine) {
   const fs::path dir = TestDir();
   const fs::path study = dir / "bad.study.toml";
-  WriteFile(study, "[study]\nscenario = \"" + kScenario + "\"\nsamples = 3\nseed = 1\n\n"
-                   "[distributions]\n\"target.mass\" = { dist = \"normal\", mean = 50, sd = -2 }\n");
+  WriteFile(study,
+            "[study]\nscenario = \"" + kScenario +
+                "\"\nsamples = 3\nseed = 1\n\n"
+                "[distributions]\n\"target.mass\" = { dist = \"normal\", mean = 50, sd = -2 }\n");
   const Outcome bad = Recap({"montecarlo", study.string(), "--out", (dir / "out").string()}, dir);
   EXPECT_EQ(bad.status, 2);
   EXPECT_THAT(bad.err, HasSubstr("bad.study.toml:7:"));

@@ -54,7 +54,8 @@ TEST(StudyFile, ReadsTheShippedPaperRobustnessStudy) {
 }
 
 TEST(StudyFile, RejectsAnUnknownScenarioKeyNamingFileLineAndKey) {
-  const std::string error = LoadError("\"target.mas\" = { dist = \"uniform\", min = 1, max = 2 }\n");
+  const std::string error =
+      LoadError("\"target.mas\" = { dist = \"uniform\", min = 1, max = 2 }\n");
   EXPECT_THAT(error, AllOf(HasSubstr("test.study.toml:7:"), HasSubstr("target.mas"),
                            HasSubstr("not a numeric scenario key")));
 }
@@ -161,7 +162,8 @@ TEST(Sampling, DrawsFollowTheirDistributions) {
   const Study study = Load(
       "\"target.mass\" = { dist = \"normal\", mean = 50, sd = 5 }\n"
       "\"target.offset\" = { dist = \"uniform\", min = 0.01, max = 0.03 }\n"
-      "\"contact.damping\" = { dist = \"truncated-normal\", mean = 6, sd = 2, min = 6, max = 100 }\n"
+      "\"contact.damping\" = { dist = \"truncated-normal\", mean = 6, sd = 2, min = 6, max = 100 "
+      "}\n"
       "\"contact.stiffness\" = { dist = \"log-normal\", median = 900, sigma = 0.5 }\n"
       "\"control.k_h\" = { dist = \"choice\", values = [5, 10, 20], weights = [1, 2, 1] }\n",
       "samples = 40000\nseed = 3\n");
@@ -204,8 +206,9 @@ TEST(Sampling, DrawsFollowTheirDistributions) {
 // of [min, max] (both ends included) equally often, and a continuous dist is refused at load
 // instead of making every sample INVALID.
 TEST(Sampling, UniformIntegerDrawsEveryIntegerOfTheRangeEquallyOften) {
-  const Study study = Load("\"control.noise_seed\" = { dist = \"uniform-integer\", min = 3, max = 7 }\n",
-                           "samples = 25000\nseed = 11\n");
+  const Study study =
+      Load("\"control.noise_seed\" = { dist = \"uniform-integer\", min = 3, max = 7 }\n",
+           "samples = 25000\nseed = 11\n");
   std::map<double, int> count;
   for (int k = 0; k < 25000; ++k) ++count[study.Draw(k)[0]];
   ASSERT_EQ(count.size(), 5u);
@@ -220,9 +223,10 @@ TEST(Sampling, UniformIntegerDrawsEveryIntegerOfTheRangeEquallyOften) {
 }
 
 TEST(StudyFile, RefusesAContinuousDistributionOnAnIntegerKey) {
-  EXPECT_THAT(LoadError("\"control.noise_seed\" = { dist = \"uniform\", min = 0, max = 9 }\n"),
-              AllOf(HasSubstr("test.study.toml:"), HasSubstr("control.noise_seed is an integer key"),
-                    HasSubstr("uniform-integer")));
+  EXPECT_THAT(
+      LoadError("\"control.noise_seed\" = { dist = \"uniform\", min = 0, max = 9 }\n"),
+      AllOf(HasSubstr("test.study.toml:"), HasSubstr("control.noise_seed is an integer key"),
+            HasSubstr("uniform-integer")));
   EXPECT_THAT(LoadError("\"control.noise_seed\" = { dist = \"choice\", values = [1, 2.5] }\n"),
               HasSubstr("integer key"));
   EXPECT_THAT(LoadError("\"target.mass\" = { dist = \"uniform-integer\", min = 40.5, max = 60 }\n"),

@@ -336,7 +336,8 @@ void ExpectShortenedEvaluationsExact(const TuningOptions& options) {
   // The same point with full runs: a landscape of one point per axis.
   auto full_at = [&](const std::vector<double>& x) {
     std::vector<LandscapeAxis> axes;
-    for (size_t k = 0; k < x.size(); ++k) axes.push_back({{options.parameters[k].key, x[k], x[k] + 1e-6}, 1});  // at x[k]
+    for (size_t k = 0; k < x.size(); ++k)
+      axes.push_back({{options.parameters[k].key, x[k], x[k] + 1e-6}, 1});  // at x[k]
     return EvaluateLandscape(doc, axes, full_options).front();
   };
   int stopped = 0, exact = 0, completed = 0, deferred = 0;

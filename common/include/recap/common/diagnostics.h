@@ -8,7 +8,8 @@
 //
 //   throw common::ParseError({"runs.csv", 3, 17, "a double quote inside an unquoted field"});
 //   // what(): "runs.csv:3:17: a double quote inside an unquoted field"
-//   throw common::ParseError({"--set", 0, 0, "unknown key 'x'", "x"}, "--set x=1: unknown key 'x'");
+//   throw common::ParseError({"--set", 0, 0, "unknown key 'x'", "x"}, "--set x=1: unknown key
+//   'x'");
 //   // what(): the text as given (a source named its own way, several problems one a line)
 //
 // Lines and columns count from 1; 0 means unknown and is left out of the text ("file:3: ..."

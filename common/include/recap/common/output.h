@@ -24,10 +24,10 @@
 // Commit, removed by --force, or does not exist yet. Pitfalls: the locks are advisory (only
 // recap takes them); a flock belongs to the open file, so a child that inherits the
 // descriptor holds it too (ours is O_CLOEXEC; a test that takes the lock itself must do
-// the same, or the recap it starts waits for itself); on NFS Linux turns flock into a POSIX (fcntl) lock that the server
-// arbitrates between nodes (NFSv4, or NFSv3 with lockd), unless the file system is mounted
-// with `nolock` or `local_lock=flock`, where it only protects against processes on the same
-// node (docs/reliability.md). A file system that refuses locks (ENOLCK, ENOSYS,
+// the same, or the recap it starts waits for itself); on NFS Linux turns flock into a POSIX (fcntl)
+// lock that the server arbitrates between nodes (NFSv4, or NFSv3 with lockd), unless the file
+// system is mounted with `nolock` or `local_lock=flock`, where it only protects against processes
+// on the same node (docs/reliability.md). A file system that refuses locks (ENOLCK, ENOSYS,
 // EOPNOTSUPP: a Lustre without -o flock) gets a warning on stderr and no lock.
 #pragma once
 

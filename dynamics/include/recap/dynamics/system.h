@@ -322,7 +322,8 @@ SystemBalance<S> ComputeBalance(const Model& model, const SystemData<S>& data) {
 
 // Power of the joint actuators, tau . phi_dot.
 template <typename S, typename DerivedTau>
-S ActuatorPower(const Robot& robot, const RobotData<S>& d, const Eigen::MatrixBase<DerivedTau>& tau) {
+S ActuatorPower(const Robot& robot, const RobotData<S>& d,
+                const Eigen::MatrixBase<DerivedTau>& tau) {
   return tau.dot(d.qd.tail(robot.NumJoints()));
 }
 

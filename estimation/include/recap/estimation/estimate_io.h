@@ -1,6 +1,6 @@
 // The files of `recap estimate`: estimate.json (everything), estimate.csv and estimate.md
-// (the table: parameter, value, sd, truth, error %) and residuals.csv (every fitted pose). A parameter the log cannot identify
-// shows "not identifiable (reason)" instead of a number.
+// (the table: parameter, value, sd, truth, error %) and residuals.csv (every fitted pose). A
+// parameter the log cannot identify shows "not identifiable (reason)" instead of a number.
 #pragma once
 
 #include <nlohmann/json.hpp>

@@ -97,7 +97,8 @@ class OdeSystem {
   // default): CVODE uses difference quotients. Jacobian returns 0 on success, > 0 for a
   // recoverable failure, < 0 for an unrecoverable one.
   virtual bool HasJacobian() const { return false; }
-  virtual int Jacobian(double /*t*/, std::span<const double> /*x*/, Eigen::Ref<Eigen::MatrixXd> /*J*/) {
+  virtual int Jacobian(double /*t*/, std::span<const double> /*x*/,
+                       Eigen::Ref<Eigen::MatrixXd> /*J*/) {
     return -1;
   }
   // Optional: pairs (i, j), i != j, of components whose derivative is another component,

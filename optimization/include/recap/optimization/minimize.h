@@ -59,7 +59,8 @@ struct OptimizerOptions {
   double global_fraction = 0.7;   // share of the budget given to the global stage of "a+b"
   double xtol_rel = 1e-4;         // on the scaled variables
   double ftol_rel = 1e-6;
-  double constraint_tol = 1e-6;   // feasibility tolerance (NLopt constraint tol, Ipopt constr_viol_tol)
+  double constraint_tol =
+      1e-6;  // feasibility tolerance (NLopt constraint tol, Ipopt constr_viol_tol)
   double ipopt_tol = 1e-6;        // Ipopt's convergence tolerance
   int ipopt_max_iterations = 100;
   double fd_step = 1e-3;          // central-difference step on the scaled variables (Ipopt)

@@ -123,7 +123,8 @@ class CaptureController {
 };
 
 template <typename S>
-BasicTrackingInput<S> CaptureController::MakeTrackingInput(int arm, const BasicControllerInput<S>& in,
+BasicTrackingInput<S> CaptureController::MakeTrackingInput(int arm,
+                                                           const BasicControllerInput<S>& in,
                                                            bool predict) const {
   BasicTrackingInput<S> t;
   t.side = TrackingSide(arm);
@@ -144,8 +145,10 @@ void CaptureController::TaskRates(const ControllerState& state, const BasicContr
   switch (state.phase) {
     case Phase::kApproach:
       // Arm 0 moves along +approach_direction, arm 1 against it (the paper's 1v_h, 2v_h).
-      ws.task_rates.template segment<2>(0) = (params_.approach_speed * approach_direction_).template cast<S>();
-      ws.task_rates.template segment<2>(3) = (-params_.approach_speed * approach_direction_).template cast<S>();
+      ws.task_rates.template segment<2>(0) =
+          (params_.approach_speed * approach_direction_).template cast<S>();
+      ws.task_rates.template segment<2>(3) =
+          (-params_.approach_speed * approach_direction_).template cast<S>();
       break;
     case Phase::kImpact:
       break;
@@ -159,7 +162,8 @@ void CaptureController::TaskRates(const ControllerState& state, const BasicContr
 }
 
 template <typename S, typename DerivedRates>
-void CaptureController::JointRatesOf(const ControllerState& state, const BasicControllerInput<S>& in,
+void CaptureController::JointRatesOf(const ControllerState& state,
+                                     const BasicControllerInput<S>& in,
                                      BasicControllerWorkspace<S>& ws,
                                      Eigen::MatrixBase<DerivedRates>& rates) const {
   if (state.phase == Phase::kImpact) {
@@ -193,7 +197,8 @@ void CaptureController::ServoTorquesOf(const Eigen::MatrixBase<D1>& phi_ref,
   using S = typename DTau::Scalar;
   for (Eigen::Index i = 0; i < tau.size(); ++i) {
     const S t = params_.kp * (phi_ref(i) - phi(i)) + params_.kd * (phi_dot_d(i) - phi_dot(i));
-    tau(i) = t < -params_.tau_max ? S(-params_.tau_max) : (params_.tau_max < t ? S(params_.tau_max) : t);
+    tau(i) =
+        t < -params_.tau_max ? S(-params_.tau_max) : (params_.tau_max < t ? S(params_.tau_max) : t);
   }
 }
 

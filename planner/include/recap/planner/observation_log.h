@@ -5,7 +5,8 @@
 //   Scenario s = ...;  s.run.output_rate = o.rate_hz;   // samples on the observation grid
 //   RunResult r = Simulate(s);
 //   std::string csv = ObservationCsv(r, s, o);          // observations.csv
-//   nlohmann::json side = ObservationSidecar(s, o);     // observations.json: geometry, known_values
+//   nlohmann::json side = ObservationSidecar(s, o);     // observations.json: geometry,
+//   known_values
 //
 // Rows are the simulation's output samples on the grid t = i / rate_hz (samples taken at
 // located events are dropped), so the run must use run.output_rate == rate_hz: sampling

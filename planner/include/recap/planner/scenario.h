@@ -20,7 +20,8 @@ namespace recap::planner {
 // What the controller may know: nothing of the target but its radius (MODEL.md 2).
 struct ControlParams {
   double theta_p = 0.0;              // contact angle of the aim point [rad]
-  double theta_h = 40.0 * common::kDegToRad;  // hand path angle to the predicted target path [rad], (0, pi/2]
+  double theta_h =
+      40.0 * common::kDegToRad;  // hand path angle to the predicted target path [rad], (0, pi/2]
   double k_h = 10.0;                 // speed gain, >= 1
   double approach_speed = 0.05;      // |kv_h| of APPROACH and of rule 8 [m/s]
   double v_max = 0.2;                // clamp of the commanded tip speed [m/s]

@@ -51,7 +51,8 @@ struct Sample {
   std::array<double, 2> penetration{0, 0}, normal_force{0, 0}, friction_force{0, 0};
   std::array<bool, 2> force_contact{false, false};
   std::array<Eigen::Vector2d, 2> tip{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
-  Eigen::Vector2d chaser_momentum = Eigen::Vector2d::Zero(), target_momentum = Eigen::Vector2d::Zero(),
+  Eigen::Vector2d chaser_momentum = Eigen::Vector2d::Zero(),
+                  target_momentum = Eigen::Vector2d::Zero(),
                   total_momentum = Eigen::Vector2d::Zero();
   double chaser_angular_momentum = 0.0, target_angular_momentum = 0.0,
          total_angular_momentum = 0.0;

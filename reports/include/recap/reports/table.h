@@ -50,7 +50,9 @@ class Table {
 
   // latex_caption: the caption's LaTeX source ("" : the escaped caption).
   Table(std::string name, std::string caption, std::string latex_caption = "")
-      : name_(std::move(name)), caption_(std::move(caption)), latex_caption_(std::move(latex_caption)) {}
+      : name_(std::move(name)),
+        caption_(std::move(caption)),
+        latex_caption_(std::move(latex_caption)) {}
   // latex_header: the header's LaTeX source ("" : the escaped header).
   void AddColumn(std::string header, std::string unit = "", std::string latex_header = "");
   void AddRow(std::vector<Cell> row);  // throws std::logic_error on a size mismatch

@@ -47,10 +47,10 @@
 //   at min(t_max, 1.5 t_best + T_dwell + 1 s). The nominal objective and a quantile stay
 //   exact wherever they are below that limit less T_dwell, and anything above it ranks above
 //   t_max, worse than the best either way (but a penalty of the cut runs: a model-based
-//   optimiser may then take another path than with full runs). A stopped run is a TIMEOUT in the evaluation's counts and peaks (`stopped`); an
-//   evaluation that may become the best has its stopped runs run again in full, so the best's
-//   numbers are always the full runs'. A mean over samples, and the Ipopt surrogate, are
-//   never shortened.
+//   optimiser may then take another path than with full runs). A stopped run is a TIMEOUT in the
+//   evaluation's counts and peaks (`stopped`); an evaluation that may become the best has its
+//   stopped runs run again in full, so the best's numbers are always the full runs'. A mean over
+//   samples, and the Ipopt surrogate, are never shortened.
 // - A sample whose drawn values the scenario rejects (an INVALID run of `recap montecarlo`)
 //   is an error before the search: tuning needs every sample to be a scenario.
 // - A tuned key may not also be a key of the study's distributions.
