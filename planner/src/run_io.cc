@@ -206,6 +206,7 @@ nlohmann::json ErrorEstimateJson(const ErrorEstimate& e) {
   return {{"reference_rtol", e.reference_rtol},
           {"reference_atol", e.reference_atol},
           {"same_outcome", e.same_outcome},
+          {"reference_outcome", ToString(e.reference_outcome)},
           {"same_impacts", e.same_impacts},
           {"capture_time_s", Number(e.capture_time)},
           {"reference_capture_time_s", Number(e.reference_capture_time)},

@@ -91,6 +91,7 @@ ErrorEstimate EstimateIntegrationError(const Scenario& scenario, const RunResult
   e.reference_rtol = reference.integrator.rtol;
   e.reference_atol = reference.integrator.atol;
   e.same_outcome = ref.outcome == run.outcome;
+  e.reference_outcome = ref.outcome;
   e.reference_capture_time = ref.capture_time;
   if (run.outcome == Outcome::kCaptured && ref.outcome == Outcome::kCaptured) {
     e.capture_time = std::abs(run.capture_time - ref.capture_time);

@@ -93,6 +93,7 @@ TEST(StiffContact, ErrorEstimateComparesWithATighterRun) {
   const RunResult run = Simulate(s);
   const ErrorEstimate e = EstimateIntegrationError(s, run);
   EXPECT_TRUE(e.same_outcome);
+  EXPECT_EQ(e.reference_outcome, Outcome::kCaptured);
   EXPECT_TRUE(e.same_impacts);
   EXPECT_NEAR(e.reference_rtol, run.rtol / 100, 1e-20);
   EXPECT_LT(e.capture_time, 1e-3);

@@ -137,6 +137,7 @@ RunResult Simulate(const Scenario& scenario, const SimulationOptions& options = 
 struct ErrorEstimate {
   double reference_rtol = 0.0, reference_atol = 0.0;
   bool same_outcome = false;
+  Outcome reference_outcome = Outcome::kFault;
   bool same_impacts = false;      // the same sequence of impacts (controller-seen contacts)
   double capture_time = NAN;      // |t_c - t_c,ref| [s]; NaN unless both captured
   double onsets = NAN;            // max |onset - onset_ref| over the impacts [s], same_impacts
