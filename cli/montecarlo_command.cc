@@ -1,6 +1,6 @@
 // `recap montecarlo STUDY [--out DIR] [--threads N] [--force] [--mpi] [--quiet]
 //  [--shard K/N | --shard slurm | --samples A:B] [--merge [--from DIR]...] [--wait-lock]
-//  [--progress-interval S]` (docs/montecarlo.md).
+//  [--progress-interval S] [--error-estimate N]` (docs/montecarlo.md).
 #include <fmt/core.h>
 #include <unistd.h>
 
@@ -24,6 +24,7 @@
 #include "options.h"
 #include "recap/common/output.h"
 #include "recap/planner/scenario_io.h"
+#include "recap/studies/error_estimate.h"
 #include "recap/studies/mpi_runner.h"
 #include "recap/studies/runner.h"
 #include "recap/studies/study.h"
@@ -45,6 +46,7 @@ struct MonteCarloOptions {
   std::vector<std::string> from;
   bool wait_lock = false;
   double progress_interval = 10.0;
+  int64_t error_estimate = 0;  // samples rerun at a hundredth of the tolerances; 0: none
 };
 
 int64_t ParseInteger(const std::string& text, const std::string& option) {
@@ -192,6 +194,44 @@ void RunMerge(const MonteCarloOptions& opts, const studies::Study& study,
   }
 }
 
+// --error-estimate N: N samples spread over the study, each run again at a hundredth of its
+// tolerances (error_estimate.h), into error_estimate.csv and error_estimate.json.
+void RunErrorEstimate(const MonteCarloOptions& opts, const studies::Study& study,
+                      const std::filesystem::path& out, studies::RunOptions run) {
+  const std::vector<int64_t> samples =
+      studies::ErrorEstimateSamples(study.samples(), opts.error_estimate);
+  Progress progress("error estimate", "samples", !opts.quiet, opts.progress_interval);
+  progress.Start(static_cast<int64_t>(samples.size()), 0);
+  run.progress = [&progress](int64_t done, int64_t) { progress.Update(done); };
+  g_interrupted.store(false);
+  std::vector<studies::SampleErrorEstimate> estimates;
+  {
+    InterruptGuard guard(/*also_sigterm=*/true);
+    estimates = studies::EstimateStudyError(study, samples, run);
+  }
+  progress.Finish();
+  if (g_interrupted.load()) {
+    // Nothing half-written: the files are written whole, and only for a finished estimate.
+    fmt::print(stderr, "recap: interrupted: the error estimate was not written\n");
+    throw CLI::RuntimeError(130);
+  }
+  studies::WriteErrorEstimate(study, estimates, out);
+  if (opts.quiet) return;
+  const nlohmann::json s = studies::ErrorEstimateSummary(study, estimates);
+  const auto& tc = s["capture_time_error_s"];
+  const auto seconds = [](const nlohmann::json& v) {
+    return v.is_null() ? std::string("-") : fmt::format("{:.1e} s", v.get<double>());
+  };
+  fmt::print("integration error: {} samples run again at a hundredth of their tolerances\n"
+             "  |t_c - t_c,ref| median {}, p90 {}, max {} ({} captured by both)\n"
+             "  the same outcome in {} of {}, the same impacts in {} of {}\n"
+             "estimate in {}/error_estimate.csv\n",
+             s["samples"].get<int64_t>(), seconds(tc["median"]), seconds(tc["p90"]),
+             seconds(tc["max"]), tc["runs"].get<int64_t>(), s["same_outcome"].get<int64_t>(),
+             s["runs"].get<int64_t>(), s["same_impacts"].get<int64_t>(), s["runs"].get<int64_t>(),
+             out.string());
+}
+
 void RunMonteCarlo(const MonteCarloOptions& opts) {
   if (opts.threads < 0) {
     throw UsageError("--threads must be >= 0 (0: the CPUs this process may run on)");
@@ -205,8 +245,17 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
                      "--force or --mpi");
   }
   if (!opts.from.empty() && !opts.merge) throw UsageError("--from is an option of --merge");
+  if (opts.error_estimate < 0) {
+    throw UsageError(fmt::format("--error-estimate {}: allowed N >= 1 (the samples to run again; 0, the default, runs none)",
+                                 opts.error_estimate));
+  }
+
   if (opts.wait_lock) common::SetWaitForLocks(true);
   const bool use_mpi = !opts.merge && (opts.mpi || studies::LaunchedByMpi());
+  if (opts.error_estimate > 0 && (!opts.shard.empty() || !opts.samples.empty() || use_mpi)) {
+    throw UsageError("--error-estimate runs where the study's summaries are written: give it to "
+                     "a whole-study run or to --merge, not with --shard, --samples or MPI");
+  }
   if (use_mpi && !studies::MpiBuilt()) {
     throw UsageError("--mpi: this recap was built without MPI (configure with RECAP_WITH_MPI=ON "
                      "and libopenmpi-dev installed)");
@@ -234,6 +283,11 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
   std::optional<studies::SampleRange> range;
   try {
     range = ChooseSamples(opts, study);
+    if (opts.error_estimate > study.samples()) {
+      throw UsageError(fmt::format(
+          "--error-estimate {}: allowed 1 <= N <= {} (the study's samples)", opts.error_estimate,
+          study.samples()));
+    }
   } catch (...) {
     if (mpi) studies::StopMpiWorkers(*mpi);
     throw;
@@ -246,6 +300,7 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
                        : std::filesystem::path(opts.out);
   if (opts.merge) {
     RunMerge(opts, study, out);
+    if (opts.error_estimate > 0) RunErrorEstimate(opts, study, out, run);
     return;
   }
   std::unique_ptr<studies::StudyFolder> folder;
@@ -283,6 +338,7 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
                summary["finished"].get<int64_t>(), folder->target());
     throw CLI::RuntimeError(130);
   }
+  if (opts.error_estimate > 0) RunErrorEstimate(opts, study, out, run);
 }
 
 }  // namespace
@@ -317,6 +373,10 @@ void RegisterMonteCarlo(CLI::App& app) {
                 "When another process writes the folder (or shard), wait for it to end "
                 "instead of refusing (also RECAP_WAIT_LOCK=1)");
   AddProgressIntervalOption(cmd, opts->progress_interval);
+  cmd->add_option("--error-estimate", opts->error_estimate,
+                  "After the study, run N samples spread over it again at a hundredth of their "
+                  "tolerances: the integration error of t_c and of the impact onsets, into "
+                  "error_estimate.csv and error_estimate.json (docs/montecarlo.md)");
   cmd->footer(
       "Each finished sample is appended to runs.csv at once: an interrupted study resumes\n"
       "when run again into the same folder. A study file changed since is refused, and so\n"

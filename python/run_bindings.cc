@@ -23,6 +23,7 @@
 #include "recap/estimation/observations.h"
 #include "recap/optimization/minimize.h"
 #include "recap/planner/metrics.h"
+#include "recap/studies/error_estimate.h"
 #include "recap/studies/runner.h"
 #include "recap/studies/study.h"
 #include "recap/studies/summary.h"
@@ -40,6 +41,7 @@ namespace fs = std::filesystem;
 
 struct StudyResult {
   py::object summary, runs, folder;
+  py::object error_estimate, error_estimate_runs;  // None without error_estimate
 };
 
 // A private folder under $TMPDIR for a study run without `out`, removed afterwards.
@@ -65,15 +67,24 @@ class TemporaryFolder {
 };
 
 StudyResult MonteCarlo(const std::string& study_path, int threads,
-                       const std::optional<fs::path>& out, bool force) {
+                       const std::optional<fs::path>& out, bool force, int64_t error_estimate) {
   if (threads < 0) throw py::value_error("montecarlo: threads must be >= 0 (0: every core)");
+  if (error_estimate < 0) {
+    throw py::value_error("montecarlo: error_estimate must be >= 0 (0: no estimate)");
+  }
   const studies::Study study = studies::Study::FromFile(study_path);
+  // Checked before the study runs: ValueError naming the allowed range.
+  const std::vector<int64_t> estimate_samples =
+      error_estimate > 0 ? studies::ErrorEstimateSamples(study.samples(), error_estimate)
+                         : std::vector<int64_t>{};
   std::optional<TemporaryFolder> temporary;
   if (!out) temporary.emplace();
   const fs::path path = out ? *out : temporary->path() / "study";
   struct Work {
     nlohmann::json summary;
     Table runs;
+    std::optional<nlohmann::json> estimate;
+    Table estimate_runs;
   };
   std::atomic<bool> cancel{false};
   Work work = RunWithoutGil(
@@ -96,12 +107,25 @@ StudyResult MonteCarlo(const std::string& study_path, int threads,
         for (const planner::Metric& m : planner::RunMetrics())  // the counts
           if (m.integer) integers.push_back(m.name);
         w.runs = ParseCsv(csv, integers);
+        // As the CLI's --error-estimate: after a study that ran to its end.
+        if (!estimate_samples.empty() && !cancel.load()) {
+          const auto estimates = studies::EstimateStudyError(study, estimate_samples, run);
+          if (!cancel.load()) {
+            if (out) studies::WriteErrorEstimate(study, estimates, path);
+            w.estimate = studies::ErrorEstimateSummary(study, estimates);
+            w.estimate_runs = ParseCsv(studies::ErrorEstimateCsv(estimates),
+                                       {"sample", "same_outcome", "same_impacts"});
+          }
+        }
         return w;
       },
       &cancel);
   StudyResult r;
   r.summary = JsonToPython(work.summary);
   r.runs = TableToPython(work.runs);
+  r.error_estimate = work.estimate ? JsonToPython(*work.estimate) : py::object(py::none());
+  r.error_estimate_runs =
+      work.estimate ? TableToPython(work.estimate_runs) : py::object(py::none());
   r.folder = out ? py::object(py::str(out->string())) : py::object(py::none());
   return r;
 }
@@ -375,22 +399,30 @@ What `recap montecarlo` writes, in memory:
            percentiles, outcomes, rank correlations)
   runs     dict {column: numpy array} with the columns of runs.csv, sorted by sample
   folder   the result folder (None when the study ran in a temporary folder)
+  error_estimate       dict, the content of error_estimate.json (None without error_estimate)
+  error_estimate_runs  dict {column: numpy array} with the columns of error_estimate.csv
 )doc")
       .def_readonly("summary", &StudyResult::summary)
       .def_readonly("runs", &StudyResult::runs)
       .def_readonly("folder", &StudyResult::folder)
+      .def_readonly("error_estimate", &StudyResult::error_estimate)
+      .def_readonly("error_estimate_runs", &StudyResult::error_estimate_runs)
       .def("__repr__", [](const StudyResult& r) {
         return fmt::format("<recap.StudyResult {} samples>",
                            py::len(r.runs.cast<py::dict>()["sample"]));
       });
   m.def("montecarlo", &MonteCarlo, py::arg("study"), py::arg("threads") = 0,
-        py::arg("out") = py::none(), py::arg("force") = false, R"doc(
+        py::arg("out") = py::none(), py::arg("force") = false, py::arg("error_estimate") = 0,
+        R"doc(
 Run a Monte-Carlo study file, as `recap montecarlo STUDY`, and return a recap.StudyResult.
 
   threads  worker threads (0: every core); the numbers do not depend on it
   out      a result folder to write (runs.csv, summary.json, ...), resumed when it holds
            the same study, as the CLI's --out; None: a temporary folder, removed after
   force    discard the folder's rows and start afresh (--force)
+  error_estimate  N > 0: after the study, N samples spread over it run again at a hundredth
+           of their tolerances, as the CLI's --error-estimate N (error_estimate.csv and .json
+           with `out`); ValueError unless 0 <= N <= the study's samples
 
 Ctrl-C stops the study within one sample per thread and raises KeyboardInterrupt; with
 `out` the finished rows and the summaries are kept, and the same call resumes.

@@ -10,6 +10,7 @@ set(studies_sources
   ${CMAKE_CURRENT_SOURCE_DIR}/src/study_folder.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/merge_shards.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/summary.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/error_estimate.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/mpi_runner.cc)
 add_library(recap_studies ${studies_sources})
 add_library(recap::studies ALIAS recap_studies)

@@ -37,10 +37,8 @@ RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* ca
     row.wall_time = SteadySeconds() - start;
     return row;
   }
-  planner::SimulationOptions options;
-  options.record_samples = false;
-  options.cancel = cancel;
-  const planner::RunResult result = planner::Simulate(scenario, options);
+  const planner::RunResult result =
+      planner::Simulate(scenario, internal::SampleSimulationOptions(cancel));
   row.outcome = planner::ToString(result.outcome);
   row.metrics = planner::MetricValues(result);
   if (result.outcome == planner::Outcome::kFault) row.message = result.message;

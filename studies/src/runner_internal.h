@@ -3,8 +3,10 @@
 //   runs_csv.cc       the rows of runs.csv: CsvHeader, FormatRow, ParseRow
 //   study_folder.cc   a result folder: its checks and locks, resume and append (StudyFolder)
 //   merge_shards.cc   MergeShards: the shards' rows into runs.csv and the summaries
+//   error_estimate.cc a study's integration error, on runs equal to runs.csv's
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <memory>
@@ -12,6 +14,7 @@
 #include <vector>
 
 #include "recap/common/output.h"
+#include "recap/planner/simulator.h"
 #include "recap/studies/runner.h"
 
 namespace recap::studies::internal {
@@ -19,6 +22,15 @@ namespace recap::studies::internal {
 inline double SteadySeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+// The options of a study's runs (RunSample), so that every run of a sample elsewhere (the
+// error estimate) is the one runs.csv holds: metrics only, no time series.
+inline planner::SimulationOptions SampleSimulationOptions(const std::atomic<bool>* cancel) {
+  planner::SimulationOptions options;
+  options.record_samples = false;
+  options.cancel = cancel;
+  return options;
 }
 
 // Throws std::runtime_error "<what> <path>: <strerror(errno)>".

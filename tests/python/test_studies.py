@@ -64,6 +64,27 @@ class MonteCarloMatchesTheCli(TempDirTestCase):
         self.assertEqual(again.summary, first.summary)
         self.assertEqual(again.runs["wall_time_s"].tolist(), first.runs["wall_time_s"].tolist())
 
+    def test_the_error_estimate_equals_the_clis(self):
+        study = write_study(self.tmp, 4)
+        out = os.path.join(self.tmp, "cli")
+        run_cli("montecarlo", study, "--out", out, "--error-estimate", "2", "--quiet")
+        py_out = os.path.join(self.tmp, "py")
+        result = recap.montecarlo(study, threads=1, out=py_out, error_estimate=2)
+        self.assertEqual(result.error_estimate, read_json(os.path.join(out, "error_estimate.json")))
+        with open(os.path.join(out, "error_estimate.csv")) as a, \
+                open(os.path.join(py_out, "error_estimate.csv")) as b:
+            self.assertEqual(a.read(), b.read())
+        self.assertEqual(result.error_estimate_runs["sample"].tolist(), [1, 3])
+        # A hundredth of the tolerances, and every sample within 1e-3 s at the defaults.
+        for rtol, ref in zip(result.error_estimate_runs["rtol"].tolist(),
+                             result.error_estimate_runs["reference_rtol"].tolist()):
+            self.assertAlmostEqual(ref, rtol / 100, delta=1e-22)
+        self.assertLess(result.error_estimate["capture_time_error_s"]["max"], 1e-3)
+        self.assertIsNone(recap.montecarlo(study, threads=1).error_estimate)
+        with self.assertRaises(ValueError) as caught:
+            recap.montecarlo(study, error_estimate=5)
+        self.assertIn("allowed 1 to 4", str(caught.exception))
+
     def test_a_bad_study_raises_input_error(self):
         path = os.path.join(self.tmp, "bad.study.toml")
         with open(path, "w") as f:

@@ -403,6 +403,70 @@ TEST(MonteCarlo, SimulateReplaysOneSampleOfTheStudy) {
   EXPECT_THAT(out_of_range.err, HasSubstr("--sample 4 is not a sample of"));
 }
 
+// --error-estimate N: N samples spread over the study run again at a hundredth of their
+// tolerances, after a whole-study run or a merge; the runs it judges are runs.csv's.
+TEST(MonteCarlo, ErrorEstimateRerunsSamplesAtAHundredthOfTheirTolerances) {
+  const fs::path dir = TestDir();
+  const fs::path study = WriteStudy(dir, 4);
+  const fs::path mc = dir / "mc";
+  const Outcome run = Recap({"montecarlo", study.string(), "--out", mc.string(), "--threads", "2",
+                             "--error-estimate", "2"},
+                            dir);
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("integration error: 2 samples run again"));
+  // Samples 1 and 3: the middles of two equal blocks of 4.
+  std::istringstream csv(ReadFile(mc / "error_estimate.csv"));
+  std::string header, line;
+  std::getline(csv, header);
+  const std::vector<std::string> names = Fields(header);
+  const auto at = [&](const std::vector<std::string>& f, const std::string& name) {
+    return f.at(static_cast<size_t>(std::find(names.begin(), names.end(), name) - names.begin()));
+  };
+  const auto rows = Rows(mc);
+  std::vector<long> seen;
+  while (std::getline(csv, line)) {
+    const std::vector<std::string> f = Fields(line);
+    const long sample = std::stol(f[0]);
+    seen.push_back(sample);
+    EXPECT_EQ(at(f, "outcome"), Field(mc, rows.at(sample), "outcome"));
+    if (at(f, "outcome") == "CAPTURED") {
+      EXPECT_EQ(std::stod(at(f, "capture_time_s")),
+                std::stod(Field(mc, rows.at(sample), "capture_time_s")));
+    }
+    EXPECT_EQ(std::stod(at(f, "reference_rtol")), std::stod(at(f, "rtol")) / 100);
+  }
+  EXPECT_EQ(seen, (std::vector<long>{1, 3}));
+  const nlohmann::json s = nlohmann::json::parse(ReadFile(mc / "error_estimate.json"));
+  EXPECT_EQ(s["samples"].get<int>(), 2);
+
+  // Out of range, and where no summaries are written.
+  const auto refused = [&](std::vector<std::string> args, const std::string& message) {
+    args.insert(args.begin(), {"montecarlo", study.string(), "--out", (dir / "x").string()});
+    const Outcome o = Recap(args, dir);
+    EXPECT_EQ(o.status, 2) << o.err;
+    EXPECT_THAT(o.err, HasSubstr(message));
+  };
+  refused({"--error-estimate", "5"}, "--error-estimate 5: allowed 1 <= N <= 4");
+  refused({"--error-estimate", "-1"}, "--error-estimate -1: allowed N >= 1");
+  refused({"--error-estimate", "1", "--shard", "1/2"}, "not with --shard, --samples or MPI");
+  EXPECT_FALSE(fs::exists(dir / "x"));
+
+  // After merging shards.
+  const fs::path sharded = dir / "sharded";
+  for (const char* shard : {"1/2", "2/2"}) {
+    ASSERT_EQ(Recap({"montecarlo", study.string(), "--out", sharded.string(), "--shard", shard,
+                     "--quiet"},
+                    dir)
+                  .status,
+              0);
+  }
+  const Outcome merge = Recap({"montecarlo", study.string(), "--out", sharded.string(), "--merge",
+                               "--error-estimate", "2", "--quiet"},
+                              dir);
+  ASSERT_EQ(merge.status, 0) << merge.err;
+  EXPECT_EQ(ReadFile(sharded / "error_estimate.csv"), ReadFile(mc / "error_estimate.csv"));
+}
+
 TEST(MonteCarlo, RejectsABadStudyFileWithStatus2AndTheLine) {
   const fs::path dir = TestDir();
   const fs::path study = dir / "bad.study.toml";
