@@ -234,6 +234,37 @@ Section MonteCarloSection(const fs::path& folder, ReportContext& ctx) {
                               tc.size() == 1 ? "" : "s"));
   }
 
+  // `recap montecarlo --error-estimate N`: how far the integration may have moved t_c.
+  if (fs::is_regular_file(folder / "error_estimate.json")) {
+    const nlohmann::json e = ReadJson(folder / "error_estimate.json");
+    const auto part = [&e](const char* key) {
+      return e.is_object() && e.contains(key) ? e[key] : nlohmann::json::object();
+    };
+    const nlohmann::json c = part("capture_time_error_s");
+    Table t(ctx.prefix + "mc-error-estimate",
+            "Integration error of t_c: samples run again at a hundredth of their tolerances "
+            "(error_estimate.json)",
+            "Integration error of $t_c$: samples run again at a hundredth of their tolerances "
+            "(\\texttt{error\\_estimate.json})");
+    t.AddColumn("quantity");
+    t.AddColumn("value");
+    t.AddRow({Cell::Text("samples run again"), Cell::Int(e.value("samples", 0))});
+    t.AddRow({Cell::Text("the same outcome"), Cell::Int(e.value("same_outcome", 0))});
+    t.AddRow({Cell::Text("the same impacts"), Cell::Int(e.value("same_impacts", 0))});
+    for (const char* q : {"median", "p90", "max"}) {
+      t.AddRow({Cell::Text(fmt::format("t_c error, {} [s]", q),
+                           fmt::format("$t_c$ error, {} [s]", q)),
+                Cell::Scientific(JsonNumber(c, q), 1)});
+    }
+    t.AddRow({Cell::Text("largest onset error [s]"),
+              Cell::Scientific(JsonNumber(part("onset_error_s"), "max"), 1)});
+    sec.Paragraph(fmt::format(
+        "The error of t_c, |t_c - t_c,ref|, over the {} of {} samples that both runs captured "
+        "(error_estimate.csv has each one).",
+        c.value("runs", 0), e.value("samples", 0)));
+    AddTableBlock(sec, ctx, t);
+  }
+
   // Where in the sampled space the capture fails, and how t_c moves with each key.
   constexpr size_t kMaxMapKeys = 6;  // 15 maps
   const std::vector<std::string> keys = SampledKeys(runs);

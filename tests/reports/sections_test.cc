@@ -111,7 +111,8 @@ class Sections : public ::testing::Test {
              "\"control.theta_h_deg\" = { dist = \"uniform\", min = 6.0, max = 40.0 }\n"
              "\"control.k_h\" = { dist = \"uniform\", min = 3.0, max = 20.0 }\n"
              "\"target.mass\" = { dist = \"normal\", mean = 50.0, sd = 5.0 }\n";
-      Recap("montecarlo " + study.string() + " --threads 1 --quiet --out " + out.string());
+      Recap("montecarlo " + study.string() + " --threads 1 --quiet --error-estimate 2 --out " +
+            out.string());
     } else {
       ADD_FAILURE() << "no recipe for " << name;
     }
@@ -409,9 +410,32 @@ TEST_F(Sections, MonteCarloReportHasSuccessTableCaptureTimeSensitivityAndFailure
       {"mc-capture-time", "mc-sensitivity", "mc-capture-time-by-key",
        "mc-map-control-k-h-vs-control-theta-h-deg", "mc-map-control-k-h-vs-target-mass",
        "mc-map-control-theta-h-deg-vs-target-mass"},
-      {"mc-success", "mc-capture-time", "mc-sensitivity"});
+      {"mc-success", "mc-capture-time", "mc-sensitivity", "mc-error-estimate"});
   const CsvTable runs = ReadCsvFile(Result("montecarlo") / "runs.csv");
   const nlohmann::json s = Json(Result("montecarlo") / "summary.json");
+
+  // The integration error (--error-estimate 2): error_estimate.json's counts and largest error.
+  const nlohmann::json e = Json(Result("montecarlo") / "error_estimate.json");
+  const LatexTable error = Tex(report, "mc-error-estimate");
+  const auto value = [&](const std::string& label) {
+    const auto* row = error.Row(label);
+    EXPECT_NE(row, nullptr) << label;
+    return row ? (*row)[error.Column("value")] : std::string();
+  };
+  EXPECT_EQ(CompareNumber("samples", value("samples run again"), 2), "");
+  EXPECT_EQ(CompareNumber("same outcome", value("the same outcome"),
+                          e["same_outcome"].get<double>()),
+            "");
+  // The t_c rows' labels hold math ($t_c$), so they are found by their plain ending.
+  std::string largest;
+  for (const auto& row : error.rows) {
+    if (row.size() == 2 && row[0].find("error, max [s]") != std::string::npos) largest = row[1];
+  }
+  EXPECT_EQ(CompareNumber("max error", largest,
+                          e["capture_time_error_s"]["max"].is_number()
+                              ? e["capture_time_error_s"]["max"].get<double>()
+                              : NAN),
+            "");
   ASSERT_EQ(runs.rows.size(), 8u);
   std::map<std::string, int> counted;
   std::vector<double> captured;
