@@ -19,11 +19,12 @@
 namespace recap::studies {
 namespace {
 
-nlohmann::json Number(double v) {
-  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
-}
+using internal::JsonNumber;
 
-std::string Cell(double v) { return std::isfinite(v) ? common::FormatNumber(v) : std::string(); }
+// A CSV cell: the shortest exact form, empty when not finite.
+std::string CsvNumber(double v) {
+  return std::isfinite(v) ? common::FormatNumber(v) : std::string();
+}
 
 SampleErrorEstimate EstimateSample(const Study& study, int64_t sample,
                                    const std::atomic<bool>* cancel) {
@@ -113,9 +114,9 @@ nlohmann::json ErrorEstimateSummary(const Study& study,
   }
   const auto distribution = [](const std::vector<double>& v) {
     return nlohmann::json{{"runs", v.size()},
-                          {"median", Number(Percentile(v, 0.5))},
-                          {"p90", Number(Percentile(v, 0.9))},
-                          {"max", Number(Percentile(v, 1.0))}};
+                          {"median", JsonNumber(Percentile(v, 0.5))},
+                          {"p90", JsonNumber(Percentile(v, 0.9))},
+                          {"max", JsonNumber(Percentile(v, 1.0))}};
   };
   nlohmann::json s;
   s["study"] = study.source_name();
@@ -142,12 +143,12 @@ std::string ErrorEstimateCsv(const std::vector<SampleErrorEstimate>& estimates) 
   for (const SampleErrorEstimate& e : estimates) {
     const bool ran = e.outcome != kInvalidOutcome;
     csv += common::CsvLine({std::to_string(e.sample), e.outcome, e.reference_outcome,
-                            Cell(e.capture_time), Cell(e.error.reference_capture_time),
-                            Cell(e.error.capture_time), Cell(e.error.onsets),
+                            CsvNumber(e.capture_time), CsvNumber(e.error.reference_capture_time),
+                            CsvNumber(e.error.capture_time), CsvNumber(e.error.onsets),
                             ran ? (e.error.same_outcome ? "1" : "0") : "",
-                            ran ? (e.error.same_impacts ? "1" : "0") : "", Cell(e.rtol),
-                            Cell(e.atol), ran ? Cell(e.error.reference_rtol) : "",
-                            ran ? Cell(e.error.reference_atol) : "", e.message});
+                            ran ? (e.error.same_impacts ? "1" : "0") : "", CsvNumber(e.rtol),
+                            CsvNumber(e.atol), ran ? CsvNumber(e.error.reference_rtol) : "",
+                            ran ? CsvNumber(e.error.reference_atol) : "", e.message});
   }
   return csv;
 }

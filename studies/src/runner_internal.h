@@ -7,11 +7,14 @@
 #pragma once
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "recap/common/output.h"
 #include "recap/planner/simulator.h"
@@ -22,6 +25,11 @@ namespace recap::studies::internal {
 inline double SteadySeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+// A number for summary.json and error_estimate.json: null when not finite (JSON has no NaN).
+inline nlohmann::json JsonNumber(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
 
 // The options of a study's runs (RunSample), so that every run of a sample elsewhere (the

@@ -9,13 +9,12 @@
 #include "recap/common/output.h"
 #include "recap/planner/metrics.h"
 #include "recap/studies/statistics.h"
+#include "runner_internal.h"
 
 namespace recap::studies {
 namespace {
 
-nlohmann::json Number(double v) {
-  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
-}
+using internal::JsonNumber;
 
 std::string Cell(const nlohmann::json& v, const char* format = "{:.3f}") {
   if (v.is_null()) return "-";
@@ -48,15 +47,15 @@ nlohmann::json StudySummary(const Study& study, std::vector<RunRow> rows) {
   s["finished"] = n;
   s["success"] = {{"captured", captured},
                   {"runs", n},
-                  {"rate", n > 0 ? Number(static_cast<double>(captured) / n) : nullptr},
+                  {"rate", n > 0 ? JsonNumber(static_cast<double>(captured) / n) : nullptr},
                   {"wilson_95", {ci.low, ci.high}}};
   s[planner::metric::kCaptureTime] = {{"runs", capture_times.size()},
-                         {"mean", Number(Mean(capture_times))},
-                         {"min", Number(Percentile(capture_times, 0.0))},
-                         {"median", Number(Percentile(capture_times, 0.5))},
-                         {"p90", Number(Percentile(capture_times, 0.9))},
-                         {"p99", Number(Percentile(capture_times, 0.99))},
-                         {"max", Number(Percentile(capture_times, 1.0))}};
+                         {"mean", JsonNumber(Mean(capture_times))},
+                         {"min", JsonNumber(Percentile(capture_times, 0.0))},
+                         {"median", JsonNumber(Percentile(capture_times, 0.5))},
+                         {"p90", JsonNumber(Percentile(capture_times, 0.9))},
+                         {"p99", JsonNumber(Percentile(capture_times, 0.99))},
+                         {"max", JsonNumber(Percentile(capture_times, 1.0))}};
   s["outcomes"] = outcomes;
   nlohmann::json correlations = nlohmann::json::array();
   const std::vector<std::string> keys = study.keys();
@@ -69,9 +68,9 @@ nlohmann::json StudySummary(const Study& study, std::vector<RunRow> rows) {
     }
     correlations.push_back({{"key", keys[k]},
                             {"distribution", study.distributions()[k].Describe()},
-                            {"with_capture_time", Number(SpearmanCorrelation(x_captured,
+                            {"with_capture_time", JsonNumber(SpearmanCorrelation(x_captured,
                                                                              capture_times))},
-                            {"with_success", Number(SpearmanCorrelation(x_all, success))}});
+                            {"with_success", JsonNumber(SpearmanCorrelation(x_all, success))}});
   }
   s["correlations"] = correlations;
   return s;

@@ -29,7 +29,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-const std::string kScenarios = std::string(RECAP_SOURCE_DIR) + "/scenarios";
+const std::string kScenarioFolder = std::string(RECAP_SOURCE_DIR) + "/scenarios";
 
 // recap bench's study around paper-simulation, with `set` overrides of the base scenario.
 Study BenchStudy(const std::string& set = "", int samples = 200) {
@@ -40,7 +40,7 @@ Study BenchStudy(const std::string& set = "", int samples = 200) {
       "\"target.mass\" = { dist = \"normal\", mean = 50.0, sd = 5.0 }\n"
       "\"target.spin_deg_s\" = { dist = \"uniform\", min = 8.0, max = 12.0 }\n"
       "\"contact.friction\" = { dist = \"uniform\", min = 0.08, max = 0.12 }\n";
-  return Study::FromString(text, "bench.study.toml", kScenarios);
+  return Study::FromString(text, "bench.study.toml", kScenarioFolder);
 }
 
 std::vector<double> CaptureTimeErrors(const std::vector<SampleErrorEstimate>& estimates) {
@@ -134,7 +134,7 @@ TEST(StudyErrorEstimate, InvalidSamplesAreReportedAndLeftOutOfTheDistributions) 
       "[study]\nscenario = \"paper-simulation.toml\"\nsamples = 8\nseed = 3\n"
       "set = [\"run.t_max=2\"]\n\n[distributions]\n"
       "\"target.mass\" = { dist = \"normal\", mean = 1.0, sd = 50.0 }\n",
-      "invalid.study.toml", kScenarios);
+      "invalid.study.toml", kScenarioFolder);
   const auto estimates = EstimateStudyError(study, ErrorEstimateSamples(8, 8));
   ASSERT_EQ(estimates.size(), 8u);
   int invalid = 0;
@@ -155,7 +155,7 @@ TEST(StudyErrorEstimate, InvalidSamplesAreReportedAndLeftOutOfTheDistributions) 
   EXPECT_TRUE(s["capture_time_error_s"]["max"].is_null());
 }
 
-std::string ReadFile(const fs::path& path) {
+std::string ReadText(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream text;
   text << in.rdbuf();
@@ -171,7 +171,7 @@ TEST(StudyErrorEstimate, FilesHoldEverySampleAndTheirDistribution) {
                        ("recap_error_estimate_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   WriteErrorEstimate(study, estimates, dir);
-  const auto records = common::ReadCsv(ReadFile(dir / "error_estimate.csv"), "csv");
+  const auto records = common::ReadCsv(ReadText(dir / "error_estimate.csv"), "csv");
   ASSERT_EQ(records.size(), 4u);
   const std::vector<std::string>& header = records[0].fields;
   const auto column = [&](const std::string& name) {
@@ -190,7 +190,7 @@ TEST(StudyErrorEstimate, FilesHoldEverySampleAndTheirDistribution) {
     EXPECT_EQ(f[column("same_impacts")], "1");
     largest = std::max(largest, estimates[i].error.capture_time);
   }
-  const nlohmann::json s = nlohmann::json::parse(ReadFile(dir / "error_estimate.json"));
+  const nlohmann::json s = nlohmann::json::parse(ReadText(dir / "error_estimate.json"));
   EXPECT_EQ(s["samples"].get<int>(), 3);
   EXPECT_EQ(s["same_outcome"].get<int>(), 3);
   EXPECT_EQ(s["capture_time_error_s"]["max"].get<double>(), largest);
