@@ -246,10 +246,11 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
   }
   if (!opts.from.empty() && !opts.merge) throw UsageError("--from is an option of --merge");
   if (opts.error_estimate < 0) {
-    throw UsageError(fmt::format("--error-estimate {}: allowed N >= 1 (the samples to run again; 0, the default, runs none)",
-                                 opts.error_estimate));
+    throw UsageError(fmt::format(
+        "--error-estimate {}: allowed N >= 1 (the samples to run again; 0, the default, runs "
+        "none)",
+        opts.error_estimate));
   }
-
   if (opts.wait_lock) common::SetWaitForLocks(true);
   const bool use_mpi = !opts.merge && (opts.mpi || studies::LaunchedByMpi());
   if (opts.error_estimate > 0 && (!opts.shard.empty() || !opts.samples.empty() || use_mpi)) {
