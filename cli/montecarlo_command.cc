@@ -301,7 +301,12 @@ void RunMonteCarlo(const MonteCarloOptions& opts) {
                        : std::filesystem::path(opts.out);
   if (opts.merge) {
     RunMerge(opts, study, out);
-    if (opts.error_estimate > 0) RunErrorEstimate(opts, study, out, run);
+    if (opts.error_estimate > 0) {
+      // The merged folder opened again, as a whole-study run opens it, holds its lock while
+      // the estimate writes into it.
+      const studies::StudyFolder merged(study, out, /*force=*/false);
+      RunErrorEstimate(opts, study, out, run);
+    }
     return;
   }
   std::unique_ptr<studies::StudyFolder> folder;
