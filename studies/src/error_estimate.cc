@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <exception>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -30,23 +29,20 @@ SampleErrorEstimate EstimateSample(const Study& study, int64_t sample,
                                    const std::atomic<bool>* cancel) {
   SampleErrorEstimate e;
   e.sample = sample;
-  planner::Scenario scenario;
-  try {
-    scenario = study.Resolve(study.Draw(sample)).Build();
-  } catch (const std::exception& ex) {
-    // As RunSample: drawn values the scenario rejects are an INVALID sample, not an error.
+  const std::optional<planner::Scenario> scenario =
+      internal::SampleScenario(study, study.Draw(sample), &e.message);
+  if (!scenario) {  // INVALID, as in runs.csv: nothing to run
     e.outcome = e.reference_outcome = kInvalidOutcome;
-    e.message = ex.what();
     return e;
   }
-  // RunSample's options, so that this is the run runs.csv holds.
+  // RunSample's scenario and options, so that this is the run runs.csv holds.
   const planner::SimulationOptions options = internal::SampleSimulationOptions(cancel);
-  const planner::RunResult run = planner::Simulate(scenario, options);
+  const planner::RunResult run = planner::Simulate(*scenario, options);
   e.outcome = planner::ToString(run.outcome);
   if (run.outcome == planner::Outcome::kCaptured) e.capture_time = run.capture_time;
   e.rtol = run.rtol;
   e.atol = run.atol;
-  e.error = planner::EstimateIntegrationError(scenario, run, options);
+  e.error = planner::EstimateIntegrationError(*scenario, run, options);
   e.reference_outcome = planner::ToString(e.error.reference_outcome);
   return e;
 }

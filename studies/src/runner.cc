@@ -19,26 +19,37 @@
 namespace recap::studies {
 using internal::SteadySeconds;
 
+namespace internal {
+
+std::optional<planner::Scenario> SampleScenario(const Study& study,
+                                                const std::vector<double>& values,
+                                                std::string* why) {
+  try {
+    return study.Resolve(values).Build();
+  } catch (const std::exception& e) {
+    *why = e.what();
+    return std::nullopt;
+  }
+}
+
+}  // namespace internal
+
 RunRow RunSample(const Study& study, int64_t sample, const std::atomic<bool>* cancel) {
   RunRow row;
   row.sample = sample;
   row.seed = SampleSeed(study.seed(), sample);
   row.values = study.Draw(sample);
   const double start = SteadySeconds();
-  planner::Scenario scenario;
-  try {
-    scenario = study.Resolve(row.values).Build();
-  } catch (const std::exception& e) {
-    // common::ParseError: a drawn value outside its key's range or geometry that does not
-    // fit. A result of the study (its distributions reach such values), not an error.
+  const std::optional<planner::Scenario> scenario =
+      internal::SampleScenario(study, row.values, &row.message);
+  if (!scenario) {
     row.outcome = kInvalidOutcome;
-    row.message = e.what();
     row.metrics.assign(MetricColumns().size(), NAN);
     row.wall_time = SteadySeconds() - start;
     return row;
   }
   const planner::RunResult result =
-      planner::Simulate(scenario, internal::SampleSimulationOptions(cancel));
+      planner::Simulate(*scenario, internal::SampleSimulationOptions(cancel));
   row.outcome = planner::ToString(result.outcome);
   row.metrics = planner::MetricValues(result);
   if (result.outcome == planner::Outcome::kFault) row.message = result.message;

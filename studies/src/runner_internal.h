@@ -11,6 +11,7 @@
 #include <chrono>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,13 @@ inline double SteadySeconds() {
 inline nlohmann::json JsonNumber(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
+
+// The scenario of a sample with these drawn values, or nullopt with *why set when the
+// scenario rejects them (common::ParseError: a value outside its key's range, geometry that
+// does not fit): an INVALID sample, a result of the study rather than an error.
+std::optional<planner::Scenario> SampleScenario(const Study& study,
+                                                const std::vector<double>& values,
+                                                std::string* why);
 
 // The options of a study's runs (RunSample), so that every run of a sample elsewhere (the
 // error estimate) is the one runs.csv holds: metrics only, no time series.
