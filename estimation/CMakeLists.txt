@@ -7,3 +7,9 @@ target_include_directories(recap_estimation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/i
 target_link_libraries(recap_estimation
   PUBLIC recap::common recap::dynamics Ceres::ceres nlohmann_json::nlohmann_json
   PRIVATE fmt::fmt)
+# No unity build here (CI's scripts/test builds with CMAKE_UNITY_BUILD): joined into one
+# translation unit, several sources instantiate the residual on ceres::Jet<double, 11>, GCC
+# stops inlining the Jet products into that copy of the contact model, and the linker keeps
+# it: the bench's estimate took 4.78 s against 4.15 s. Apart, it is 4.11 s, for about 8 s
+# more compile time on 2 cores.
+set_target_properties(recap_estimation PROPERTIES UNITY_BUILD OFF)
