@@ -27,7 +27,8 @@ std::string InlineHtml(const std::string& text) {
 constexpr const char* kCss = R"css(
 body { font-family: sans-serif; max-width: 1100px; margin: 0 auto; padding: 1em 2em;
        color: #222; line-height: 1.45; }
-h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: .2em; margin-top: 2em; }
+h1 { font-size: 1.6em; }
+h2 { border-bottom: 1px solid #ccc; padding-bottom: .2em; margin-top: 2em; }
 nav ul { columns: 2; } code { background: #f3f3f3; padding: 0 .25em; }
 figure { margin: 1.5em 0; } figure .svg svg { width: 100%; height: auto; max-width: 900px; }
 figcaption { font-size: .92em; color: #444; } .files a { margin-right: .6em; }
@@ -35,7 +36,8 @@ table.data { border-collapse: collapse; margin: 1em 0; font-size: .9em; }
 table.data caption { text-align: left; font-weight: bold; padding-bottom: .3em; }
 table.data th { border-top: 2px solid #222; border-bottom: 1px solid #222; padding: .2em .6em; }
 table.data td { padding: .15em .6em; } table.data td.num { text-align: right;
-  font-variant-numeric: tabular-nums; } table.data tbody tr:last-child td { border-bottom: 2px solid #222; }
+  font-variant-numeric: tabular-nums; }
+table.data tbody tr:last-child td { border-bottom: 2px solid #222; }
 .player { border: 1px solid #ccc; padding: .5em; max-width: 900px; }
 .player svg.stage { width: 100%; height: 460px; background: #fbfbfb; }
 .player .controls { display: flex; gap: .6em; align-items: center; }
@@ -54,9 +56,12 @@ constexpr const char* kJs = R"js(
     var svg = div.querySelector('svg');
     var el = function (c) { return svg.querySelector('.' + c); };
     var base = el('base'), arms = [el('arm1'), el('arm2')], tips = [el('tip1'), el('tip2')];
-    var target = el('target'), mark = el('mark'), rt = Number(target.getAttribute('r'));
-    var play = div.querySelector('button.play'), step = div.querySelector('button.step');
-    var slider = div.querySelector('input.slider'), label = div.querySelector('output.label');
+    var target = el('target'), mark = el('mark');
+    var rt = Number(target.getAttribute('r'));
+    var play = div.querySelector('button.play');
+    var step = div.querySelector('button.step');
+    var slider = div.querySelector('input.slider');
+    var label = div.querySelector('output.label');
     var frame = 0, timer = null;
     function pts(f, start, count) {
       var s = [];
@@ -77,13 +82,19 @@ constexpr const char* kJs = R"js(
       var cx = f[k], cy = f[k + 1], ang = f[k + 2];
       target.setAttribute('cx', cx); target.setAttribute('cy', -cy);
       mark.setAttribute('x1', cx); mark.setAttribute('y1', -cy);
-      mark.setAttribute('x2', cx + rt * Math.cos(ang)); mark.setAttribute('y2', -(cy + rt * Math.sin(ang)));
-      for (var c = 0; c < 2; c++) tips[c].setAttribute('fill', f[k + 3 + c] ? '#6b1d20' : '#c44e52');
+      mark.setAttribute('x2', cx + rt * Math.cos(ang));
+      mark.setAttribute('y2', -(cy + rt * Math.sin(ang)));
+      for (var c = 0; c < 2; c++)
+        tips[c].setAttribute('fill', f[k + 3 + c] ? '#6b1d20' : '#c44e52');
       slider.value = frame;
-      label.textContent = 't = ' + f[0].toFixed(2) + ' s (frame ' + frame + ' of ' + (frames.length - 1) + ')';
+      label.textContent =
+          't = ' + f[0].toFixed(2) + ' s (frame ' + frame + ' of ' + (frames.length - 1) + ')';
       div.setAttribute('data-frame', frame);
     }
-    function stop() { if (timer) { clearInterval(timer); timer = null; } play.textContent = 'Play'; }
+    function stop() {
+      if (timer) { clearInterval(timer); timer = null; }
+      play.textContent = 'Play';
+    }
     play.addEventListener('click', function () {
       if (timer) { stop(); return; }
       if (frame >= frames.length - 1) show(0);
