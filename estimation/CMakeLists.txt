@@ -11,5 +11,8 @@ target_link_libraries(recap_estimation
 # translation unit, several sources instantiate the residual on ceres::Jet<double, 11>, GCC
 # stops inlining the Jet products into that copy of the contact model, and the linker keeps
 # it: the bench's estimate took 4.78 s against 4.15 s. Apart, it is 4.11 s, for about 8 s
-# more compile time on 2 cores.
-set_target_properties(recap_estimation PROPERTIES UNITY_BUILD OFF)
+# more compile time on 2 cores. The sanitizer build, whose speed does not matter, keeps the
+# unity build's shorter compile.
+if(NOT RECAP_SANITIZE)
+  set_target_properties(recap_estimation PROPERTIES UNITY_BUILD OFF)
+endif()
