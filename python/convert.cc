@@ -6,9 +6,14 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "recap/common/csv.h"
 
@@ -54,10 +59,36 @@ Table::Column TypedColumn(const std::vector<std::string_view>& cells, bool integ
   return std::vector<std::string>(cells.begin(), cells.end());
 }
 
+// The column's own elements, without a copy: the array keeps the vector alive.
 template <typename T>
-py::array_t<T> ToArray(const std::vector<T>& v) {
-  py::array_t<T> a(static_cast<py::ssize_t>(v.size()));
-  std::copy(v.begin(), v.end(), a.mutable_data());
+py::array_t<T> ToArray(std::vector<T>&& v) {
+  auto owner = std::make_unique<std::vector<T>>(std::move(v));
+  const auto size = static_cast<py::ssize_t>(owner->size());
+  T* data = owner->data();
+  py::capsule base(owner.get(), [](void* p) { delete static_cast<std::vector<T>*>(p); });
+  owner.release();  // the capsule deletes it
+  return py::array_t<T>(size, data, base);
+}
+
+// numpy.array(strings, dtype="str") of ASCII strings, written straight into the array's
+// UCS-4 cells instead of through a Python str per cell. recap's tables hold ASCII only
+// (phases, outcomes, messages); for anything else (None: a byte over 0x7F or a NUL) the
+// caller keeps numpy's own conversion.
+py::object AsciiArray(const std::vector<std::string>& v) {
+  size_t width = 1;  // numpy's dtype "str" of no or only empty strings is <U1
+  for (const std::string& s : v) {
+    for (const char c : s) {
+      if (static_cast<unsigned char>(c) >= 0x80 || c == '\0') return py::none();
+    }
+    width = std::max(width, s.size());
+  }
+  const std::vector<py::ssize_t> shape = {static_cast<py::ssize_t>(v.size())};
+  py::array a(py::dtype("<U" + std::to_string(width)), shape);
+  auto* cells = static_cast<uint32_t*>(a.mutable_data());
+  std::fill_n(cells, v.size() * width, uint32_t{0});
+  for (size_t i = 0; i < v.size(); ++i) {
+    std::copy(v[i].begin(), v[i].end(), cells + i * width);
+  }
   return a;
 }
 
@@ -113,14 +144,15 @@ Table ParseCsv(const std::string& csv, const std::vector<std::string>& integer_c
   return table;
 }
 
-py::dict TableToPython(const Table& table) {
+py::dict TableToPython(Table&& table) {
   py::dict dict;
   const py::module_ numpy = py::module_::import("numpy");
   for (size_t c = 0; c < table.names.size(); ++c) {
     py::object array = std::visit(
-        [&numpy](const auto& v) -> py::object {
+        [&numpy](auto& v) -> py::object {
           using T = typename std::decay_t<decltype(v)>::value_type;
           if constexpr (std::is_same_v<T, std::string>) {
+            if (py::object a = AsciiArray(v); !a.is_none()) return a;
             py::list items;
             for (const std::string& s : v) items.append(py::str(s));
             return numpy.attr("array")(items, py::arg("dtype") = "str");
@@ -129,7 +161,7 @@ py::dict TableToPython(const Table& table) {
             for (size_t i = 0; i < v.size(); ++i) a.mutable_data()[i] = v[i];
             return a;
           } else {
-            return ToArray(v);
+            return ToArray(std::move(v));  // the table is the caller's to give away
           }
         },
         table.columns[c]);

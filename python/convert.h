@@ -42,6 +42,6 @@ struct Table {
 Table ParseCsv(const std::string& csv, const std::vector<std::string>& integer_columns);
 
 // A dict {column name: numpy array} in the file's column order.
-py::dict TableToPython(const Table& table);
+py::dict TableToPython(Table&& table);  // moves the numeric columns into the arrays
 
 }  // namespace recap::python

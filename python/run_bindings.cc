@@ -14,6 +14,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "bindings.h"
@@ -122,10 +123,10 @@ StudyResult MonteCarlo(const std::string& study_path, int threads,
       &cancel);
   StudyResult r;
   r.summary = JsonToPython(work.summary);
-  r.runs = TableToPython(work.runs);
+  r.runs = TableToPython(std::move(work.runs));
   r.error_estimate = work.estimate ? JsonToPython(*work.estimate) : py::object(py::none());
   r.error_estimate_runs =
-      work.estimate ? TableToPython(work.estimate_runs) : py::object(py::none());
+      work.estimate ? TableToPython(std::move(work.estimate_runs)) : py::object(py::none());
   r.folder = out ? py::object(py::str(out->string())) : py::object(py::none());
   return r;
 }
@@ -288,7 +289,7 @@ TuneResult Tune(const py::object& scenario_arg, const std::vector<std::string>& 
       &cancel);
   TuneResult r;
   r.summary = JsonToPython(work.summary);
-  r.history = TableToPython(work.history);
+  r.history = TableToPython(std::move(work.history));
   return r;
 }
 
@@ -386,7 +387,7 @@ EstimateResult Estimate(const std::string& log_path, const py::object& estimate,
   EstimateResult r;
   r.summary = JsonToPython(work.summary);
   r.table = py::str(work.table);
-  r.residuals = TableToPython(work.residuals);
+  r.residuals = TableToPython(std::move(work.residuals));
   return r;
 }
 

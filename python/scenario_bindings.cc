@@ -5,6 +5,7 @@
 #include <atomic>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 
 #include "bindings.h"
 #include "convert.h"
@@ -122,8 +123,8 @@ SimulationResult Simulate(const py::object& scenario_arg, const std::string& out
       &cancel);
   SimulationResult r;
   r.summary = JsonToPython(work.summary);
-  r.timeseries = full ? py::object(TableToPython(work.timeseries)) : py::object(py::none());
-  r.events = full ? py::object(TableToPython(work.events)) : py::object(py::none());
+  r.timeseries = full ? py::object(TableToPython(std::move(work.timeseries))) : py::none();
+  r.events = full ? py::object(TableToPython(std::move(work.events))) : py::none();
   return r;
 }
 

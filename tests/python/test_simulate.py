@@ -1,6 +1,7 @@
 """recap.Scenario and recap.simulate against `recap simulate` on the paper's scenario."""
 
 import concurrent.futures
+import gc
 import math
 import os
 import threading
@@ -62,6 +63,24 @@ class SimulateMatchesTheCli(TempDirTestCase):
         self.assertEqual(ts["t_s"].dtype, np.float64)
         self.assertEqual(ts["contact_1"].dtype, np.int64)
         self.assertEqual(ts["phase"].dtype.kind, "U")
+        # The phase column is written straight into numpy's cells: the array numpy's own
+        # conversion of the same strings gives.
+        np.testing.assert_array_equal(ts["phase"], np.array(list(ts["phase"]), dtype=str))
+        self.assertEqual(ts["phase"].dtype, np.array(list(ts["phase"]), dtype=str).dtype)
+
+    def test_timeseries_arrays_outlive_their_result_and_are_writable(self):
+        # The numeric columns are the C++ vectors themselves, kept alive by each array.
+        result = recap.simulate(self.scenario, output="full")
+        t, spin = result.timeseries["t_s"], result.timeseries["target_spin_deg_s"]
+        want_t, want_spin = t.copy(), spin.copy()
+        del result
+        gc.collect()
+        recap.simulate(self.scenario, output="full")  # reuses freed memory, if any was freed
+        np.testing.assert_array_equal(t, want_t)
+        np.testing.assert_array_equal(spin, want_spin)
+        self.assertTrue(t.flags.writeable)
+        t[0] = -1.0
+        self.assertEqual(t[0], -1.0)
 
     def test_events_have_the_csv_columns_and_one_row_per_impact(self):
         self.assertColumnsEqualCsv(self.full.events, os.path.join(self.out, "events.csv"))
