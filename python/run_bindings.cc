@@ -327,8 +327,12 @@ EstimateResult Estimate(const std::string& log_path, const py::object& estimate,
   if (py::isinstance<py::str>(estimate)) {
     list = estimate.cast<std::string>();
   } else {
-    for (const py::handle item : estimate)
-      list += (list.empty() ? "" : ",") + py::str(item).cast<std::string>();
+    // Appended piece by piece: "," + a temporary string trips GCC 12's false -Wrestrict
+    // (its bug 105329) in the unity build.
+    for (const py::handle item : estimate) {
+      if (!list.empty()) list += ',';
+      list += py::str(item).cast<std::string>();
+    }
   }
   fit.estimate = estimation::ParseParameterList(list);
   fit.loss = estimation::ParseLoss(loss);
